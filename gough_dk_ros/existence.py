@@ -1,0 +1,207 @@
+"""Existence and uniqueness operators around an approximate solution.
+
+All three work for every length vector in the error box at once: the
+right-hand side ``rhs`` is an interval and the Jacobian does not depend on it.
+
+- :func:`kantorovich`: Merlet §3.3, with rigorous constants. ``A0`` bounds
+  ``||J(x0)^-1||`` through the approximate inverse ``C`` and a Neumann series,
+  ``||J^-1|| <= ||C|| / (1 - ||I - C J||)``; ``B0`` bounds
+  ``||J^-1 F(x0, rho)||`` over the whole error box; ``L`` is the structure
+  constant of :class:`~gough_dk_ros.formulation.Formulation` (§4.2.2).
+- :func:`inflation_radius`: the closed-form radius of the largest cube around
+  ``x0`` on which the preconditioned interval Jacobian is strictly diagonally
+  dominant (Merlet §4.2.2, eq. 6–7). For a quadratic system
+  ``F(x) - F(y) = J((x + y) / 2)(x - y)`` exactly, so a regular ``J`` on a
+  convex box means at most one solution there.
+- :func:`krawczyk`: ``K(X) = m - C F(m) + (I - C J(X))(X - m)``
+  (Neumaier 1990, Thm. 5.1.8): every solution in ``X`` lies in ``K(X)``, and
+  ``K(X)`` in the interior of ``X`` proves exactly one. Batched over boxes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import rounding as rd
+from .formulation import Formulation
+from .interval import Interval
+from .results import Proof
+
+__all__ = ["tighten", "newton", "Analysis", "analyse", "kantorovich", "inflation_radius", "krawczyk"]
+
+_EYE = np.eye(9)
+
+
+def newton(form: Formulation, target: np.ndarray, x0: np.ndarray, *, max_iter: int = 12, tol: float = 1e-14):
+    """Plain Newton on ``g(x) = target`` (float; gives estimates only).
+
+    Returns ``(x, converged)``; converged means the last step was below
+    ``tol`` times the size of ``x``. Default ``max_iter = 12``: from a good
+    start Newton needs 2–4 steps, more means it is wandering.
+    """
+    x = np.array(x0, dtype=float)
+    scale = 1.0 + np.abs(x).max()
+    for _ in range(max_iter):
+        try:
+            dx = np.linalg.solve(form.jacobian(x), form.g(x) - target)
+        except np.linalg.LinAlgError:
+            return x, False
+        x -= dx
+        if not np.isfinite(x).all():
+            return x, False
+        if np.abs(dx).max() <= tol * scale:
+            return x, True
+    return x, False
+
+
+@dataclass(frozen=True, eq=False)
+class Analysis:
+    """What the operators proved around one point ``x``.
+
+    ``existence`` is None when no existence test succeeded. ``uniqueness``
+    radius ``r`` means: for every length vector, at most one solution lies in
+    the cube ``|y - x|_inf <= r``.
+    """
+
+    x: np.ndarray
+    existence: Interval | None
+    existence_proof: Proof | None
+    uniqueness_radius: float
+    uniqueness_proof: Proof | None
+
+
+def _norm_inf_upper(mag: np.ndarray) -> float:
+    return float(np.max(rd.upper_bound(mag, axis=-1)))
+
+
+def kantorovich(form: Formulation, x0, c, r0_mag, cf: Interval):
+    """Kantorovich test (Merlet §3.3). Returns ``(t_star, t_uniq)`` or None.
+
+    ``r0_mag`` bounds ``|I - C J(x0)|``, ``cf`` encloses ``C F(x0, rho)``.
+    With ``delta = ||I - C J||`` < 1: ``A0 = ||C|| / (1 - delta)``,
+    ``B0 = ||C F|| / (1 - delta)``, ``h = A0 B0 L``. If ``h <= 1/2`` there is
+    a solution within ``t* = 2 B0 / (1 + sqrt(1 - 2h))`` of ``x0`` and no
+    other within ``t** = (1 + sqrt(1 - 2h)) / (A0 L)`` (Ortega–Rheinboldt
+    12.6.2; Merlet's condition ``2 n A0 B0 C <= 1`` with ``n C`` replaced by
+    ``L``).
+    """
+    delta = _norm_inf_upper(r0_mag)
+    if not delta < 1.0:
+        return None
+    one_m = rd.down(1.0 - delta)
+    a0 = rd.up(_norm_inf_upper(np.abs(c)) / one_m)
+    b0 = rd.up(float(np.max(cf.mag())) / one_m)
+    h = rd.up(rd.up(a0 * b0) * form.lipschitz)
+    if not h <= 0.5:
+        return None
+    sq = rd.sqrt_down(rd.down(1.0 - 2.0 * h))
+    t_star = rd.up(2.0 * b0 / rd.down(1.0 + sq))
+    t_uniq = rd.down(rd.down(1.0 + sq) / rd.up(a0 * form.lipschitz))
+    return float(t_star), float(t_uniq)
+
+
+def inflation_radius(form: Formulation, c, m0: Interval) -> float:
+    """Largest ``eps`` with ``C J(X)`` strictly diagonally dominant on
+    ``X = x0 ± eps`` (Merlet §4.2.2, eq. 6–7), rounded down; 0 if none.
+
+    ``m0`` encloses ``C J(x0)``. ``C (J(x0 + d) - J(x0))`` has entry
+    ``(i, 3k + c) = sum_l (C quad)[i, k, l] d_(l, c)``, bounded by
+    ``eps * zeta[i, k]`` with ``zeta[i, k] = sum_l |(C quad)[i, k, l]|``
+    (the ``zeta_ij`` of eq. 6). Row ``i`` stays dominant while
+    ``mig(m0_ii) - sum_{j != i} |m0_ij| > eps * 3 sum_k zeta[i, k]``.
+    """
+    cq = (c @ form.quad.reshape(9, 9)).mag().reshape(9, 3, 3)
+    zeta = rd.upper_bound(cq, axis=-1)  # (9, 3)
+    row = rd.mul_up(3.0, rd.upper_bound(zeta, axis=-1))  # (9,)
+    mag = m0.mag()
+    diag = np.diagonal(m0.mig()).copy()
+    off = rd.upper_bound(mag * (1.0 - _EYE), axis=-1)
+    num = rd.down(diag - off)
+    if not (num > 0).all():
+        return 0.0
+    eps = rd.div_down(num, row)
+    return float(np.min(eps))
+
+
+def krawczyk(form: Formulation, rhs: Interval, box: Interval, mid: np.ndarray, c: np.ndarray) -> Interval:
+    """Batched Krawczyk operator: boxes (N, 9), midpoints (N, 9), C (N, 9, 9).
+
+    ``(I - C J(X))(X - m)`` is bounded by ``|I - C J(X)| w`` with
+    ``w = max(hi - m, m - lo)``, rounded up.
+    """
+    f = form.g_enclosure(Interval._raw(mid, mid)) - rhs  # (N, 9)
+    cf = c @ f
+    cj = c @ form.jacobian_enclosure(box)  # (N, 9, 9)
+    r = _EYE - cj
+    w = np.maximum(rd.up(box.hi - mid), rd.up(mid - box.lo))
+    spread = rd.upper_bound(rd.mul_up(r.mag(), w[..., None, :]), axis=-1)
+    lo = rd.down(rd.down(mid - cf.hi) - spread)
+    hi = rd.up(rd.up(mid - cf.lo) + spread)
+    return Interval._raw(lo, hi)
+
+
+def analyse(form: Formulation, rhs: Interval, x: np.ndarray, *, krawczyk_steps: int = 2) -> Analysis:
+    """Run the existence tests around ``x`` (a Newton estimate).
+
+    Order: Kantorovich (existence ball and a uniqueness ball), inflation
+    (usually the larger uniqueness cube), then Krawczyk, which proves
+    existence when Kantorovich failed and tightens the existence box.
+    ``krawczyk_steps = 2``: each step roughly squares the relative width; two
+    bring a Kantorovich box to the width the error box itself causes.
+    """
+    x = np.asarray(x, float)
+    try:
+        c = np.linalg.inv(form.jacobian(x))
+    except np.linalg.LinAlgError:
+        return Analysis(x, None, None, 0.0, None)
+    if not np.isfinite(c).all():
+        return Analysis(x, None, None, 0.0, None)
+    pt = Interval._raw(x, x)
+    m0 = c @ form.jacobian_enclosure(pt)
+    cf = c @ (form.g_enclosure(pt) - rhs)
+    r0_mag = (_EYE - m0).mag()
+
+    existence, ex_proof, r_u, u_proof = None, None, 0.0, None
+    kant = kantorovich(form, x, c, r0_mag, cf)
+    if kant is not None:
+        t_star, t_uniq = kant
+        existence = Interval._raw(rd.down(x - t_star), rd.up(x + t_star))
+        ex_proof, r_u, u_proof = Proof.KANTOROVICH, t_uniq, Proof.KANTOROVICH
+    eps = inflation_radius(form, c, m0)
+    if eps > r_u:
+        r_u, u_proof = eps, Proof.INFLATION
+
+    cb = c[None]
+    if existence is None:
+        # Krawczyk with epsilon-inflation (Rump): a few growing cubes.
+        w = rd.up(2.0 * float(np.max(cf.mag())) + 1e-15 * (1.0 + float(np.abs(x).max())))
+        for _ in range(4):
+            box = Interval._raw(rd.down(x - w), rd.up(x + w))[None]
+            k = krawczyk(form, rhs, box, x[None], cb)
+            if k.interior(box).all():
+                existence, ex_proof = k[0], Proof.KRAWCZYK
+                if w > r_u:  # the cube x ± w holds exactly one solution
+                    r_u, u_proof = float(w), Proof.KRAWCZYK
+                break
+            w = rd.up(4.0 * w)
+    if existence is not None:
+        existence = tighten(form, rhs, existence, c, steps=krawczyk_steps)
+    return Analysis(x, existence, ex_proof, r_u, u_proof)
+
+
+def tighten(form: Formulation, rhs: Interval, box: Interval, c: np.ndarray | None = None, *, steps: int = 2) -> Interval:
+    """``X <- X ∩ K(X)`` a few times, about the midpoint of the current box
+    (the Krawczyk operator needs ``m`` in ``X``). ``c`` defaults to the
+    inverse Jacobian at the midpoint, recomputed each step."""
+    for _ in range(steps):
+        m = box.mid()
+        ci = c
+        if ci is None:
+            try:
+                ci = np.linalg.inv(form.jacobian(m))
+            except np.linalg.LinAlgError:
+                return box
+        box = box.intersect(krawczyk(form, rhs, box[None], m[None], ci[None])[0])
+    return box

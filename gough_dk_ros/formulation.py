@@ -1,0 +1,267 @@
+"""The 9-variable B-point formulation of the direct kinematics.
+
+Merlet, *Interval analysis for certified numerical solution of problems in
+robotics*, §4.2.1, eq. (3)–(5). The unknowns are the base-frame coordinates
+of three platform points, the *reference points*:
+``x = (B_r1, B_r2, B_r3)`` (9 values, point-major). Every platform point is
+an affine combination of them, ``B_i = sum_k alpha_ik B_rk`` (eq. 3, valid
+because the platform is planar), so each of the nine equations has one form:
+
+    || sum_k c_ek B_rk - a_e ||^2 = rhs_e,        e = 0 .. 8
+
+- legs ``e = 0..5``: ``c_e = alpha_e``, ``a_e = A_e``, ``rhs_e = rho_e^2``
+  (eq. 4);
+- rigid distances ``e = 6, 7, 8`` for the pairs (1,2), (1,3), (2,3):
+  ``c_e = (1, -1, 0)`` etc., ``a_e = 0``, ``rhs_e = d_jk^2`` (eq. 5).
+
+A 3-2-1 robot, whose legs attach to B1, B1, B1, B2, B2, B3, is the same model
+with unit rows ``alpha`` (Grandon, Daney, Papegay §2).
+
+The Jacobian is linear in ``x``: ``J[e, 3k + c] = 2 c_ek P_ec`` with
+``P_e = sum_l c_el B_rl - a_e``, and the Hessian is constant:
+``d2 G_e / dx_(k,c) dx_(l,c') = 2 c_ek c_el [c = c']``.
+
+**Model residual.** ``alpha`` is computed in floating point and a real
+platform is planar only within a tolerance, so ``sum_k alpha_ik B_rk`` can
+differ from the true ``B_i = p + R b_i``. The difference is
+``(1 - sum_k alpha_ik) p + R (b_i - sum_k alpha_ik b_rk)``; its norm is
+bounded rigorously (``p`` is bounded by the leg ranges) and added to the
+length error of leg ``i`` (triangle inequality), so a solution of the model
+with widened lengths encloses the true robot's solution.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import rounding as rd
+from .errors import InputError, ModelError
+from .interval import Interval, stack
+from .kinematics import Pose, frame_from_points, matrix_to_quat
+
+__all__ = ["Formulation", "choose_reference_points", "PAIRS"]
+
+PAIRS = ((0, 1), (0, 2), (1, 2))  # reference pairs of the distance equations
+
+
+def _affine_coefficients(pp: np.ndarray, refs: tuple[int, int, int]) -> np.ndarray:
+    """Least-squares ``alpha`` with ``b_i ≈ sum_k alpha_ik b_rk`` and
+    ``sum_k alpha_ik = 1`` (eq. 3); exact unit rows for the reference legs."""
+    m = np.vstack([pp[list(refs)].T, np.ones(3)])  # 4 x 3
+    rhs = np.vstack([pp.T, np.ones(len(pp))])  # 4 x 6
+    alpha = np.linalg.lstsq(m, rhs, rcond=None)[0].T
+    for k, r in enumerate(refs):
+        alpha[r] = 0.0
+        alpha[r, k] = 1.0
+    return alpha
+
+
+def choose_reference_points(platform_points: np.ndarray) -> tuple[int, int, int]:
+    """Pick the reference triple (Merlet §4.2.1: the choice changes the
+    solving time by a factor up to 28).
+
+    Heuristic: minimise ``max_i sum_k |alpha_ik|``. This constant drives the
+    Kantorovich Lipschitz constant ``6 (sum_k |c_ek|)^2``, the inflation
+    radius (eq. 7) and the 2B projections, and it is small exactly when the
+    reference triangle is large and encloses the other points. Triples whose
+    triangle area is below 1e-6 of the largest are skipped (near collinear).
+    Ties go to the lexicographically first triple, so the choice is
+    deterministic.
+    """
+    pp = np.asarray(platform_points, float)
+    triples = list(itertools.combinations(range(len(pp)), 3))
+    areas = [0.5 * np.linalg.norm(np.cross(pp[j] - pp[i], pp[k] - pp[i])) for i, j, k in triples]
+    amax = max(areas)
+    if amax <= 0.0:
+        raise ModelError("platform_points", "all platform points are collinear")
+    best, best_score = None, np.inf
+    for t, a in zip(triples, areas):
+        if a < 1e-6 * amax:
+            continue
+        score = np.abs(_affine_coefficients(pp, t)).sum(axis=1).max()
+        if score < best_score - 1e-12:
+            best, best_score = t, score
+    return best
+
+
+@dataclass(frozen=True, eq=False)
+class Formulation:
+    """The nine equations of one robot, with their constants precomputed.
+
+    Attributes
+    ----------
+    refs: indices of the reference platform points.
+    alpha: (6, 3) affine coefficients of every platform point (eq. 3).
+    coef, anchor: (9, 3) the equation rows ``c_e`` and points ``a_e``.
+    dist2: (3,) interval ``d_jk^2`` of the reference pairs (eq. 5).
+    residual: (6,) rigorous bound (m) of the model residual of each leg.
+    lipschitz: ``L`` with ``||J(x) - J(y)||_inf <= L ||x - y||_inf``:
+        ``max_e 6 (sum_k |c_ek|)^2`` rounded up. This is Merlet's
+        specialisation of Kantorovich (§4.2.2): the ``n = 9`` of the generic
+        constant ``n C`` becomes the ambient dimension 3, because the
+        Hessian of each equation is ``2 c c^T ⊗ I_3``.
+    quad: (9, 3, 3) interval ``2 c_ek c_el``: ``J(x + d) - J(x)`` has entry
+        ``(e, 3k + c) = sum_l quad[e, k, l] d_(l, c)``.
+    """
+
+    robot: object
+    refs: tuple[int, int, int]
+    alpha: np.ndarray
+    coef: np.ndarray
+    anchor: np.ndarray
+    dist2: Interval
+    residual: np.ndarray
+    lipschitz: float
+    quad: Interval
+    platform_frame: Interval
+    platform_frame_float: np.ndarray
+    ref_points: np.ndarray
+
+    # -- construction --------------------------------------------------
+    @classmethod
+    def build(cls, robot, refs: tuple[int, int, int] | None = None) -> "Formulation":
+        pp = np.asarray(robot.platform_points, float)
+        bp = np.asarray(robot.base_points, float)
+        refs = tuple(refs) if refs is not None else choose_reference_points(pp)
+        alpha = _affine_coefficients(pp, refs)
+        coef = np.vstack([alpha, [[1.0, -1.0, 0.0], [1.0, 0.0, -1.0], [0.0, 1.0, -1.0]]])
+        anchor = np.vstack([bp, np.zeros((3, 3))])
+        ref_pts = pp[list(refs)]
+        rp = Interval(ref_pts)
+        dist2 = stack([(rp[j] - rp[k]).sqr().sum() for j, k in PAIRS])
+
+        # Model residual bound (module docstring).
+        lmax = np.asarray(robot.leg_range, float)[:, 1]
+        pnorm = Interval(pp).sqr().sum(axis=1).sqrt().hi
+        anorm = Interval(bp).sqr().sum(axis=1).sqrt().hi
+        p_max = float(np.min(rd.up(rd.up(anorm + lmax) + pnorm)))  # |p| <= |A_i| + rho_i + |b_i|
+        ai = Interval(alpha)
+        one_minus = (1.0 - ai.sum(axis=1)).mag()
+        r = (Interval(pp) - ai @ rp).sqr().sum(axis=1).sqrt().hi
+        residual = rd.up(rd.mul_up(one_minus, p_max) + r)
+        residual[list(refs)] = 0.0  # unit rows: exact
+
+        s = rd.upper_bound(np.abs(coef), axis=1)
+        lipschitz = float(np.max(rd.mul_up(6.0, rd.mul_up(s, s))))
+        ci = Interval(coef)
+        quad = 2.0 * (ci[:, :, None] * ci[:, None, :])
+        frame = frame_from_points(rp[0], rp[1], rp[2])
+        frame_f = frame_from_points(*ref_pts)
+        return cls(robot, refs, alpha, coef, anchor, dist2, residual, lipschitz, quad, frame, frame_f, ref_pts)
+
+    # -- float evaluation (estimates only, never in a proof) -----------
+    def offsets(self, x: np.ndarray) -> np.ndarray:
+        """``P_e = sum_k c_ek B_rk - a_e``: (..., 9) -> (..., 9, 3)."""
+        b = np.asarray(x, float).reshape(*np.shape(x)[:-1], 3, 3)
+        return self.coef @ b - self.anchor
+
+    def g(self, x: np.ndarray) -> np.ndarray:
+        """``||P_e||^2`` (..., 9)."""
+        p = self.offsets(x)
+        return np.einsum("...ec,...ec->...e", p, p)
+
+    def jacobian(self, x: np.ndarray) -> np.ndarray:
+        """``J[e, 3k + c] = 2 c_ek P_ec`` (..., 9, 9)."""
+        p = self.offsets(x)
+        j = 2.0 * self.coef[:, :, None] * p[..., :, None, :]
+        return j.reshape(*p.shape[:-2], 9, 9)
+
+    # -- rigorous evaluation ------------------------------------------
+    def offsets_enclosure(self, box: Interval) -> Interval:
+        """Enclosure of ``P_e`` over a box (..., 9) -> (..., 9, 3).
+
+        Each variable occurs once per equation, so this is the exact range
+        up to rounding (Merlet §4.2.1)."""
+        b = box.reshape(*box.shape[:-1], 1, 3, 3)  # (..., 1, k, c)
+        terms = Interval(self.coef)[:, :, None] * b  # (..., e, k, c)
+        return terms.sum(axis=-2) - self.anchor
+
+    def g_enclosure(self, box: Interval) -> Interval:
+        return self.offsets_enclosure(box).sqr().sum(axis=-1)
+
+    def jacobian_enclosure(self, box: Interval) -> Interval:
+        """Interval Jacobian over a box (or at a point box)."""
+        p = self.offsets_enclosure(box)  # (..., 9, 3)
+        twoc = Interval(2.0 * self.coef)  # exact: times two
+        j = twoc[:, :, None] * p[..., :, None, :]
+        return j.reshape(*p.shape[:-2], 9, 9)
+
+    def rhs(self, readings: np.ndarray, errors: np.ndarray) -> Interval:
+        """Right-hand sides for sensor ``readings`` with half-widths
+        ``errors``: legs ``[rho_lo, rho_hi]^2`` widened by the model residual,
+        then the distances ``d^2``."""
+        rd_ = np.asarray(readings, float)
+        er = np.asarray(errors, float)
+        off = np.asarray(self.robot.leg_offsets, float)
+        lo = rd.down(rd.down(rd.down(rd_ + off) - er) - self.residual)
+        hi = rd.up(rd.up(rd.up(rd_ + off) + er) + self.residual)
+        rho = Interval._raw(np.maximum(lo, 0.0), hi)
+        r = rho.sqr()
+        return Interval._raw(np.concatenate([r.lo, self.dist2.lo]), np.concatenate([r.hi, self.dist2.hi]))
+
+    def leg_length_bounds(self, readings: np.ndarray, errors: np.ndarray) -> Interval:
+        r = self.rhs(readings, errors)[:6]
+        return Interval._raw(np.sqrt(r.lo), rd.sqrt_up(r.hi))
+
+    # -- poses ---------------------------------------------------------
+    def pose_to_x(self, pose: Pose) -> np.ndarray:
+        from .kinematics import platform_points_in_base
+
+        return platform_points_in_base(self.ref_points, pose).ravel()
+
+    def x_box_of_pose(self, pose: Pose, lin: float, ang: float) -> Interval:
+        """Box of B-point coordinates enclosing every pose within ``lin``
+        metres and ``ang`` radians of ``pose``: a rotation by at most ``ang``
+        moves ``R b`` by at most ``2 sin(ang/2)|b| <= ang |b|``."""
+        from .kinematics import rotation_enclosure
+
+        rot = rotation_enclosure(pose.orientation)
+        centre = Interval(self.ref_points) @ rot.T + Interval(pose.position)  # rows b_k^T R^T
+        bn = Interval(self.ref_points).sqr().sum(axis=1).sqrt().hi
+        h = rd.up(lin + rd.mul_up(ang, bn))  # (3,)
+        box = Interval._raw(rd.down(centre.lo - h[:, None]), rd.up(centre.hi + h[:, None]))
+        return box.reshape(9)
+
+    def x_to_pose(self, x: np.ndarray) -> Pose:
+        """Float pose of B-points (the rigid motion of the reference triangle)."""
+        b = np.asarray(x, float).reshape(3, 3)
+        r = frame_from_points(*b) @ self.platform_frame_float.T
+        q = matrix_to_quat(r)
+        from .kinematics import quat_to_matrix
+
+        p = b[0] - quat_to_matrix(q) @ self.ref_points[0]
+        return Pose(p, q)
+
+    def pose_enclosure(self, box: Interval) -> tuple[Interval, Interval]:
+        """Position (3,) and rotation-matrix (3, 3) enclosures of every pose
+        whose reference points lie in ``box`` (9,)."""
+        b = box.reshape(3, 3)
+        rot = frame_from_points(b[0], b[1], b[2]) @ self.platform_frame.T
+        pos = b[0] - rot @ Interval(self.ref_points[0])
+        return pos, rot
+
+    def search_domain(self, rhs: Interval) -> Interval:
+        """Bounds of the reference points from the leg lengths (Merlet
+        §4.2.1): ``B_rk`` lies within ``rho_rk`` of ``A_rk``."""
+        rho = rd.sqrt_up(rhs.hi[list(self.refs)])
+        a = np.asarray(self.robot.base_points, float)[list(self.refs)]
+        return Interval._raw(rd.down(a - rho[:, None]), rd.up(a + rho[:, None])).reshape(9)
+
+
+def check_lengths(readings, errors) -> tuple[np.ndarray, np.ndarray]:
+    """Validate sensor readings and half-widths (6 finite values, errors
+    >= 0); raises :class:`InputError`."""
+    r = np.asarray(readings, dtype=float)
+    e = np.asarray(errors, dtype=float)
+    if r.shape != (6,):
+        raise InputError(f"lengths must have 6 values, got shape {r.shape}")
+    if e.shape != (6,):
+        raise InputError(f"errors must have 6 values, got shape {e.shape}")
+    if not np.isfinite(r).all():
+        raise InputError("lengths must be finite (NaN or inf received)")
+    if not np.isfinite(e).all() or (e < 0).any():
+        raise InputError("errors must be finite and >= 0")
+    return r, e

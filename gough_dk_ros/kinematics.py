@@ -1,0 +1,189 @@
+"""Poses, quaternions, inverse kinematics and pose ⇄ B-point conversion.
+
+SI units. Quaternions are in ROS order ``(x, y, z, w)``. A pose maps platform
+coordinates to base coordinates: ``B_i = position + R(orientation) b_i``
+(Merlet §4.1, eq. 1–2).
+
+The float functions serve estimates and tests; :func:`rotation_enclosure`
+and :func:`pose_enclosure` are the rigorous ones, used to report certified
+bounds.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple, Sequence
+
+import numpy as np
+
+from . import rounding as rd
+from .errors import InputError
+from .interval import Interval
+
+__all__ = [
+    "Pose",
+    "make_pose",
+    "quat_to_matrix",
+    "matrix_to_quat",
+    "rotation_angle",
+    "platform_points_in_base",
+    "inverse_kinematics",
+    "frame_from_points",
+    "rotation_enclosure",
+    "orientation_bound",
+]
+
+
+class Pose(NamedTuple):
+    """A platform pose: ``position`` (3,) in metres, ``orientation`` (4,) a
+    unit quaternion ``(x, y, z, w)``."""
+
+    position: np.ndarray
+    orientation: np.ndarray
+
+    def to_dict(self) -> dict:
+        return {"position": [float(v) for v in self.position], "orientation": [float(v) for v in self.orientation]}
+
+
+def make_pose(position: Sequence[float], orientation: Sequence[float] = (0.0, 0.0, 0.0, 1.0)) -> Pose:
+    """Validate and normalise a pose; raises :class:`InputError`."""
+    p = np.asarray(position, dtype=float)
+    q = np.asarray(orientation, dtype=float)
+    if p.shape != (3,):
+        raise InputError(f"position must have 3 components, got shape {p.shape}")
+    if q.shape != (4,):
+        raise InputError(f"orientation must be a quaternion (x, y, z, w), got shape {q.shape}")
+    if not (np.isfinite(p).all() and np.isfinite(q).all()):
+        raise InputError("pose components must be finite")
+    n = float(np.linalg.norm(q))
+    if n < 1e-6:
+        raise InputError("orientation quaternion has (near) zero norm")
+    q = q / n
+    if q[3] < 0:
+        q = -q
+    return Pose(p, q)
+
+
+def quat_to_matrix(q: Sequence[float]) -> np.ndarray:
+    """Rotation matrix of a (normalised) quaternion ``(x, y, z, w)``."""
+    x, y, z, w = np.asarray(q, dtype=float) / np.linalg.norm(q)
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def matrix_to_quat(r: np.ndarray) -> np.ndarray:
+    """Quaternion ``(x, y, z, w)`` with ``w >= 0`` of a rotation matrix
+    (Shepperd's method: the largest diagonal term picks the stable branch)."""
+    r = np.asarray(r, dtype=float)
+    t = np.trace(r)
+    d = np.array([t, r[0, 0], r[1, 1], r[2, 2]])
+    k = int(np.argmax(d))
+    if k == 0:
+        s = math.sqrt(1.0 + t) * 2
+        q = [(r[2, 1] - r[1, 2]) / s, (r[0, 2] - r[2, 0]) / s, (r[1, 0] - r[0, 1]) / s, 0.25 * s]
+    elif k == 1:
+        s = math.sqrt(1.0 + r[0, 0] - r[1, 1] - r[2, 2]) * 2
+        q = [0.25 * s, (r[0, 1] + r[1, 0]) / s, (r[0, 2] + r[2, 0]) / s, (r[2, 1] - r[1, 2]) / s]
+    elif k == 2:
+        s = math.sqrt(1.0 + r[1, 1] - r[0, 0] - r[2, 2]) * 2
+        q = [(r[0, 1] + r[1, 0]) / s, 0.25 * s, (r[1, 2] + r[2, 1]) / s, (r[0, 2] - r[2, 0]) / s]
+    else:
+        s = math.sqrt(1.0 + r[2, 2] - r[0, 0] - r[1, 1]) * 2
+        q = [(r[0, 2] + r[2, 0]) / s, (r[1, 2] + r[2, 1]) / s, 0.25 * s, (r[1, 0] - r[0, 1]) / s]
+    q = np.array(q)
+    q /= np.linalg.norm(q)
+    return -q if q[3] < 0 else q
+
+
+def rotation_angle(q1: Sequence[float], q2: Sequence[float]) -> float:
+    """Angle (rad) of the rotation between two orientations."""
+    a = np.asarray(q1, float) / np.linalg.norm(q1)
+    b = np.asarray(q2, float) / np.linalg.norm(q2)
+    c = min(1.0, abs(float(a @ b)))
+    return 2.0 * math.acos(c)
+
+
+def platform_points_in_base(platform_points: np.ndarray, pose: Pose) -> np.ndarray:
+    """``B_i = p + R b_i`` for every row ``b_i`` (float)."""
+    return pose.position + platform_points @ quat_to_matrix(pose.orientation).T
+
+
+def inverse_kinematics(robot, pose: Pose) -> np.ndarray:
+    """Sensor readings ``|A_i B_i| - offset_i`` (m) at ``pose`` (Merlet eq. 2)."""
+    b = platform_points_in_base(robot.platform_points, pose)
+    return np.linalg.norm(b - robot.base_points, axis=1) - robot.leg_offsets
+
+
+def frame_from_points(p1, p2, p3):
+    """Orthonormal frame (columns e1, e2, e3) of three non-collinear points:
+    ``e1`` along ``p2 - p1``, ``e3`` normal to the plane. Works on floats or
+    on :class:`Interval` rows (then the result encloses the exact frame of
+    every point triple in the boxes)."""
+    if isinstance(p1, Interval):
+        u = p2 - p1
+        v = p3 - p1
+        e1 = u / u.sqr().sum().sqrt()
+        n = _cross(u, v)
+        e3 = n / n.sqr().sum().sqrt()
+        e2 = _cross(e3, e1)
+        return _stack_cols(e1, e2, e3)
+    u = np.asarray(p2, float) - p1
+    v = np.asarray(p3, float) - p1
+    e1 = u / np.linalg.norm(u)
+    n = np.cross(u, v)
+    e3 = n / np.linalg.norm(n)
+    return np.column_stack([e1, np.cross(e3, e1), e3])
+
+
+def _cross(a: Interval, b: Interval) -> Interval:
+    from .interval import stack
+
+    return stack(
+        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    )
+
+
+def _stack_cols(*cols: Interval) -> Interval:
+    from .interval import stack
+
+    return stack(cols, axis=1)
+
+
+def rotation_enclosure(q: Sequence[float]) -> Interval:
+    """Interval matrix enclosing ``R(q / |q|)`` exactly (q a float quaternion)."""
+    qi = Interval(np.asarray(q, dtype=float))
+    n2 = qi.sqr().sum()
+    x, y, z, w = qi[0], qi[1], qi[2], qi[3]
+    two = 2.0 / n2
+    from .interval import stack
+
+    rows = [
+        [1 - two * (y.sqr() + z.sqr()), two * (x * y - z * w), two * (x * z + y * w)],
+        [two * (x * y + z * w), 1 - two * (x.sqr() + z.sqr()), two * (y * z - x * w)],
+        [two * (x * z - y * w), two * (y * z + x * w), 1 - two * (x.sqr() + y.sqr())],
+    ]
+    return stack([stack(r) for r in rows])
+
+
+def orientation_bound(q: Sequence[float], rotations: Interval) -> float:
+    """Upper bound (rad) of the angle between ``R(q)`` and every rotation
+    matrix in the interval matrix ``rotations``.
+
+    For rotations ``||R1 - R2||_F = 2 sqrt(2) sin(theta/2)`` and
+    ``asin(s) <= s / sqrt(1 - s^2)``, so ``theta <= 2 s / sqrt(1 - s^2)`` with
+    ``s`` an upper bound of ``||R1 - R2||_F / (2 sqrt 2)``; all rounded up.
+    Returns ``pi`` when ``s`` is not small enough to use the bound.
+    """
+    d = rotation_enclosure(q) - rotations
+    m = d.mag().ravel()
+    f2 = rd.upper_bound(rd.mul_up(m, m))
+    s2 = rd.up(f2 / 8.0)  # s^2 = ||D||_F^2 / 8
+    if not s2 < 0.25:
+        return math.pi
+    bound = rd.up(2.0 * rd.up(math.sqrt(s2)) / rd.down(math.sqrt(rd.down(1.0 - s2))))
+    return float(min(bound, math.pi))

@@ -1,0 +1,138 @@
+"""Result types: statuses are Enums, certificates are data, results are
+frozen dataclasses (STYLE lessons 1–3)."""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .interval import Interval
+from .kinematics import Pose
+
+__all__ = ["Verdict", "Proof", "Certificate", "Solution", "CertifyResult", "SolveAllResult"]
+
+
+class Verdict(enum.Enum):
+    """What :func:`~gough_dk_ros.certify` proved about the ball."""
+
+    UNIQUE = "unique"  #: exactly one solution in the ball, for every length in the error box
+    MULTIPLE = "multiple"  #: at least two disjoint certified solutions in the ball
+    NONE = "none"  #: proved: no solution in the ball
+    UNDECIDED = "undecided"  #: budget exhausted or an unresolved box: stop
+
+
+class Proof(enum.Enum):
+    """Which test established a property."""
+
+    KANTOROVICH = "kantorovich"  #: Merlet §3.3 (existence and a uniqueness ball)
+    KRAWCZYK = "krawczyk"  #: K(X) in the interior of X (existence and uniqueness in X)
+    INFLATION = "inflation"  #: regular interval Jacobian, Merlet §4.2.2 eq. (6)-(7)
+
+
+@dataclass(frozen=True, eq=False)
+class Certificate:
+    """Proof that a solution exists and is isolated, for every length vector
+    in the error box.
+
+    Attributes
+    ----------
+    existence: (9,) box of reference-point coordinates that contains the
+        solution for every length vector in the error box.
+    uniqueness: (9,) box, containing ``existence``, in which that solution is
+        the only one.
+    existence_proof, uniqueness_proof: the tests that proved each.
+    """
+
+    existence: Interval
+    uniqueness: Interval
+    existence_proof: Proof
+    uniqueness_proof: Proof
+
+
+@dataclass(frozen=True, eq=False)
+class Solution:
+    """One certified solution.
+
+    Attributes
+    ----------
+    pose: the pose at the midpoint estimate.
+    bpoints: (3, 3) interval enclosure of the reference points (rows), base
+        frame, metres.
+    position_bounds: (3, 2) ``[lo, hi]`` of the platform origin, metres.
+    orientation_bound: largest rotation angle (rad) between ``pose`` and any
+        pose in the enclosure.
+    certificate: how it was proved.
+    """
+
+    pose: Pose
+    bpoints: Interval
+    position_bounds: np.ndarray
+    orientation_bound: float
+    certificate: Certificate
+
+    def to_dict(self) -> dict:
+        return {
+            "pose": self.pose.to_dict(),
+            "position_bounds": self.position_bounds.tolist(),
+            "orientation_bound": self.orientation_bound,
+            "existence_proof": self.certificate.existence_proof.value,
+            "uniqueness_proof": self.certificate.uniqueness_proof.value,
+        }
+
+
+@dataclass(frozen=True, eq=False)
+class CertifyResult:
+    """Verdict of :func:`~gough_dk_ros.certify` on one sample.
+
+    Attributes
+    ----------
+    status: the verdict.
+    solutions: for UNIQUE exactly one, for MULTIPLE two or more, else empty.
+    reason: a sentence saying why (what was proved, or what ran out).
+    proofs: the tests used, in order, e.g. ``("kantorovich", "inflation")``.
+    time_s: wall time of the call.
+    boxes: boxes processed by branch-and-prune (0 when the fast path decided).
+    complete: True when every part of the ball was resolved.
+    """
+
+    status: Verdict
+    solutions: tuple[Solution, ...]
+    reason: str
+    proofs: tuple[str, ...]
+    time_s: float
+    boxes: int
+    complete: bool
+
+    @property
+    def pose(self) -> Pose | None:
+        return self.solutions[0].pose if self.status is Verdict.UNIQUE else None
+
+    @property
+    def position_bounds(self) -> np.ndarray | None:
+        return self.solutions[0].position_bounds if self.status is Verdict.UNIQUE else None
+
+    @property
+    def orientation_bound(self) -> float | None:
+        return self.solutions[0].orientation_bound if self.status is Verdict.UNIQUE else None
+
+
+@dataclass(frozen=True, eq=False)
+class SolveAllResult:
+    """All certified solutions in the search domain (:func:`~gough_dk_ros.solve_all`).
+
+    Attributes
+    ----------
+    solutions: every certified solution found.
+    complete: True when every box was resolved, so no solution is missing.
+    unresolved: number of boxes left undecided (0 when complete).
+    time_s, boxes: wall time and boxes processed.
+    """
+
+    solutions: tuple[Solution, ...]
+    complete: bool
+    unresolved: int
+    time_s: float
+    boxes: int
+    reason: str = field(default="")
