@@ -26,7 +26,7 @@ import numpy as np
 
 from . import rounding as rd
 from .formulation import Formulation
-from .interval import Interval
+from .interval import Interval, matvec
 from .results import Proof
 
 __all__ = ["tighten", "newton", "Analysis", "analyse", "kantorovich", "inflation_radius", "krawczyk"]
@@ -132,7 +132,7 @@ def krawczyk(form: Formulation, rhs: Interval, box: Interval, mid: np.ndarray, c
     ``w = max(hi - m, m - lo)``, rounded up.
     """
     f = form.g_enclosure(Interval._raw(mid, mid)) - rhs  # (N, 9)
-    cf = c @ f
+    cf = matvec(c, f)
     cj = c @ form.jacobian_enclosure(box)  # (N, 9, 9)
     r = _EYE - cj
     w = np.maximum(rd.up(box.hi - mid), rd.up(mid - box.lo))
@@ -160,7 +160,7 @@ def analyse(form: Formulation, rhs: Interval, x: np.ndarray, *, krawczyk_steps: 
         return Analysis(x, None, None, 0.0, None)
     pt = Interval._raw(x, x)
     m0 = c @ form.jacobian_enclosure(pt)
-    cf = c @ (form.g_enclosure(pt) - rhs)
+    cf = matvec(c, form.g_enclosure(pt) - rhs)
     r0_mag = (_EYE - m0).mag()
 
     existence, ex_proof, r_u, u_proof = None, None, 0.0, None

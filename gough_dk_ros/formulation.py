@@ -135,12 +135,12 @@ class Formulation:
 
         # Model residual bound (module docstring).
         lmax = np.asarray(robot.leg_range, float)[:, 1]
-        pnorm = Interval(pp).sqr().sum(axis=1).sqrt().hi
-        anorm = Interval(bp).sqr().sum(axis=1).sqrt().hi
+        pnorm = Interval(pp).norm(axis=1).hi
+        anorm = Interval(bp).norm(axis=1).hi
         p_max = float(np.min(rd.up(rd.up(anorm + lmax) + pnorm)))  # |p| <= |A_i| + rho_i + |b_i|
         ai = Interval(alpha)
         one_minus = (1.0 - ai.sum(axis=1)).mag()
-        r = (Interval(pp) - ai @ rp).sqr().sum(axis=1).sqrt().hi
+        r = (Interval(pp) - ai @ rp).norm(axis=1).hi
         residual = rd.up(rd.mul_up(one_minus, p_max) + r)
         residual[list(refs)] = 0.0  # unit rows: exact
 
@@ -220,7 +220,7 @@ class Formulation:
 
         rot = rotation_enclosure(pose.orientation)
         centre = Interval(self.ref_points) @ rot.T + Interval(pose.position)  # rows b_k^T R^T
-        bn = Interval(self.ref_points).sqr().sum(axis=1).sqrt().hi
+        bn = Interval(self.ref_points).norm(axis=1).hi
         h = rd.up(lin + rd.mul_up(ang, bn))  # (3,)
         box = Interval._raw(rd.down(centre.lo - h[:, None]), rd.up(centre.hi + h[:, None]))
         return box.reshape(9)

@@ -36,7 +36,7 @@ import numpy as np
 from . import rounding as rd
 from .errors import InputError
 
-__all__ = ["Interval", "DomainError", "stack"]
+__all__ = ["Interval", "DomainError", "matmul", "matvec", "stack"]
 
 _MAX = np.finfo(float).max
 
@@ -273,6 +273,12 @@ class Interval:
             hi = np.where(e, -np.inf, hi)
         return Interval._raw(lo, hi)
 
+    def norm(self, axis: int = -1) -> "Interval":
+        """Euclidean norm along ``axis``. A sum of squares is never negative,
+        so its lower bound is clamped at 0 before the square root."""
+        s = self.sqr().sum(axis=axis)
+        return Interval._raw(np.maximum(s.lo, 0.0), s.hi).sqrt()
+
     def __matmul__(self, other: Any) -> "Interval":
         return matmul(self, other)
 
@@ -335,6 +341,14 @@ def matmul(a: Any, b: Any) -> Interval:
     if xvec:
         slo, shi = slo[..., 0, :] if not yvec else slo[..., 0], shi[..., 0, :] if not yvec else shi[..., 0]
     return Interval._raw(slo, shi)
+
+
+def matvec(a: Any, x: Any) -> Interval:
+    """Batched matrix-vector product: ``a`` (..., m, n), ``x`` (..., n) ->
+    (..., m). (``matmul`` follows numpy and treats a 2-D ``x`` as a matrix.)"""
+    xi = _coerce(x)
+    r = matmul(a, Interval._raw(xi.lo[..., None], xi.hi[..., None]))
+    return r[..., 0]
 
 
 def stack(items, axis: int = 0) -> Interval:

@@ -127,9 +127,9 @@ def frame_from_points(p1, p2, p3):
     if isinstance(p1, Interval):
         u = p2 - p1
         v = p3 - p1
-        e1 = u / u.sqr().sum().sqrt()
+        e1 = u / u.norm()
         n = _cross(u, v)
-        e3 = n / n.sqr().sum().sqrt()
+        e3 = n / n.norm()
         e2 = _cross(e3, e1)
         return _stack_cols(e1, e2, e3)
     u = np.asarray(p2, float) - p1

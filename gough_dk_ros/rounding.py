@@ -44,6 +44,7 @@ import numpy as np
 
 __all__ = [
     "U",
+    "check_fpu",
     "down",
     "up",
     "mul_down",
@@ -70,6 +71,24 @@ def down(x):
 def up(x):
     """Smallest double strictly above ``x`` (Lemma 1)."""
     return np.nextafter(x, _POS_INF)
+
+
+def check_fpu() -> None:
+    """Raise RuntimeError unless the FPU rounds to nearest with gradual
+    underflow, which Lemmas 1 and 2 assume (checked at import)."""
+    one = np.float64(1.0)
+    h = np.float64(2.0**-53)
+    ok = (
+        one + h == one  # a tie rounds to even (down here) ...
+        and one + np.float64(3 * 2.0**-54) > one  # ... and 3/4 ulp rounds up: nearest
+        and -one - h == -one
+        and np.float64(2.0**-1022) * np.float64(0.5) > 0  # no flush-to-zero
+    )
+    if not ok:
+        raise RuntimeError("the FPU is not in IEEE round-to-nearest mode with gradual underflow")
+
+
+check_fpu()
 
 
 def _product(a, b):

@@ -1,0 +1,276 @@
+"""Branch-and-prune over batches of boxes (Merlet §3, §4.2).
+
+Each round takes a batch of boxes and applies, vectorised:
+
+1. cutting by the uniqueness regions of the solutions already certified
+   (Merlet §3.3): a box inside one is dropped, a box that sticks out of one
+   along a single axis is cut to the part outside;
+2. HC4 (2B) contraction and the linear filters; an empty box holds no
+   solution;
+3. the Krawczyk operator on boxes narrower than ``krawczyk_width``:
+   ``X ∩ K(X)`` empty excludes the box (interval Newton exclusion),
+   ``K(X)`` inside ``X`` proves exactly one solution in ``X``, which is then
+   polished and certified (existence box, inflated uniqueness cube);
+4. bisection of the rest (:mod:`gough_dk_ros.bisection`); a box narrower
+   than ``min_width`` is left unresolved, and so the search is incomplete.
+
+A box without a certificate is never reported as a solution.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import rounding as rd
+from .bisection import bisect
+from .contractors import LinearFilter, box_empty, hc4, linear_contract
+from .existence import analyse, krawczyk, newton, tighten
+from .formulation import Formulation
+from .interval import Interval
+from .results import Certificate, Proof
+
+__all__ = ["SearchSettings", "Found", "SearchOutcome", "branch_and_prune"]
+
+
+@dataclass(frozen=True)
+class SearchSettings:
+    """Branch-and-prune settings; each default has its reason.
+
+    Attributes
+    ----------
+    max_boxes: 2_000_000, a memory-safe ceiling; the time budget usually
+        binds first.
+    batch: 2048 boxes a round: large enough that numpy's per-call overhead is
+        amortised, small enough to stay in cache.
+    hc4_passes: 2 (see :func:`~gough_dk_ros.contractors.hc4`).
+    krawczyk_width: 0.02 m; above it ``C J(X)`` is too far from the identity
+        for Krawczyk to prove anything, so it would only cost time.
+    min_width: 1e-9 m (a nanometre, far below any sensor); a box this narrow
+        that is still undecided sits on a singularity and stays unresolved.
+    smear_rounds: 4; bisection uses the smear function (Kearfott; Merlet
+        §3.4) except every ``smear_rounds``-th split of a box, which is
+        largest-first, so that every variable is eventually split.
+    """
+
+    max_boxes: int = 2_000_000
+    batch: int = 2048
+    hc4_passes: int = 2
+    krawczyk_width: float = 0.02
+    min_width: float = 1e-9
+    smear_rounds: int = 4
+
+
+@dataclass
+class Found:
+    """A certified solution during the search: its existence box, its
+    uniqueness regions (boxes) and the proofs."""
+
+    existence: Interval
+    regions: list[Interval]
+    existence_proof: Proof
+    uniqueness_proof: Proof
+    x: np.ndarray
+
+    def certificate(self) -> Certificate:
+        big = max(self.regions, key=lambda r: float(np.min(r.hi - r.lo)))
+        return Certificate(self.existence, big, self.existence_proof, self.uniqueness_proof)
+
+
+@dataclass
+class SearchOutcome:
+    found: list[Found]
+    unresolved: list[Interval] = field(default_factory=list)
+    boxes: int = 0
+    timed_out: bool = False
+    ambiguous: int = 0  # certified boxes that could not be told apart from a known solution
+
+    @property
+    def complete(self) -> bool:
+        return not self.unresolved and not self.timed_out and self.ambiguous == 0
+
+
+def register(form: Formulation, rhs: Interval, found: list[Found], f: Found) -> str:
+    """Add ``f`` unless it is a solution already known. Returns "new",
+    "known" or "ambiguous" (overlapping existence boxes of two solutions not
+    proved equal)."""
+    for g in found:
+        for reg in g.regions:
+            if f.existence.subset(reg).all():
+                return "known"
+        for reg in f.regions:
+            if g.existence.subset(reg).all():
+                return "known"
+    for g in found:
+        if not f.existence.intersect(g.existence).is_empty().any():
+            return "ambiguous"
+    found.append(f)
+    return "new"
+
+
+def found_from_analysis(a) -> Found | None:
+    """A :class:`Found` from an :class:`~gough_dk_ros.existence.Analysis`."""
+    if a.existence is None or a.uniqueness_proof is None:
+        return None
+    r = a.uniqueness_radius
+    cube = Interval._raw(rd.up(a.x - r), rd.down(a.x + r))  # inside the proved cube
+    if not a.existence.subset(cube).all():
+        # The existence box is not known to lie in the uniqueness cube.
+        return Found(a.existence, [], a.existence_proof, a.uniqueness_proof, a.x)
+    return Found(a.existence, [cube], a.existence_proof, a.uniqueness_proof, a.x)
+
+
+def _certify_box(form: Formulation, rhs: Interval, box: Interval, kbox: Interval) -> Found:
+    """``kbox = K(box)`` lies inside ``box``: one solution in ``box``.
+    Tighten its enclosure and try to inflate its uniqueness region."""
+    e = tighten(form, rhs, kbox, steps=3)
+    x, ok = newton(form, rhs.mid(), e.mid(), max_iter=4)
+    if not (ok and e.contains(x).all()):
+        x = e.mid()
+    a = analyse(form, rhs, x)
+    regions = [box]
+    u_proof = Proof.KRAWCZYK
+    if a.existence is not None and a.uniqueness_radius > 0:
+        r = a.uniqueness_radius
+        cube = Interval._raw(rd.up(x - r), rd.down(x + r))
+        if e.subset(cube).all():
+            regions.append(cube)
+            if float(r) * 2 > float(np.min(box.hi - box.lo)):
+                u_proof = a.uniqueness_proof
+            ee = e.intersect(a.existence)
+            if not ee.is_empty().any():
+                e = ee
+    return Found(e, regions, Proof.KRAWCZYK, u_proof, x)
+
+
+def _cut(found: list[Found], lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Cut, in place, the boxes sticking out of a uniqueness region along a
+    single axis to the part outside, and return the mask of the boxes not
+    inside a region (Merlet §3.3)."""
+    keep = np.ones(len(lo), bool)
+    for f in found:
+        for reg in f.regions:
+            inside = (lo >= reg.lo) & (hi <= reg.hi)  # (N, 9) per-axis coverage
+            n_in = inside.sum(axis=1)
+            keep &= n_in < 9
+            one = (n_in == 8) & keep
+            if one.any():
+                rows = np.flatnonzero(one)
+                ax = np.argmin(inside[rows], axis=1)
+                blo, bhi = lo[rows, ax], hi[rows, ax]
+                rlo, rhi = reg.lo[ax], reg.hi[ax]
+                up_cut = (blo >= rlo) & (blo <= rhi) & (bhi > rhi)
+                dn_cut = (bhi <= rhi) & (bhi >= rlo) & (blo < rlo)
+                lo[rows[up_cut], ax[up_cut]] = rhi[up_cut]
+                hi[rows[dn_cut], ax[dn_cut]] = rlo[dn_cut]
+    return keep
+
+
+def _krawczyk_batch(form: Formulation, rhs: Interval, lo: np.ndarray, hi: np.ndarray):
+    """Returns contracted ``(lo, hi)`` and a mask of boxes proved to hold
+    exactly one solution (with their ``K(X)``)."""
+    box = Interval._raw(lo, hi)
+    mid = box.mid()
+    jac = form.jacobian(mid)
+    c = np.zeros_like(jac)
+    ok = np.isfinite(jac).all(axis=(1, 2))
+    det_ok = ok & (np.abs(np.linalg.det(np.where(ok[:, None, None], jac, np.eye(9)))) > 1e-300)
+    if det_ok.any():
+        try:
+            c[det_ok] = np.linalg.inv(jac[det_ok])
+        except np.linalg.LinAlgError:
+            for i in np.flatnonzero(det_ok):
+                try:
+                    c[i] = np.linalg.inv(jac[i])
+                except np.linalg.LinAlgError:
+                    c[i] = 0.0
+    c = np.where(np.isfinite(c), c, 0.0)
+    k = krawczyk(form, rhs, box, mid, c)
+    unique = k.interior(box).all(axis=1) & det_ok
+    nlo = np.maximum(lo, k.lo)
+    nhi = np.minimum(hi, k.hi)
+    return nlo, nhi, unique, k
+
+
+def branch_and_prune(
+    form: Formulation,
+    rhs: Interval,
+    domain: Interval,
+    *,
+    found: list[Found] | None = None,
+    filt: LinearFilter | None = None,
+    settings: SearchSettings = SearchSettings(),
+    deadline: float = np.inf,
+) -> SearchOutcome:
+    """Find and certify every solution of the system in ``domain`` (9,).
+
+    ``found`` may hold solutions certified beforehand (their regions cut
+    the search). ``deadline`` is a ``time.perf_counter()`` value; when it
+    passes, the remaining boxes are unresolved and ``timed_out`` is set.
+    """
+    found = list(found or [])
+    out = SearchOutcome(found)
+    lo = domain.lo[None].copy()
+    hi = domain.hi[None].copy()
+    depth = np.zeros(1, int)
+    stack_lo, stack_hi, stack_d = [lo], [hi], [depth]
+    s = settings
+    while stack_lo:
+        lo, hi, depth = stack_lo.pop(), stack_hi.pop(), stack_d.pop()
+        if len(lo) > s.batch:  # split the batch, keep the rest for later
+            stack_lo.append(lo[s.batch:])
+            stack_hi.append(hi[s.batch:])
+            stack_d.append(depth[s.batch:])
+            lo, hi, depth = lo[: s.batch], hi[: s.batch], depth[: s.batch]
+        if time.perf_counter() > deadline or out.boxes >= s.max_boxes:
+            out.timed_out = True
+            out.unresolved.extend(Interval._raw(l_, h_) for l_, h_ in zip(lo, hi))
+            for l2, h2 in zip(stack_lo, stack_hi):
+                out.unresolved.extend(Interval._raw(l_, h_) for l_, h_ in zip(l2, h2))
+            break
+        out.boxes += len(lo)
+        lo, hi = lo.copy(), hi.copy()
+        if found:
+            keep = _cut(found, lo, hi)
+            lo, hi, depth = lo[keep], hi[keep], depth[keep]
+        lo, hi = hc4(form, rhs, lo, hi, s.hc4_passes)
+        if filt is not None:
+            lo, hi = linear_contract(filt, lo, hi)
+        keep = ~box_empty(lo, hi)
+        lo, hi, depth = lo[keep], hi[keep], depth[keep]
+        if not len(lo):
+            continue
+        width = (hi - lo).max(axis=1)
+        small = width <= s.krawczyk_width
+        if small.any():
+            klo, khi, unique, kb = _krawczyk_batch(form, rhs, lo[small], hi[small])
+            idx = np.flatnonzero(small)
+            for j in np.flatnonzero(unique):
+                b = Interval._raw(lo[idx[j]], hi[idx[j]])
+                f = _certify_box(form, rhs, b, kb[j])
+                status = register(form, rhs, found, f)
+                if status == "ambiguous":
+                    out.ambiguous += 1
+            done = np.zeros(len(lo), bool)
+            done[idx[unique]] = True
+            lo[idx], hi[idx] = klo, khi
+            done |= box_empty(lo, hi)
+            lo, hi, depth = lo[~done], hi[~done], depth[~done]
+            if not len(lo):
+                continue
+        width = (hi - lo).max(axis=1)
+        tiny = width <= s.min_width
+        if tiny.any():
+            out.unresolved.extend(Interval._raw(l_, h_) for l_, h_ in zip(lo[tiny], hi[tiny]))
+            lo, hi, depth = lo[~tiny], hi[~tiny], depth[~tiny]
+            if not len(lo):
+                continue
+        llo, lhi, rlo, rhi = bisect(form, lo, hi, depth, s.smear_rounds)
+        stack_lo.append(np.concatenate([llo, rlo]))
+        stack_hi.append(np.concatenate([lhi, rhi]))
+        stack_d.append(np.concatenate([depth + 1, depth + 1]))
+    out.found = found
+    return out
+

@@ -1,0 +1,271 @@
+"""Public entry points: :func:`certify` (one sample, a ball around the last
+pose) and :func:`solve_all` (every solution in the search domain).
+
+Both take sensor readings with per-leg half-widths and prove their verdict
+for *every* length vector in that error box. :class:`DKSolver` keeps the
+formulation of one robot so repeated calls do no set-up work.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import replace
+
+import numpy as np
+
+from . import rounding as rd
+from .contractors import LinearFilter
+from .errors import InputError
+from .existence import analyse, newton
+from .formulation import Formulation, check_lengths
+from .interval import Interval
+from .kinematics import Pose, make_pose, orientation_bound
+from .results import CertifyResult, SolveAllResult, Solution, Verdict
+from .robot import Robot, default_robot
+from .search import Found, SearchSettings, branch_and_prune, found_from_analysis, register
+
+__all__ = ["DKSolver", "certify", "solve_all", "DEFAULT_CERTIFY_BUDGET_S", "DEFAULT_SOLVE_ALL_BUDGET_S"]
+
+DEFAULT_CERTIFY_BUDGET_S = 1.0
+"""Library default for :func:`certify`: generous, since the node and the CLI
+pass their own; a real-time caller should pass its sample period."""
+
+DEFAULT_SOLVE_ALL_BUDGET_S = 60.0
+"""Default for :func:`solve_all`: start-up and relocalisation are not
+real-time, and the reference instance needs about a second."""
+
+
+class DKSolver:
+    """Certified direct kinematics of one robot.
+
+    Parameters
+    ----------
+    robot: the model; default the embedded robot.
+    settings: branch-and-prune settings (:class:`SearchSettings`).
+    """
+
+    def __init__(self, robot: Robot | None = None, settings: SearchSettings = SearchSettings()):
+        self.robot = robot if robot is not None else default_robot()
+        self.form = Formulation.build(self.robot)
+        self.settings = settings
+
+    # -- inputs -----------------------------------------------------------
+    def _rhs(self, lengths, errors) -> tuple[Interval, np.ndarray, np.ndarray]:
+        errs = self.robot.sensor_error if errors is None else errors
+        r, e = check_lengths(lengths, errs)
+        geo = r + self.robot.leg_offsets
+        if (geo <= 0).any():
+            i = int(np.flatnonzero(geo <= 0)[0])
+            raise InputError(f"leg {i}: reading {r[i]!r} m gives a non-positive length with offset {self.robot.leg_offsets[i]!r} m")
+        return self.form.rhs(r, e), r, e
+
+    def _out_of_range(self, r: np.ndarray, e: np.ndarray) -> str | None:
+        geo = r + self.robot.leg_offsets
+        lr = self.robot.leg_range
+        bad = (geo + e < lr[:, 0]) | (geo - e > lr[:, 1])
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            return f"leg {i} length {geo[i]:.6f} m ± {e[i]:.2g} m is outside its range [{lr[i, 0]}, {lr[i, 1]}] m"
+        return None
+
+    # -- results ----------------------------------------------------------
+    def _solution(self, f: Found) -> Solution:
+        e = f.existence
+        x = f.x if e.contains(f.x).all() else e.mid()
+        pose = self.form.x_to_pose(x)
+        pos, rot = self.form.pose_enclosure(e)
+        bounds = np.column_stack([pos.lo, pos.hi])
+        return Solution(pose, e.reshape(3, 3), bounds, orientation_bound(pose.orientation, rot), f.certificate())
+
+    # -- certify ------------------------------------------------------------
+    def certify(
+        self,
+        lengths,
+        errors=None,
+        *,
+        center: Pose,
+        linear_radius: float,
+        angular_radius: float,
+        budget_s: float | None = None,
+    ) -> CertifyResult:
+        """Prove how many poses within the ball around ``center`` match the
+        readings, for every length vector in the error box (Merlet §4.1).
+
+        The ball (``linear_radius`` m on the position, ``angular_radius`` rad
+        on the orientation) is enclosed in a box of reference-point
+        coordinates: a rotation by at most ``a`` moves ``R b`` by at most
+        ``a |b|``. Every verdict is about that box, which contains the ball,
+        so "multiple" and "unique" are conservative for stopping.
+
+        Method: Newton from ``center``, then Kantorovich, inflation and
+        Krawczyk around the estimate; when the uniqueness region does not
+        cover the box, branch-and-prune over it.
+        """
+        t0 = time.perf_counter()
+        budget = DEFAULT_CERTIFY_BUDGET_S if budget_s is None else float(budget_s)
+        if not (math.isfinite(budget) and budget > 0):
+            raise InputError("budget_s must be a finite positive number of seconds")
+        for name, v in (("linear_radius", linear_radius), ("angular_radius", angular_radius)):
+            if not (isinstance(v, (int, float, np.floating)) and math.isfinite(v) and v >= 0):
+                raise InputError(f"{name} must be a finite number >= 0, got {v!r}")
+        if angular_radius > math.pi:
+            raise InputError("angular_radius must be at most pi rad")
+        center = make_pose(center.position, center.orientation)
+        rhs, r, e = self._rhs(lengths, errors)
+
+        def done(status, found, reason, proofs, boxes=0, complete=True):
+            sols = tuple(self._solution(f) for f in found)
+            return CertifyResult(status, sols, reason, tuple(proofs), time.perf_counter() - t0, boxes, complete)
+
+        why = self._out_of_range(r, e)
+        if why:
+            return done(Verdict.NONE, [], why, ["leg_range"])
+        box = self.form.x_box_of_pose(center, float(linear_radius), float(angular_radius))
+        x, ok = newton(self.form, rhs.mid(), self.form.pose_to_x(center))
+        proofs: list[str] = []
+        pre: list[Found] = []
+        if ok:
+            a = analyse(self.form, rhs, x)
+            f = found_from_analysis(a)
+            if f is not None:
+                proofs += [a.existence_proof.value, a.uniqueness_proof.value, "krawczyk"]
+                pre.append(f)
+                if f.regions and box.subset(f.regions[0]).all():
+                    inside = f.existence.subset(box).all()
+                    if inside:
+                        return done(Verdict.UNIQUE, [f], "one solution, and its uniqueness region covers the ball", proofs)
+                    if f.existence.intersect(box).is_empty().any():
+                        return done(Verdict.NONE, [], "the only solution near the ball lies outside it", proofs)
+                    return done(
+                        Verdict.UNDECIDED, [], "the solution lies on the boundary of the ball", proofs, complete=False
+                    )
+        deadline = t0 + budget
+        out = branch_and_prune(self.form, rhs, box, found=pre, settings=self.settings, deadline=deadline)
+        proofs.append("branch_and_prune")
+        inside, straddle = [], 0
+        for f in out.found:
+            if f.existence.subset(box).all():
+                inside.append(f)
+            elif not f.existence.intersect(box).is_empty().any():
+                straddle += 1
+        complete = out.complete and straddle == 0
+        if len(inside) >= 2:
+            return done(Verdict.MULTIPLE, inside, f"{len(inside)} disjoint certified solutions in the ball", proofs, out.boxes, complete)
+        if complete and len(inside) == 1:
+            return done(Verdict.UNIQUE, inside, "one certified solution; the rest of the ball is excluded", proofs, out.boxes)
+        if complete:
+            return done(Verdict.NONE, [], "every box of the ball was excluded", proofs, out.boxes)
+        if out.timed_out:
+            reason = f"time budget of {budget:g} s exhausted ({out.boxes} boxes)"
+        elif straddle:
+            reason = "a solution lies on the boundary of the ball"
+        elif out.ambiguous:
+            reason = "two certified boxes could not be told apart"
+        else:
+            reason = f"{len(out.unresolved)} boxes unresolved at the minimum width (near a singularity)"
+        return done(Verdict.UNDECIDED, [], reason, proofs, out.boxes, False)
+
+    # -- solve_all ----------------------------------------------------------
+    def filters(self, rhs: Interval, *, above_base: bool, joint_limits: bool) -> LinearFilter:
+        """Linear constraints ``a . x >= b`` on the reference points.
+
+        - ``above_base``: every platform point higher than the highest base
+          point, ``sum_k alpha_ik z_k >= max_j z_Aj``;
+        - ``joint_limits``: the leg within ``lambda`` of the base joint's
+          major direction ``t`` (Merlet §4.2.3, eq. 8, as
+          ``A_i B_i . t >= rho_i cos(lambda)``).
+
+        The model residual ``delta_i`` moves ``B_i`` by at most
+        ``delta_i``, so the pruning bound is lowered and the acceptance
+        bound raised by it.
+        """
+        rows, bp, bk, names = [], [], [], []
+        alpha, delta = self.form.alpha, self.form.residual
+        if above_base:
+            zmax = float(np.max(self.robot.base_points[:, 2]))
+            for i in range(6):
+                a = np.zeros(9)
+                a[2::3] = alpha[i]
+                rows.append(a)
+                bp.append(rd.down(zmax - delta[i]))
+                bk.append(rd.up(zmax + delta[i]))
+                names.append(f"platform point {i} above the base")
+        if joint_limits and self.robot.base_joint_axes is not None:
+            lam = float(self.robot.base_joint_max_angle)
+            cos_l = Interval(math.cos(lam)) + Interval(-4e-16, 4e-16)  # libm cos: within 2 ulp
+            rho = rhs[:6]
+            rho = Interval._raw(rd.sqrt_down(np.maximum(rho.lo, 0)), rd.sqrt_up(rho.hi))
+            for i in range(6):
+                t = self.robot.base_joint_axes[i]
+                a = np.zeros(9)
+                for k in range(3):
+                    a[3 * k : 3 * k + 3] = alpha[i, k] * t
+                # alpha_ik t_c is rounded: bound the row error into b
+                err = rd.up(float(np.sum(np.abs(a))) * 4 * rd.U * 10.0)
+                at = (Interval(self.robot.base_points[i]) * t).sum()
+                rhs_b = at + rho[i] * cos_l
+                # the rounded row changes a . x by at most err * |x|_inf
+                xmax = float(np.max(np.abs(self.form.search_domain(rhs).mag())))
+                slack = rd.up(delta[i] + rd.up(err * xmax))
+                bp.append(rd.down(float(rhs_b.lo) - slack))
+                bk.append(rd.up(float(rhs_b.hi) + slack))
+                rows.append(a)
+                names.append(f"joint {i} within {lam:.3g} rad")
+        if not rows:
+            return LinearFilter(np.zeros((0, 9)), np.zeros(0), np.zeros(0), ())
+        return LinearFilter(np.array(rows), np.array(bp), np.array(bk), tuple(names))
+
+    def solve_all(
+        self,
+        lengths,
+        errors=None,
+        *,
+        above_base: bool = False,
+        joint_limits: bool = False,
+        budget_s: float | None = None,
+    ) -> SolveAllResult:
+        """All certified solutions in the search domain bounded by the leg
+        lengths (Merlet §4.2.1), optionally filtered.
+
+        ``complete`` is True only when every box was resolved, so that no
+        solution can be missing. A solution whose existence box straddles a
+        filter's boundary cannot be classified and makes the result
+        incomplete.
+        """
+        t0 = time.perf_counter()
+        budget = DEFAULT_SOLVE_ALL_BUDGET_S if budget_s is None else float(budget_s)
+        if not (math.isfinite(budget) and budget > 0):
+            raise InputError("budget_s must be a finite positive number of seconds")
+        rhs, r, e = self._rhs(lengths, errors)
+        why = self._out_of_range(r, e)
+        if why:
+            return SolveAllResult((), True, 0, time.perf_counter() - t0, 0, why)
+        filt = self.filters(rhs, above_base=above_base, joint_limits=joint_limits)
+        domain = self.form.search_domain(rhs)
+        out = branch_and_prune(self.form, rhs, domain, filt=filt, settings=self.settings, deadline=t0 + budget)
+        kept, straddle = [], 0
+        for f in out.found:
+            v = filt.evaluate(f.existence) if filt.size else None
+            if v is None or (v.lo >= filt.b_keep).all():
+                kept.append(f)
+            elif (v.hi < filt.b_prune).any():
+                continue
+            else:
+                straddle += 1
+        sols = sorted((self._solution(f) for f in kept), key=lambda s: tuple(-s.pose.position[::-1]))
+        complete = out.complete and straddle == 0
+        reason = "all boxes resolved" if complete else (
+            "time budget exhausted" if out.timed_out else f"{len(out.unresolved)} unresolved boxes, {straddle} on a filter boundary"
+        )
+        return SolveAllResult(tuple(sols), complete, len(out.unresolved) + straddle + out.ambiguous, time.perf_counter() - t0, out.boxes, reason)
+
+
+def certify(robot: Robot | None, lengths, errors=None, **kwargs) -> CertifyResult:
+    """One-shot :meth:`DKSolver.certify` (builds the formulation each call)."""
+    return DKSolver(robot).certify(lengths, errors, **kwargs)
+
+
+def solve_all(robot: Robot | None, lengths, errors=None, **kwargs) -> SolveAllResult:
+    """One-shot :meth:`DKSolver.solve_all`."""
+    return DKSolver(robot).solve_all(lengths, errors, **kwargs)
