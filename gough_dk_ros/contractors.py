@@ -54,13 +54,15 @@ def hc4(form: Formulation, rhs: Interval, lo: np.ndarray, hi: np.ndarray, passes
     ``passes = 2``: the second pass usually gains a further few percent,
     a third rarely pays for itself inside branch-and-prune.
     """
-    coef = form.coef  # (9 eq, 3 k)
+    coef = form.hc4_coef  # (m eq, 3 k): the nine, then redundant distances
     nz = coef != 0.0
     cpos = coef > 0
-    anchor = form.anchor  # (9, 3 c)
+    anchor = form.hc4_anchor  # (m, 3 c)
+    rhs = form.hc4_rhs(rhs)
+    coef_i = Interval._raw(coef[:, :, None], coef[:, :, None])
     for _ in range(passes):
         b = Interval._raw(lo.reshape(-1, 1, 3, 3), hi.reshape(-1, 1, 3, 3))  # (N, 1, k, c)
-        t = Interval(coef)[:, :, None] * b  # (N, e, k, c)
+        t = coef_i * b  # (N, e, k, c)
         u = t.sum(axis=-2) - anchor  # (N, e, c)
         s = u.sqr()
         tot = s.sum(axis=-1).intersect(rhs)  # (N, e)

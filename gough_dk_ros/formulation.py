@@ -87,6 +87,10 @@ def choose_reference_points(platform_points: np.ndarray) -> tuple[int, int, int]
     return best
 
 
+def _is_ref_pair(c: np.ndarray) -> bool:
+    return any(np.array_equal(np.abs(c), np.abs(np.array(r, float))) for r in ([1, -1, 0], [1, 0, -1], [0, 1, -1]))
+
+
 @dataclass(frozen=True, eq=False)
 class Formulation:
     """The nine equations of one robot, with their constants precomputed.
@@ -119,6 +123,9 @@ class Formulation:
     platform_frame: Interval
     platform_frame_float: np.ndarray
     ref_points: np.ndarray
+    hc4_coef: np.ndarray
+    hc4_anchor: np.ndarray
+    extra_dist2: Interval
 
     # -- construction --------------------------------------------------
     @classmethod
@@ -150,7 +157,33 @@ class Formulation:
         quad = 2.0 * (ci[:, :, None] * ci[:, None, :])
         frame = frame_from_points(rp[0], rp[1], rp[2])
         frame_f = frame_from_points(*ref_pts)
-        return cls(robot, refs, alpha, coef, anchor, dist2, residual, lipschitz, quad, frame, frame_f, ref_pts)
+
+        # Redundant rigid distances between the other platform points, for
+        # the 2B filter only: |sum_k (alpha_ik - alpha_jk) B_rk| equals
+        # |(sum_k c_k) p + R sum_k c_k b_rk| exactly.
+        rows, d2 = [], []
+        for i, j in itertools.combinations(range(6), 2):
+            c = alpha[i] - alpha[j]
+            if np.abs(c).max() < 1e-9 or _is_ref_pair(c):
+                continue  # a shared point, or one of the three reference pairs
+            cvec = Interval._raw(c, c) @ rp
+            d = cvec.norm()
+            slack = rd.mul_up(float(np.abs(c.sum())) + 4 * rd.U * float(np.abs(c).sum()), p_max)
+            d = Interval._raw(np.maximum(rd.down(d.lo - slack), 0.0), rd.up(d.hi + slack))
+            rows.append(c)
+            d2.append(d.sqr())
+        extra = stack(d2) if d2 else Interval.empty((0,))
+        hc4_coef = np.vstack([coef] + ([np.array(rows)] if rows else []))
+        hc4_anchor = np.vstack([anchor, np.zeros((len(rows), 3))])
+        return cls(
+            robot, refs, alpha, coef, anchor, dist2, residual, lipschitz, quad, frame, frame_f, ref_pts,
+            hc4_coef, hc4_anchor, extra,
+        )
+
+    def hc4_rhs(self, rhs: Interval) -> Interval:
+        """Right-hand sides of the 2B system: the nine, then the redundant
+        distances."""
+        return Interval._raw(np.concatenate([rhs.lo, self.extra_dist2.lo]), np.concatenate([rhs.hi, self.extra_dist2.hi]))
 
     # -- float evaluation (estimates only, never in a proof) -----------
     def offsets(self, x: np.ndarray) -> np.ndarray:

@@ -183,8 +183,12 @@ class Interval:
 
     def rad(self) -> np.ndarray:
         """Upper bound of the largest distance from :meth:`mid` to a bound."""
+        return self.midrad()[1]
+
+    def midrad(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(mid, rad)`` with every element inside ``[mid - rad, mid + rad]``."""
         m = self.mid()
-        return np.maximum(rd.up(self.hi - m), rd.up(m - self.lo))
+        return m, np.maximum(rd.up(self.hi - m), rd.up(m - self.lo))
 
     def width(self) -> np.ndarray:
         """Upper bound of ``hi - lo`` (0 for empty elements)."""
@@ -294,6 +298,12 @@ def _mul_bounds(alo, ahi, blo, bhi):
     """Bounds of ``[alo, ahi] * [blo, bhi]``: min/max of the four endpoint
     products, then one outward step (``down`` and ``up`` are monotone, so
     ``min(down(p_i)) = down(min(p_i))``)."""
+    if alo is ahi or blo is bhi:  # a point factor: two products suffice
+        a, b1, b2 = (alo, blo, bhi) if alo is ahi else (blo, alo, ahi)
+        p1, p2 = a * b1, a * b2
+        lo, hi = np.minimum(p1, p2), np.maximum(p1, p2)
+        if not (np.isnan(lo).any() or np.isnan(hi).any()):
+            return rd.down(lo), rd.up(hi)
     p1 = alo * blo
     p2 = alo * bhi
     p3 = ahi * blo
@@ -317,8 +327,10 @@ def _coerce(x: Any) -> Interval:
 def matmul(a: Any, b: Any) -> Interval:
     """Enclosure of the matrix product ``a @ b`` (numpy broadcasting rules).
 
-    Each product term is bounded by Lemma 1, the sums by Lemma 2 of
-    :mod:`gough_dk_ros.rounding`; no BLAS call enters the bound.
+    A point matrix ``a`` (both bounds the same array) times an interval
+    matrix uses the midpoint-radius form with BLAS (Lemma 3 of
+    :mod:`gough_dk_ros.rounding`; exact range up to rounding). Otherwise each
+    product term is bounded by Lemma 1 and the sums by Lemma 2.
     """
     x, y = _coerce(a), _coerce(b)
     if x.is_empty().any() or y.is_empty().any():
@@ -327,15 +339,12 @@ def matmul(a: Any, b: Any) -> Interval:
     xlo, xhi = (x.lo[None, :], x.hi[None, :]) if xvec else (x.lo, x.hi)
     ylo, yhi = (y.lo[:, None], y.hi[:, None]) if yvec else (y.lo, y.hi)
     # (..., m, n, 1) * (..., 1, n, p) -> sum over n
-    if xlo is xhi:  # point matrix: two endpoint products suffice
-        a = xlo[..., :, :, None]
-        p1, p2 = a * ylo[..., None, :, :], a * yhi[..., None, :, :]
-        lo, hi = rd.down(np.minimum(p1, p2)), rd.up(np.maximum(p1, p2))
-        if np.isnan(lo).any() or np.isnan(hi).any():
-            lo, hi = _mul_bounds(a, a, ylo[..., None, :, :], yhi[..., None, :, :])
+    if xlo is xhi:  # point matrix: midpoint-radius form with BLAS (Lemma 3)
+        ym, yr = Interval._raw(ylo, yhi).midrad()
+        slo, shi = rd.matmul_bounds(xlo, ym, yr)
     else:
         lo, hi = _mul_bounds(xlo[..., :, :, None], xhi[..., :, :, None], ylo[..., None, :, :], yhi[..., None, :, :])
-    slo, shi = rd.sum_bounds(lo, hi, axis=-2)
+        slo, shi = rd.sum_bounds(lo, hi, axis=-2)
     if yvec:
         slo, shi = slo[..., 0], shi[..., 0]
     if xvec:

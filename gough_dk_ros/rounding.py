@@ -31,9 +31,18 @@ no absolute term. The computed ``T^ = fl(sum|a_i|)`` satisfies
 The product ``(2n+2) u T^`` is rounded up by Lemma 1 and the final
 subtraction or addition too. Function: :func:`sum_bounds`.
 
-Products inside a sum are formed one by one (each bounded by Lemma 1) and
-only then summed (Lemma 2): no BLAS call, whose order and FMA use are
-unknown, takes part in a bound. NaN never leaves this module: ``0 * inf`` is
+**Lemma 3 (a floating-point matrix product).** For any evaluation order,
+with or without FMA (so for any BLAS), the computed ``Z = fl(A B)`` with
+inner dimension ``n`` satisfies ``|Z - A B| <= g(n) |A| |B| + n eta``
+(Higham eq. 3.13, plus ``eta = 2**-1074`` per product for underflow). With
+``T = fl(|A| |B|)`` and ``n u < 1/4``: ``|A| |B| <= (1 + 2 g(n)) T + 2 n eta``,
+so ``|Z - A B| <= 2 g(n) T + 3 n eta <= (3n + 3) u T + 3 n eta``. Used by
+:func:`matmul_bounds` for a point matrix times an interval matrix in
+midpoint-radius form, where the radius part ``|A| R`` is bounded the same
+way; all remaining operations are rounded up by Lemma 1.
+
+Elsewhere, products inside a sum are formed one by one (each bounded by
+Lemma 1) and only then summed (Lemma 2). NaN never leaves this module: ``0 * inf`` is
 ``0`` (IEEE 1788 set semantics: ``0 * x = 0`` for every real ``x``), and
 the undefined ``inf - inf`` of an unbounded sum becomes the widest bound.
 """
@@ -54,6 +63,7 @@ __all__ = [
     "sqrt_down",
     "sqrt_up",
     "sum_bounds",
+    "matmul_bounds",
     "upper_bound",
 ]
 
@@ -154,6 +164,32 @@ def sum_bounds(lo_terms, hi_terms, axis=-1):
     if np.isnan(lo).any() or np.isnan(hi).any():
         lo = np.where(np.isnan(lo), _NEG_INF, lo)
         hi = np.where(np.isnan(hi), _POS_INF, hi)
+    return lo, hi
+
+
+_ETA = 2.0**-1074
+
+
+def matmul_bounds(a, y_mid, y_rad):
+    """Bounds of ``a @ y`` for every ``y`` with ``|y - y_mid| <= y_rad``
+    (``a`` a float matrix; numpy matmul broadcasting). Lemma 3.
+
+    Returns ``(lo, hi)``. The exact range of each entry is
+    ``(a y_mid)_i ± (|a| y_rad)_i``; the bounds add the BLAS error.
+    """
+    a = np.asarray(a, dtype=float)
+    n = a.shape[-1]
+    aa = np.abs(a)
+    z = np.matmul(a, y_mid)
+    t1 = np.matmul(aa, np.abs(y_mid))
+    t2 = np.matmul(aa, y_rad)
+    c = (3 * n + 6) * U
+    r = up(up(t2) + up(up(up(t1 + t2) * c) + (6 * n + 6) * _ETA))
+    lo = down(z - r)
+    hi = up(z + r)
+    if not (np.isfinite(lo).all() and np.isfinite(hi).all()):
+        lo = np.where(np.isnan(lo), -np.inf, lo)
+        hi = np.where(np.isnan(hi), np.inf, hi)
     return lo, hi
 
 

@@ -53,6 +53,13 @@ class SearchSettings:
     smear_rounds: 4; bisection uses the smear function (Kearfott; Merlet
         §3.4) except every ``smear_rounds``-th split of a box, which is
         largest-first, so that every variable is eventually split.
+    newton_width, newton_ratio: 0.1 m and 8. A box narrower than
+        ``newton_width`` runs a batched Newton from its midpoint, and again
+        each time it has shrunk ``newton_ratio`` times since. A converged
+        point is handed to the existence tests (Merlet §3.3): with an
+        interval right-hand side no box smaller than the solution's own
+        spread can pass Krawczyk, so the solutions must be found this way
+        and their uniqueness regions then cut the boxes around them.
     """
 
     max_boxes: int = 2_000_000
@@ -61,6 +68,8 @@ class SearchSettings:
     krawczyk_width: float = 0.02
     min_width: float = 1e-9
     smear_rounds: int = 4
+    newton_width: float = 0.1
+    newton_ratio: float = 8.0
 
 
 @dataclass
@@ -168,6 +177,40 @@ def _cut(found: list[Found], lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     return keep
 
 
+def _newton_probe(form, rhs, target, found, lo, hi, out, iters: int = 6) -> None:
+    """Batched Newton from the box midpoints; each converged point that lies
+    in its box and in no known uniqueness region goes to the existence tests
+    (:func:`~gough_dk_ros.existence.analyse`) and, when certified, joins
+    ``found``."""
+    x = 0.5 * lo + 0.5 * hi
+    with np.errstate(all="ignore"):
+        for _ in range(iters):
+            jac = form.jacobian(x)
+            ok = np.isfinite(jac).all(axis=(1, 2)) & (np.abs(np.linalg.det(jac)) > 1e-12)
+            if not ok.any():
+                return
+            dx = np.zeros_like(x)
+            dx[ok] = np.linalg.solve(jac[ok], (form.g(x[ok]) - target)[..., None])[..., 0]
+            x = np.where(ok[:, None], x - dx, np.nan)
+        conv = np.isfinite(x).all(axis=1) & (np.abs(dx).max(axis=1) <= 1e-10)
+    pad = hi - lo
+    conv &= ((x >= lo - pad) & (x <= hi + pad)).all(axis=1)
+    pts = x[conv]
+    if not len(pts):
+        return
+    pts = np.unique(np.round(pts, 9), axis=0)
+    for p in pts:
+        if any(((p >= r.lo) & (p <= r.hi)).all() for f in found for r in f.regions):
+            continue
+        xp, ok = newton(form, target, p, max_iter=4)
+        if not ok:
+            continue
+        f = found_from_analysis(analyse(form, rhs, xp))
+        if f is not None and f.regions:
+            if register(form, rhs, found, f) == "ambiguous":
+                out.ambiguous += 1
+
+
 def _krawczyk_batch(form: Formulation, rhs: Interval, lo: np.ndarray, hi: np.ndarray):
     """Returns contracted ``(lo, hi)`` and a mask of boxes proved to hold
     exactly one solution (with their ``K(X)``)."""
@@ -215,15 +258,18 @@ def branch_and_prune(
     lo = domain.lo[None].copy()
     hi = domain.hi[None].copy()
     depth = np.zeros(1, int)
-    stack_lo, stack_hi, stack_d = [lo], [hi], [depth]
+    tried = np.full(1, np.inf)  # width at the last Newton attempt
+    stack_lo, stack_hi, stack_d, stack_t = [lo], [hi], [depth], [tried]
     s = settings
+    target = rhs.mid()
     while stack_lo:
-        lo, hi, depth = stack_lo.pop(), stack_hi.pop(), stack_d.pop()
+        lo, hi, depth, tried = stack_lo.pop(), stack_hi.pop(), stack_d.pop(), stack_t.pop()
         if len(lo) > s.batch:  # split the batch, keep the rest for later
             stack_lo.append(lo[s.batch:])
             stack_hi.append(hi[s.batch:])
             stack_d.append(depth[s.batch:])
-            lo, hi, depth = lo[: s.batch], hi[: s.batch], depth[: s.batch]
+            stack_t.append(tried[s.batch:])
+            lo, hi, depth, tried = lo[: s.batch], hi[: s.batch], depth[: s.batch], tried[: s.batch]
         if time.perf_counter() > deadline or out.boxes >= s.max_boxes:
             out.timed_out = True
             out.unresolved.extend(Interval._raw(l_, h_) for l_, h_ in zip(lo, hi))
@@ -234,15 +280,25 @@ def branch_and_prune(
         lo, hi = lo.copy(), hi.copy()
         if found:
             keep = _cut(found, lo, hi)
-            lo, hi, depth = lo[keep], hi[keep], depth[keep]
+            lo, hi, depth, tried = lo[keep], hi[keep], depth[keep], tried[keep]
         lo, hi = hc4(form, rhs, lo, hi, s.hc4_passes)
         if filt is not None:
             lo, hi = linear_contract(filt, lo, hi)
         keep = ~box_empty(lo, hi)
-        lo, hi, depth = lo[keep], hi[keep], depth[keep]
+        lo, hi, depth, tried = lo[keep], hi[keep], depth[keep], tried[keep]
         if not len(lo):
             continue
         width = (hi - lo).max(axis=1)
+        probe = (width <= s.newton_width) & (width * s.newton_ratio <= tried)
+        if probe.any():
+            n_before = len(found)
+            _newton_probe(form, rhs, target, found, lo[probe], hi[probe], out)
+            tried[probe] = width[probe]
+            if len(found) > n_before:
+                keep = _cut(found, lo, hi)
+                lo, hi, depth, tried, width = lo[keep], hi[keep], depth[keep], tried[keep], width[keep]
+                if not len(lo):
+                    continue
         small = width <= s.krawczyk_width
         if small.any():
             klo, khi, unique, kb = _krawczyk_batch(form, rhs, lo[small], hi[small])
@@ -257,20 +313,21 @@ def branch_and_prune(
             done[idx[unique]] = True
             lo[idx], hi[idx] = klo, khi
             done |= box_empty(lo, hi)
-            lo, hi, depth = lo[~done], hi[~done], depth[~done]
+            lo, hi, depth, tried = lo[~done], hi[~done], depth[~done], tried[~done]
             if not len(lo):
                 continue
         width = (hi - lo).max(axis=1)
         tiny = width <= s.min_width
         if tiny.any():
             out.unresolved.extend(Interval._raw(l_, h_) for l_, h_ in zip(lo[tiny], hi[tiny]))
-            lo, hi, depth = lo[~tiny], hi[~tiny], depth[~tiny]
+            lo, hi, depth, tried = lo[~tiny], hi[~tiny], depth[~tiny], tried[~tiny]
             if not len(lo):
                 continue
         llo, lhi, rlo, rhi = bisect(form, lo, hi, depth, s.smear_rounds)
         stack_lo.append(np.concatenate([llo, rlo]))
         stack_hi.append(np.concatenate([lhi, rhi]))
         stack_d.append(np.concatenate([depth + 1, depth + 1]))
+        stack_t.append(np.concatenate([tried, tried]))
     out.found = found
     return out
 
