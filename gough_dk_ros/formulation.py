@@ -87,6 +87,34 @@ def choose_reference_points(platform_points: np.ndarray) -> tuple[int, int, int]
     return best
 
 
+def _pose_coefficients(rp: Interval, frame: Interval):
+    """Constants of :meth:`Formulation.pose_enclosure`, as intervals.
+
+    With ``s_k, t_k, h_k`` the coordinates of ``b_k - b_1`` (k = 2, 3) on the
+    frame columns ``f_1, f_2, f_3`` and ``S = [[s_2, s_3], [t_2, t_3]]``:
+    ``g_m = sum_k G[m, k] B_k - eta_m g_3`` with
+    ``G[m] = (-(Si[0,m] + Si[1,m]), Si[0,m], Si[1,m])``, ``Si = S^-1`` and
+    ``eta_m = h_2 Si[0,m] + h_3 Si[1,m]``; then
+    ``p = B_1 - sum_m c_m g_m`` with ``c_m = b_1 . f_m`` gives
+    ``beta_k = [k = 1] - c_1 G[0,k] - c_2 G[1,k]`` and
+    ``kappa = c_1 eta_1 + c_2 eta_2 - c_3``.
+    """
+    f = [frame[:, m] for m in range(3)]
+    d2, d3 = rp[1] - rp[0], rp[2] - rp[0]
+    s2, s3 = d2.dot(f[0]), d3.dot(f[0])
+    t2, t3 = d2.dot(f[1]), d3.dot(f[1])
+    h2, h3 = d2.dot(f[2]), d3.dot(f[2])
+    det = s2 * t3 - s3 * t2
+    si = [[t3 / det, -s3 / det], [-t2 / det, s2 / det]]
+    gm = [stack([-(si[0][m] + si[1][m]), si[0][m], si[1][m]]) for m in range(2)]
+    eta = [h2 * si[0][m] + h3 * si[1][m] for m in range(2)]
+    c = [rp[0].dot(f[m]) for m in range(3)]
+    first = Interval(np.array([1.0, 0.0, 0.0]))
+    beta = first - c[0] * gm[0] - c[1] * gm[1]
+    kappa = c[0] * eta[0] + c[1] * eta[1] - c[2]
+    return stack(gm), stack(eta), beta, kappa
+
+
 def _is_ref_pair(c: np.ndarray) -> bool:
     return any(np.array_equal(np.abs(c), np.abs(np.array(r, float))) for r in ([1, -1, 0], [1, 0, -1], [0, 1, -1]))
 
@@ -126,6 +154,7 @@ class Formulation:
     hc4_coef: np.ndarray
     hc4_anchor: np.ndarray
     extra_dist2: Interval
+    pose_coef: tuple[Interval, Interval, Interval, Interval]
 
     # -- construction --------------------------------------------------
     @classmethod
@@ -177,7 +206,7 @@ class Formulation:
         hc4_anchor = np.vstack([anchor, np.zeros((len(rows), 3))])
         return cls(
             robot, refs, alpha, coef, anchor, dist2, residual, lipschitz, quad, frame, frame_f, ref_pts,
-            hc4_coef, hc4_anchor, extra,
+            hc4_coef, hc4_anchor, extra, _pose_coefficients(rp, frame),
         )
 
     def hc4_rhs(self, rhs: Interval) -> Interval:
@@ -188,29 +217,35 @@ class Formulation:
     # -- float evaluation (estimates only, never in a proof) -----------
     def offsets(self, x: np.ndarray) -> np.ndarray:
         """``P_e = sum_k c_ek B_rk - a_e``: (..., 9) -> (..., 9, 3)."""
-        b = np.asarray(x, float).reshape(*np.shape(x)[:-1], 3, 3)
-        return self.coef @ b - self.anchor
+        x = np.asarray(x, float)
+        return self.coef @ x.reshape(x.shape[:-1] + (3, 3)) - self.anchor
 
     def g(self, x: np.ndarray) -> np.ndarray:
         """``||P_e||^2`` (..., 9)."""
         p = self.offsets(x)
-        return np.einsum("...ec,...ec->...e", p, p)
+        return (p * p).sum(axis=-1)
 
     def jacobian(self, x: np.ndarray) -> np.ndarray:
         """``J[e, 3k + c] = 2 c_ek P_ec`` (..., 9, 9)."""
         p = self.offsets(x)
-        j = 2.0 * self.coef[:, :, None] * p[..., :, None, :]
-        return j.reshape(*p.shape[:-2], 9, 9)
+        j = self._twocoef * p[..., :, None, :]
+        return j.reshape(p.shape[:-2] + (9, 9))
+
+    @property
+    def _twocoef(self) -> np.ndarray:
+        return self.__dict__.setdefault("_twocoef_cache", 2.0 * self.coef[:, :, None])
 
     # -- rigorous evaluation ------------------------------------------
     def offsets_enclosure(self, box: Interval) -> Interval:
         """Enclosure of ``P_e`` over a box (..., 9) -> (..., 9, 3).
 
         Each variable occurs once per equation, so this is the exact range
-        up to rounding (Merlet §4.2.1)."""
-        b = box.reshape(*box.shape[:-1], 1, 3, 3)  # (..., 1, k, c)
-        terms = Interval(self.coef)[:, :, None] * b  # (..., e, k, c)
-        return terms.sum(axis=-2) - self.anchor
+        up to rounding (Merlet §4.2.1); one point-times-interval product
+        (midpoint-radius, Lemma 3 of :mod:`~gough_dk_ros.rounding`)."""
+        b = box.reshape(box.shape[:-1] + (3, 3))
+        m, r = b.midrad()
+        lo, hi = rd.matmul_bounds(self.coef, m, r)
+        return Interval._raw(rd.down(lo - self.anchor), rd.up(hi - self.anchor), True)
 
     def g_enclosure(self, box: Interval) -> Interval:
         return self.offsets_enclosure(box).sqr().sum(axis=-1)
@@ -218,9 +253,8 @@ class Formulation:
     def jacobian_enclosure(self, box: Interval) -> Interval:
         """Interval Jacobian over a box (or at a point box)."""
         p = self.offsets_enclosure(box)  # (..., 9, 3)
-        twoc = Interval(2.0 * self.coef)  # exact: times two
-        j = twoc[:, :, None] * p[..., :, None, :]
-        return j.reshape(*p.shape[:-2], 9, 9)
+        j = Interval._raw(self._twocoef, self._twocoef, True) * p[..., :, None, :]
+        return j.reshape(p.shape[:-2] + (9, 9))
 
     def rhs(self, readings: np.ndarray, errors: np.ndarray) -> Interval:
         """Right-hand sides for sensor ``readings`` with half-widths
@@ -252,8 +286,10 @@ class Formulation:
         from .kinematics import rotation_enclosure
 
         rot = rotation_enclosure(pose.orientation)
-        centre = Interval(self.ref_points) @ rot.T + Interval(pose.position)  # rows b_k^T R^T
-        bn = Interval(self.ref_points).norm(axis=1).hi
+        centre = self.ref_points @ rot.T + pose.position  # rows b_k^T R^T
+        bn = self.__dict__.get("_ref_norms")
+        if bn is None:
+            bn = self.__dict__.setdefault("_ref_norms", Interval(self.ref_points).norm(axis=1).hi)
         h = rd.up(lin + rd.mul_up(ang, bn))  # (3,)
         box = Interval._raw(rd.down(centre.lo - h[:, None]), rd.up(centre.hi + h[:, None]))
         return box.reshape(9)
@@ -270,10 +306,27 @@ class Formulation:
 
     def pose_enclosure(self, box: Interval) -> tuple[Interval, Interval]:
         """Position (3,) and rotation-matrix (3, 3) enclosures of every pose
-        whose reference points lie in ``box`` (9,)."""
+        whose reference points lie in ``box`` (9,) and form the platform's
+        reference triangle.
+
+        Linear form, so each coordinate of ``box`` occurs once: with ``f_m``
+        the platform frame and ``g_m = R f_m``, ``B_k - B_1 = R (b_k - b_1)``
+        gives ``g_1, g_2`` as fixed linear combinations of the ``B_k`` (up
+        to the out-of-plane part ``eta_m g_3``, ``|g_3| = 1``), then
+        ``g_3 = g_1 x g_2``, ``R = [g_1 g_2 g_3] F^T`` and
+        ``p = sum_k beta_k B_k + kappa g_3`` (see :func:`_pose_coefficients`).
+        """
+        gmat, eta, beta, kappa = self.pose_coef
         b = box.reshape(3, 3)
-        rot = frame_from_points(b[0], b[1], b[2]) @ self.platform_frame.T
-        pos = b[0] - rot @ Interval(self.ref_points[0])
+        unit = Interval._raw(-np.ones(3), np.ones(3))
+        g1 = (gmat[0][:, None] * b).sum(axis=0) + unit * eta[0].mag()
+        g2 = (gmat[1][:, None] * b).sum(axis=0) + unit * eta[1].mag()
+        from .kinematics import _cross
+
+        g3 = _cross(g1, g2).intersect(unit)
+        g = stack([g1, g2, g3], axis=1)  # columns g_m
+        rot = g @ self.platform_frame.T
+        pos = (beta[:, None] * b).sum(axis=0) + kappa * g3
         return pos, rot
 
     def search_domain(self, rhs: Interval) -> Interval:

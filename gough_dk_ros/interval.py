@@ -63,7 +63,7 @@ class Interval:
         ``(+inf, -inf)``; use :meth:`empty` to build empties.
     """
 
-    __slots__ = ("lo", "hi")
+    __slots__ = ("lo", "hi", "ne")  # ne: known to have no empty element
     __array_priority__ = 1000  # numpy defers `ndarray op Interval` to us
 
     def __init__(self, lo: Any, hi: Any = None):
@@ -75,14 +75,17 @@ class Interval:
             raise InputError("interval with lo > hi (use Interval.empty for empties)")
         self.lo = np.array(lo_a, dtype=float)
         self.hi = np.array(hi_a, dtype=float)
+        self.ne = not bool((self.lo > self.hi).any())
 
     # -- construction -------------------------------------------------
     @classmethod
-    def _raw(cls, lo: np.ndarray, hi: np.ndarray) -> "Interval":
-        """Wrap already-sound bounds without checks (internal use)."""
+    def _raw(cls, lo: np.ndarray, hi: np.ndarray, ne: bool = False) -> "Interval":
+        """Wrap already-sound bounds without checks (internal use); ``ne``
+        asserts that no element is empty."""
         obj = cls.__new__(cls)
         obj.lo = lo
         obj.hi = hi
+        obj.ne = ne
         return obj
 
     @classmethod
@@ -91,7 +94,7 @@ class Interval:
 
     @classmethod
     def entire(cls, shape: tuple[int, ...] = ()) -> "Interval":
-        return cls._raw(np.full(shape, -np.inf), np.full(shape, np.inf))
+        return cls._raw(np.full(shape, -np.inf), np.full(shape, np.inf), True)
 
     @classmethod
     def around(cls, centre: Any, radius: Any) -> "Interval":
@@ -100,7 +103,7 @@ class Interval:
         r = _as_array(radius, "radius")
         if (r < 0).any():
             raise InputError("radius must be >= 0")
-        return cls._raw(rd.down(c - r), rd.up(c + r))
+        return cls._raw(rd.down(c - r), rd.up(c + r), True)
 
     # -- array protocol -----------------------------------------------
     @property
@@ -115,7 +118,7 @@ class Interval:
         return len(self.lo)
 
     def __getitem__(self, key) -> "Interval":
-        return Interval._raw(self.lo[key], self.hi[key])
+        return Interval._raw(self.lo[key], self.hi[key], self.ne)
 
     def __setitem__(self, key, value) -> None:
         v = _coerce(value)
@@ -124,13 +127,13 @@ class Interval:
 
     @property
     def T(self) -> "Interval":
-        return Interval._raw(self.lo.T, self.hi.T)
+        return Interval._raw(self.lo.T, self.hi.T, self.ne)
 
     def reshape(self, *shape) -> "Interval":
-        return Interval._raw(self.lo.reshape(*shape), self.hi.reshape(*shape))
+        return Interval._raw(self.lo.reshape(*shape), self.hi.reshape(*shape), self.ne)
 
     def copy(self) -> "Interval":
-        return Interval._raw(self.lo.copy(), self.hi.copy())
+        return Interval._raw(self.lo.copy(), self.hi.copy(), self.ne)
 
     def __repr__(self) -> str:
         if self.ndim == 0:
@@ -162,11 +165,12 @@ class Interval:
         if e.any():
             lo = np.where(e, np.inf, lo)
             hi = np.where(e, -np.inf, hi)
-        return Interval._raw(lo, hi)
+            return Interval._raw(lo, hi)
+        return Interval._raw(lo, hi, True)
 
     def hull(self, other: Any) -> "Interval":
         o = _coerce(other)
-        return Interval._raw(np.minimum(self.lo, o.lo), np.maximum(self.hi, o.hi))
+        return Interval._raw(np.minimum(self.lo, o.lo), np.maximum(self.hi, o.hi), self.ne or o.ne)
 
     # -- measures -----------------------------------------------------
     def _check_nonempty(self, what: str) -> None:
@@ -205,15 +209,18 @@ class Interval:
 
     # -- arithmetic ---------------------------------------------------
     def _empty_like(self, o: "Interval", lo: np.ndarray, hi: np.ndarray) -> "Interval":
+        if self.ne and o.ne:
+            return Interval._raw(lo, hi, True)
         e = (self.lo > self.hi) | (o.lo > o.hi)
         if e.any():
             e = np.broadcast_to(e, lo.shape)
             lo = np.where(e, np.inf, lo)
             hi = np.where(e, -np.inf, hi)
-        return Interval._raw(lo, hi)
+            return Interval._raw(lo, hi)
+        return Interval._raw(lo, hi, True)
 
     def __neg__(self) -> "Interval":
-        return Interval._raw(-self.hi, -self.lo)
+        return Interval._raw(-self.hi, -self.lo, self.ne)
 
     def __pos__(self) -> "Interval":
         return self
@@ -271,6 +278,8 @@ class Interval:
     def sum(self, axis: int = -1) -> "Interval":
         """Enclosure of the sum along ``axis``."""
         lo, hi = rd.sum_bounds(self.lo, self.hi, axis=axis)
+        if self.ne:
+            return Interval._raw(lo, hi, True)
         e = self.is_empty().any(axis=axis)
         if e.any():
             lo = np.where(e, np.inf, lo)
@@ -321,7 +330,7 @@ def _coerce(x: Any) -> Interval:
     if isinstance(x, Interval):
         return x
     a = _as_array(x, "operand")
-    return Interval._raw(a, a)
+    return Interval._raw(a, a, True)
 
 
 def matmul(a: Any, b: Any) -> Interval:
@@ -333,7 +342,7 @@ def matmul(a: Any, b: Any) -> Interval:
     product term is bounded by Lemma 1 and the sums by Lemma 2.
     """
     x, y = _coerce(a), _coerce(b)
-    if x.is_empty().any() or y.is_empty().any():
+    if (not x.ne and x.is_empty().any()) or (not y.ne and y.is_empty().any()):
         raise DomainError("matmul with empty elements")
     xvec, yvec = x.ndim == 1, y.ndim == 1
     xlo, xhi = (x.lo[None, :], x.hi[None, :]) if xvec else (x.lo, x.hi)
@@ -349,18 +358,18 @@ def matmul(a: Any, b: Any) -> Interval:
         slo, shi = slo[..., 0], shi[..., 0]
     if xvec:
         slo, shi = slo[..., 0, :] if not yvec else slo[..., 0], shi[..., 0, :] if not yvec else shi[..., 0]
-    return Interval._raw(slo, shi)
+    return Interval._raw(slo, shi, True)
 
 
 def matvec(a: Any, x: Any) -> Interval:
     """Batched matrix-vector product: ``a`` (..., m, n), ``x`` (..., n) ->
     (..., m). (``matmul`` follows numpy and treats a 2-D ``x`` as a matrix.)"""
     xi = _coerce(x)
-    r = matmul(a, Interval._raw(xi.lo[..., None], xi.hi[..., None]))
+    r = matmul(a, Interval._raw(xi.lo[..., None], xi.hi[..., None], xi.ne))
     return r[..., 0]
 
 
 def stack(items, axis: int = 0) -> Interval:
     """Stack intervals along a new axis."""
     its = [_coerce(i) for i in items]
-    return Interval._raw(np.stack([i.lo for i in its], axis), np.stack([i.hi for i in its], axis))
+    return Interval._raw(np.stack([i.lo for i in its], axis), np.stack([i.hi for i in its], axis), all(i.ne for i in its))

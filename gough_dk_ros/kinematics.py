@@ -18,7 +18,7 @@ import numpy as np
 
 from . import rounding as rd
 from .errors import InputError
-from .interval import Interval
+from .interval import Interval, matvec
 
 __all__ = [
     "Pose",
@@ -154,20 +154,31 @@ def _stack_cols(*cols: Interval) -> Interval:
     return stack(cols, axis=1)
 
 
-def rotation_enclosure(q: Sequence[float]) -> Interval:
-    """Interval matrix enclosing ``R(q / |q|)`` exactly (q a float quaternion)."""
-    qi = Interval(np.asarray(q, dtype=float))
-    n2 = qi.sqr().sum()
-    x, y, z, w = qi[0], qi[1], qi[2], qi[3]
-    two = 2.0 / n2
-    from .interval import stack
+def _rotation_rows() -> np.ndarray:
+    """``M`` (9, 16) with ``vec(R) |q|^2 = M vec(q q^T)`` (q = x, y, z, w)."""
+    m = np.zeros((9, 4, 4))
+    x, y, z, w = range(4)
+    diag = {0: (x, y, z), 4: (y, x, z), 8: (z, x, y)}
+    for e, (a, b, c) in diag.items():  # w^2 + a^2 - b^2 - c^2
+        m[e, w, w], m[e, a, a], m[e, b, b], m[e, c, c] = 1, 1, -1, -1
+    off = {1: (x, y, z, w, -1), 3: (x, y, z, w, 1), 2: (x, z, y, w, 1), 6: (x, z, y, w, -1),
+           5: (y, z, x, w, -1), 7: (y, z, x, w, 1)}
+    for e, (a, b, c, d, sg) in off.items():  # 2 (ab ± cd)
+        m[e, a, b], m[e, c, d] = 2, 2 * sg
+    return m.reshape(9, 16)
 
-    rows = [
-        [1 - two * (y.sqr() + z.sqr()), two * (x * y - z * w), two * (x * z + y * w)],
-        [two * (x * y + z * w), 1 - two * (x.sqr() + z.sqr()), two * (y * z - x * w)],
-        [two * (x * z - y * w), two * (y * z + x * w), 1 - two * (x.sqr() + y.sqr())],
-    ]
-    return stack([stack(r) for r in rows])
+
+_ROT_ROWS = _rotation_rows()
+
+
+def rotation_enclosure(q: Sequence[float]) -> Interval:
+    """Interval matrix enclosing ``R(q / |q|)`` exactly (``q`` a float
+    quaternion): ``R |q|^2 = M vec(q q^T)``, one rigorous product."""
+    qa = np.asarray(q, dtype=float)
+    qq = Interval._raw(qa[:, None], qa[:, None], True) * qa[None, :]
+    n2 = Interval._raw(qa, qa, True).sqr().sum()
+    r = matvec(_ROT_ROWS, qq.reshape(16)) / n2
+    return r.reshape(3, 3)
 
 
 def orientation_bound(q: Sequence[float], rotations: Interval) -> float:
