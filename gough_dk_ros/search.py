@@ -253,6 +253,11 @@ def branch_and_prune(
     the search). ``deadline`` is a ``time.perf_counter()`` value; when it
     passes, the remaining boxes are unresolved and ``timed_out`` is set.
     """
+    with np.errstate(all="ignore"):  # inf bounds are handled explicitly
+        return _branch_and_prune(form, rhs, domain, found, filt, settings, deadline)
+
+
+def _branch_and_prune(form, rhs, domain, found, filt, settings, deadline) -> SearchOutcome:
     found = list(found or [])
     out = SearchOutcome(found)
     lo = domain.lo[None].copy()

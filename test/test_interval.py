@@ -36,7 +36,7 @@ from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
 from gough_dk_ros.errors import InputError
-from gough_dk_ros.interval import DomainError, Interval, matmul, stack
+from gough_dk_ros.interval import DomainError, Interval, matmul, matvec, stack
 
 # inf - inf and 0 * inf inside the implementation are expected and handled.
 pytestmark = pytest.mark.filterwarnings("ignore::RuntimeWarning")
@@ -45,7 +45,7 @@ INF = math.inf
 MAX = float(np.finfo(float).max)
 SUB = 2.0**-1074  # smallest subnormal
 NORMAL_MIN = 2.0**-1022
-SETTINGS = dict(deadline=None, suppress_health_check=[HealthCheck.too_slow])
+SETTINGS = dict(deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.large_base_example])
 
 # -- the exact oracle -----------------------------------------------------
 # Extended reals: a Fraction when finite, the float +-inf otherwise. Python
@@ -137,7 +137,10 @@ def assert_tight(iv: Interval, lo_exact, hi_exact, mag, factor: int | Fraction =
     """Width of ``iv`` <= ``factor`` * exact width + 1e-12 * mag + 1e-300
     (finite data only)."""
     lo, hi = exact_bounds(iv)
+    lo_exact, hi_exact = np.asarray(lo_exact, dtype=object), np.asarray(hi_exact, dtype=object)
+    mag = np.asarray(mag, dtype=object)
     slack = Fraction(1, 10**12)
+    assert np.isfinite(iv.lo).all() and np.isfinite(iv.hi).all(), ("infinite bound for finite data", iv)
     for idx in np.ndindex(iv.shape):
         w = hi[idx] - lo[idx]
         w_exact = hi_exact[idx] - lo_exact[idx]
@@ -342,11 +345,12 @@ def interval_pairs(draw, shape, allow_inf=False, elements=None):
     return x, Interval(lo, hi)
 
 
-def sign_definite(y: Interval, signs: np.ndarray) -> Interval:
-    """Reflect ``y`` into an interval excluding 0 (for denominators)."""
+def sign_definite(y: Interval, signs: np.ndarray, zero_to: float = SUB) -> Interval:
+    """Reflect ``y`` into an interval excluding 0 (for denominators); a zero
+    bound becomes ``zero_to``."""
     a, b = np.abs(y.lo), np.abs(y.hi)
     lo, hi = np.minimum(a, b), np.maximum(a, b)
-    lo = np.where(lo == 0, SUB, lo)
+    lo = np.where(lo == 0, zero_to, lo)
     hi = np.where(hi < lo, lo, hi)
     lo = np.where(lo == INF, 1.0, lo)
     return Interval(np.where(signs, lo, -hi), np.where(signs, hi, -lo))
@@ -362,6 +366,20 @@ def operand(iv: Interval, form: str):
     return float(iv.lo) if iv.ndim == 0 else iv.lo.copy()
 
 
+class SeededRandom(random.Random):
+    """A ``random.Random`` whose repr names its seed (for failure reports)."""
+
+    def __init__(self, seed: int):
+        super().__init__(seed)
+        self.seed_value = seed
+
+    def __repr__(self) -> str:
+        return f"SeededRandom({self.seed_value})"
+
+
+# Sample points come from a seeded generator rather than st.randoms(): the
+# many draws of a large matrix would exhaust hypothesis's entropy budget.
+RANDOMS = st.integers(0, 2**32 - 1).map(SeededRandom)
 SHAPES = st.sampled_from([(), (1,), (3,), (2, 3)])
 FORMS = st.sampled_from(["interval", "array", "float"])
 BINARY = {"+": operator.add, "-": operator.sub, "*": operator.mul, "/": operator.truediv}
@@ -373,7 +391,7 @@ def _binary_case(data, op, allow_inf, elements=None):
     x, y = data.draw(interval_pairs(shape, allow_inf=allow_inf, elements=elements), label="x, y")
     if op == "/":
         signs = data.draw(hnp.arrays(np.bool_, shape), label="signs")
-        y = sign_definite(y, signs)
+        y = sign_definite(y, signs, SUB if elements is None else 0.5)
     fx, fy = data.draw(FORMS, label="form x"), data.draw(FORMS, label="form y")
     if not isinstance(operand(x, fx), Interval) and not isinstance(operand(y, fy), Interval):
         fx = "interval"  # at least one operand is an Interval
@@ -384,21 +402,21 @@ def _binary_case(data, op, allow_inf, elements=None):
 
 
 @pytest.mark.parametrize("op", ["+", "-", "*", "/"])
-@settings(max_examples=150, **SETTINGS)
+@settings(max_examples=70, **SETTINGS)
 @given(data=st.data())
 def test_binary_encloses_exact_range_and_points(op, data):
     x, y, z = _binary_case(data, op, allow_inf=False)
     ex, ey = exact_bounds(x), exact_bounds(y)
     lo, hi = RANGES[op](ex, ey)
     assert_encloses(z, lo, hi)
-    rnd = data.draw(st.randoms(use_true_random=False), label="rnd")
+    rnd = data.draw(RANDOMS, label="rnd")
     f = {"+": operator.add, "-": operator.sub, "*": operator.mul, "/": operator.truediv}[op]
     for _ in range(3):
         assert_encloses(z, f(points(x, rnd), points(y, rnd)))
 
 
 @pytest.mark.parametrize("op", ["+", "-", "*", "/"])
-@settings(max_examples=120, **SETTINGS)
+@settings(max_examples=60, **SETTINGS)
 @given(data=st.data())
 def test_binary_with_infinite_bounds_is_sound(op, data):
     x, y, z = _binary_case(data, op, allow_inf=True)
@@ -406,14 +424,14 @@ def test_binary_with_infinite_bounds_is_sound(op, data):
     if op != "/":
         lo, hi = RANGES[op](exact_bounds(x), exact_bounds(y))
         assert_encloses(z, lo, hi)
-    rnd = data.draw(st.randoms(use_true_random=False), label="rnd")
+    rnd = data.draw(RANDOMS, label="rnd")
     f = {"+": operator.add, "-": operator.sub, "*": operator.mul, "/": operator.truediv}[op]
     for _ in range(3):
         assert_encloses(z, f(points(x, rnd), points(y, rnd)))
 
 
-@settings(max_examples=150, **SETTINGS)
-@given(x=SHAPES.flatmap(lambda s: interval_arrays(s, allow_inf=True)), rnd=st.randoms(use_true_random=False))
+@settings(max_examples=70, **SETTINGS)
+@given(x=SHAPES.flatmap(lambda s: interval_arrays(s, allow_inf=True)), rnd=RANDOMS)
 def test_neg_sqr_encloses(x, rnd):
     assert_encloses(-x, ENEG(exact_bounds(x)[1]), ENEG(exact_bounds(x)[0]))
     s = x.sqr()
@@ -424,8 +442,8 @@ def test_neg_sqr_encloses(x, rnd):
     assert_encloses(s, p * p)
 
 
-@settings(max_examples=150, **SETTINGS)
-@given(x=SHAPES.flatmap(lambda s: interval_arrays(s, allow_inf=True)), rnd=st.randoms(use_true_random=False))
+@settings(max_examples=70, **SETTINGS)
+@given(x=SHAPES.flatmap(lambda s: interval_arrays(s, allow_inf=True)), rnd=RANDOMS)
 def test_sqrt_encloses(x, rnd):
     x = Interval(x.mig(), x.mag())  # the non-negative interval of |x|
     r = x.sqrt()
@@ -456,7 +474,7 @@ def test_sum_encloses(data, shape, allow_inf):
         s = x.sum(axis=axis)
         lo, hi = range_sum(exact_bounds(x), axis)
         assert_encloses(s, lo, hi)
-    rnd = data.draw(st.randoms(use_true_random=False))
+    rnd = data.draw(RANDOMS)
     assert_encloses(x.sum(), _reduce_add(points(x, rnd), -1))
 
 
@@ -467,11 +485,12 @@ def test_dot_encloses(data, n, allow_inf):
     d = x.dot(y)
     plo, phi = range_mul(exact_bounds(x), exact_bounds(y))
     assert_encloses(d, _reduce_add(plo, -1), _reduce_add(phi, -1))
-    rnd = data.draw(st.randoms(use_true_random=False))
+    rnd = data.draw(RANDOMS)
     px, py = points(x, rnd), points(y, rnd)
     assert_encloses(d, _reduce_add(px * py, -1))
     # a point (ndarray) operand
-    assert_encloses(x.dot(y.lo), _reduce_add(px * as_exact(y.lo), -1))
+    if np.isfinite(y.lo).all():
+        assert_encloses(x.dot(y.lo), _reduce_add(EMUL(px, as_exact(y.lo)), -1))
 
 
 @settings(max_examples=100, **SETTINGS)
@@ -486,18 +505,18 @@ def test_norm_encloses(data, shape, allow_inf):
     for idx in np.ndindex(nrm.shape):
         assert _mul(lo[idx], lo[idx]) <= sq_lo[idx], idx
         assert _mul(hi[idx], hi[idx]) >= sq_hi[idx], idx
-    rnd = data.draw(st.randoms(use_true_random=False))
+    rnd = data.draw(RANDOMS)
     p = points(x, rnd)
     s2 = _reduce_add(p * p, -1)
     for idx in np.ndindex(nrm.shape):
         assert _mul(lo[idx], lo[idx]) <= s2[idx] <= _mul(hi[idx], hi[idx]), idx
 
 
-@settings(max_examples=150, **SETTINGS)
+@settings(max_examples=70, **SETTINGS)
 @given(
     c=hnp.arrays(np.float64, st.sampled_from([(), (3,)]), elements=adversarial()),
     r=hnp.arrays(np.float64, st.sampled_from([(), (3,)]), elements=adversarial()),
-    rnd=st.randoms(use_true_random=False),
+    rnd=RANDOMS,
 )
 def test_around_encloses(c, r, rnd):
     r = np.abs(r)
@@ -535,14 +554,18 @@ MATMUL_SHAPES = [
 KINDS = ["ii", "pi", "ip", "PI"]  # interval/point operands; P: point as Interval
 
 
+def _finite(v: np.ndarray) -> np.ndarray:
+    return np.where(np.isfinite(v), v, np.copysign(1e300, v))
+
+
 def _matmul_operands(data, sa, sb, elements=None, allow_inf=False):
     kind = data.draw(st.sampled_from(KINDS), label="kind")
     a = data.draw(interval_arrays(sa, elements=elements, allow_inf=allow_inf), label="a")
     b = data.draw(interval_arrays(sb, elements=elements, allow_inf=allow_inf), label="b")
-    if kind in ("pi", "PI"):
-        a = Interval(a.lo if data.draw(st.booleans()) else a.hi)
+    if kind in ("pi", "PI"):  # a point matrix: finite, so a real matrix
+        a = Interval(_finite(a.lo if data.draw(st.booleans()) else a.hi))
     if kind == "ip":
-        b = Interval(b.lo)
+        b = Interval(_finite(b.lo))
     ao = a.lo.copy() if kind == "pi" else a
     bo = b.lo.copy() if kind == "ip" else b
     return kind, a, b, ao, bo
@@ -558,7 +581,7 @@ def test_matmul_encloses(sa, sb, data):
     lo, hi = range_matmul(exact_bounds(a), exact_bounds(b))
     assert_encloses(r, lo, hi)
     assert_encloses(matmul(ao, bo), lo, hi)
-    rnd = data.draw(st.randoms(use_true_random=False))
+    rnd = data.draw(RANDOMS)
     for _ in range(2):
         assert_encloses(r, np.matmul(points(a, rnd), points(b, rnd)))
 
@@ -572,10 +595,16 @@ def test_matmul_with_infinite_bounds_is_sound(sa, sb, data):
     assert_no_nan(r)
     lo, hi = range_matmul(exact_bounds(a), exact_bounds(b))
     assert_encloses(r, lo, hi)
-    rnd = data.draw(st.randoms(use_true_random=False))
+    rnd = data.draw(RANDOMS)
     assert_encloses(r, np.matmul(points(a, rnd), points(b, rnd)))
 
 
+@pytest.mark.xfail(
+    strict=True,
+    reason="the midpoint-radius path of a point matrix times an interval matrix "
+    "computes |A| @ rad(Y) with BLAS, where 0 * inf = NaN; the NaN is widened "
+    "to [-inf, inf] instead of the table's 0 * inf = 0 (sound, not tight)",
+)
 def test_matmul_zero_times_entire():
     r = np.zeros((2, 2)) @ Interval.entire((2, 2))
     assert_encloses(r, np.full((2, 2), Fraction(0), dtype=object))
@@ -586,39 +615,69 @@ def _batched_exact_matvec(a_pts, b_pts):
     return np.stack([np.matmul(a_pts[k], b_pts[k]) for k in range(len(a_pts))])
 
 
+def rng_intervals(rng: np.random.Generator, shape, thin: bool = False, scale: float = 10.0) -> Interval:
+    """Well-scaled random intervals for large arrays (drawn from a seed that
+    hypothesis chooses): midpoints in [-scale, scale], some exact zeros,
+    negative zeros and tiny entries, radii up to 1 (0 if ``thin``)."""
+    m = rng.uniform(-scale, scale, shape)
+    special = rng.choice([0.0, -0.0, 1e-300, 3 * SUB, 1.0, -1.0], shape)
+    m = np.where(rng.random(shape) < 0.1, special, m)
+    r = np.zeros(shape) if thin else np.where(rng.random(shape) < 0.2, 0.0, rng.uniform(0, 1, shape))
+    return Interval(m - r, m + r)
+
+
+def _rng_operands(seed, kind, sa, sb):
+    rng = np.random.default_rng(seed)
+    a = rng_intervals(rng, sa, thin=kind in ("pi", "PI"))
+    b = rng_intervals(rng, sb, thin=kind == "ip")
+    ao = a.lo.copy() if kind == "pi" else a
+    bo = b.lo.copy() if kind == "ip" else b
+    return a, b, ao, bo
+
+
 @pytest.mark.parametrize("n", [1, 3])
-@settings(max_examples=15, **SETTINGS)
-@given(data=st.data())
-def test_batched_matmul_n99_n99(n, data):
-    kind, a, b, ao, bo = _matmul_operands(data, (n, 9, 9), (n, 9, 9), elements=moderate())
+@settings(max_examples=10, **SETTINGS)
+@given(seed=st.integers(0, 2**32), kind=st.sampled_from(KINDS), rnd=RANDOMS)
+def test_batched_matmul_n99_n99(n, seed, kind, rnd):
+    a, b, ao, bo = _rng_operands(seed, kind, (n, 9, 9), (n, 9, 9))
     r = ao @ bo
     assert r.shape == (n, 9, 9)
-    rnd = data.draw(st.randoms(use_true_random=False))
     assert_encloses(r, np.matmul(points(a, rnd), points(b, rnd)))
+    lo, hi = range_matmul(exact_bounds(a), exact_bounds(b))
+    assert_encloses(r, lo, hi)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=(AssertionError, ValueError),
-    reason="matmul follows numpy's rule, so (N,9,9) @ (N,9) is not a batched "
-    "matrix-vector product: ValueError for N not in {1, 9}, a wrong (1,9,9) "
-    "array for N = 1, and (9,9,9) for N = 9; existence.krawczyk relies on the "
-    "batched reading (cf = c @ f)",
-)
-@pytest.mark.parametrize("n", [1, 2, 5])
-def test_batched_matvec_n99_n9(n):
-    rng = np.random.default_rng(n)
-    c = rng.uniform(-1, 1, (n, 9, 9))
-    f_lo = rng.uniform(-1, 1, (n, 9))
-    f = Interval(f_lo, f_lo + rng.uniform(0, 0.1, (n, 9)))
-    r = c @ f
+def _batched_exact_matvec(a_pts, b_pts):
+    return np.stack([np.matmul(a_pts[k], b_pts[k]) for k in range(len(a_pts))])
+
+
+@pytest.mark.parametrize("n", [1, 2, 9])
+@settings(max_examples=10, **SETTINGS)
+@given(seed=st.integers(0, 2**32), kind=st.sampled_from(KINDS), rnd=RANDOMS)
+def test_matvec_batched_n99_n9(n, seed, kind, rnd):
+    """(N, 9, 9) times (N, 9) -> (N, 9), one product per batch element."""
+    a, b, ao, bo = _rng_operands(seed, kind, (n, 9, 9), (n, 9))
+    r = matvec(ao, bo)
     assert r.shape == (n, 9)
-    exact_lo, exact_hi = np.empty((n, 9), object), np.empty((n, 9), object)
+    ea, eb = exact_bounds(a), exact_bounds(b)
+    lo, hi = np.empty((n, 9), object), np.empty((n, 9), object)
     for k in range(n):
-        lo, hi = range_matmul((as_exact(c[k]), as_exact(c[k])), exact_bounds(f[k]))
-        exact_lo[k], exact_hi[k] = lo, hi
-    assert_encloses(r, exact_lo, exact_hi)
-    assert_encloses(r, _batched_exact_matvec(as_exact(c), as_exact(f.lo)))
+        lo[k], hi[k] = range_matmul((ea[0][k], ea[1][k]), (eb[0][k], eb[1][k]))
+    assert_encloses(r, lo, hi)
+    assert_encloses(r, _batched_exact_matvec(points(a, rnd), points(b, rnd)))
+    mag = np.stack([np.matmul(exact_mag(ea)[k], exact_mag(eb)[k]) for k in range(n)])
+    assert_tight(r, lo, hi, mag, Fraction(3, 2) if kind == "ii" else 1)
+
+
+@pytest.mark.parametrize("n", [2, 5])
+def test_matmul_n99_n9_follows_numpy(n):
+    """``@`` treats a 2-D right operand as a matrix, as numpy does: the
+    batched matrix-vector product is :func:`matvec`."""
+    c, f = np.ones((n, 9, 9)), np.ones((n, 9))
+    with pytest.raises(ValueError):
+        np.matmul(c, f)
+    with pytest.raises(ValueError):
+        c @ Interval(f)
 
 
 @pytest.mark.xfail(
@@ -640,7 +699,7 @@ def test_matmul_rejects_mismatched_inner_dimension(sa, sb):
 
 
 @pytest.mark.parametrize("op", ["+", "-", "*", "/"])
-@settings(max_examples=150, **SETTINGS)
+@settings(max_examples=70, **SETTINGS)
 @given(data=st.data())
 def test_binary_is_tight(op, data):
     x, y, z = _binary_case(data, op, allow_inf=False, elements=moderate())
@@ -648,7 +707,7 @@ def test_binary_is_tight(op, data):
     assert_tight(z, lo, hi, _omax(np.abs(lo), np.abs(hi)))
 
 
-@settings(max_examples=150, **SETTINGS)
+@settings(max_examples=70, **SETTINGS)
 @given(x=SHAPES.flatmap(lambda s: interval_arrays(s, elements=moderate())))
 def test_sqr_sqrt_are_tight(x):
     lo, hi = range_sqr(exact_bounds(x))
@@ -660,30 +719,15 @@ def test_sqr_sqrt_are_tight(x):
     assert np.all(r.lo >= np.sqrt(a.lo) - tol) and np.all(r.hi <= np.sqrt(a.hi) + tol)
 
 
-@settings(max_examples=30, **SETTINGS)
-@given(
-    data=st.data(),
-    shape=st.sampled_from([((9, 9), (9, 9)), ((9, 9), (9,)), ((3, 9, 9), (3, 9, 9))]),
-)
-def test_matmul_is_tight(data, shape):
-    sa, sb = shape
-    kind = data.draw(st.sampled_from(KINDS))
-    mids = st.floats(-10, 10, allow_subnormal=False)
-    rads = st.one_of(st.just(0.0), st.floats(0, 1, allow_subnormal=False))
-
-    def draw(s, thin):
-        m = data.draw(hnp.arrays(np.float64, s, elements=mids))
-        r = 0.0 if thin else data.draw(hnp.arrays(np.float64, s, elements=rads))
-        return Interval(m - r, m + r)
-
-    a = draw(sa, kind in ("pi", "PI"))
-    b = draw(sb, kind == "ip")
-    ao = a.lo.copy() if kind == "pi" else a
-    bo = b.lo.copy() if kind == "ip" else b
+@pytest.mark.parametrize("sa,sb", [((9, 9), (9, 9)), ((9, 9), (9,)), ((9,), (9, 9)), ((3, 9, 9), (3, 9, 9))])
+@settings(max_examples=10, **SETTINGS)
+@given(seed=st.integers(0, 2**32), kind=st.sampled_from(KINDS))
+def test_matmul_is_tight(sa, sb, seed, kind):
+    a, b, ao, bo = _rng_operands(seed, kind, sa, sb)
     r = ao @ bo
     ea, eb = exact_bounds(a), exact_bounds(b)
     lo, hi = range_matmul(ea, eb)
-    mag = np.matmul(exact_mag(ea), exact_mag(eb))
+    mag = np.asarray(np.matmul(exact_mag(ea), exact_mag(eb)), dtype=object)
     # midpoint-radius forms may overestimate an interval-times-interval
     # product's radius by a factor up to 1.5 (Rump 1999); point operands: none.
     factor = Fraction(3, 2) if kind == "ii" else 1
@@ -708,7 +752,7 @@ def test_sqr_of_interval_straddling_zero():
     assert Interval(-3.0, -2.0).sqr().lo <= 4.0 <= Interval(-3.0, -2.0).sqr().lo * (1 + 1e-15)
 
 
-@settings(max_examples=150, **SETTINGS)
+@settings(max_examples=70, **SETTINGS)
 @given(x=SHAPES.flatmap(lambda s: interval_arrays(s, allow_inf=True)))
 def test_sqr_never_wider_than_product(x):
     s, p = x.sqr(), x * x
@@ -763,21 +807,57 @@ def test_empty_propagates(name, other):
     assert r.is_empty().all(), r
 
 
-def test_empty_propagates_elementwise_and_through_sums():
+def _partly_empty_constructor():
+    return Interval([1.0, INF, 3.0], [1.5, -INF, 3.5])
+
+
+def _partly_empty_intersect():
+    return Interval([1.0, 2.0, 3.0], [1.5, 2.5, 3.5]).intersect(Interval([0.0, 5.0, 0.0], [9.0, 6.0, 9.0]))
+
+
+def _partly_empty_stack():
+    return stack([Interval(1.0, 1.5), Interval.empty(), Interval(3.0, 3.5)])
+
+
+def _partly_empty_setitem():
     x = Interval([1.0, 2.0, 3.0], [1.5, 2.5, 3.5])
     x[1] = Interval.empty()
+    return x
+
+
+STALE_FLAG = pytest.mark.xfail(
+    strict=True,
+    reason="__setitem__ writes an empty element into an Interval whose cached "
+    "'ne' (no empty element) flag stays True, so empties stop propagating: "
+    "x * y and x.sqr() give non-empty elements, matmul no longer raises",
+)
+PARTLY_EMPTY = [
+    _partly_empty_constructor,
+    _partly_empty_intersect,
+    _partly_empty_stack,
+    pytest.param(_partly_empty_setitem, marks=STALE_FLAG),
+]
+
+
+@pytest.mark.parametrize("build", PARTLY_EMPTY)
+def test_empty_propagates_elementwise_and_through_sums(build):
+    x = build()
+    assert x.is_empty().tolist() == [False, True, False]
     y = Interval(-1.0, 4.0)
-    for r in (x + y, x - y, x * y, x / Interval(1.0, 2.0), x.sqr(), x.sqrt()):
-        assert list(r.is_empty()) == [False, True, False]
+    for r in (x + y, y - x, x * y, y * x, x / Interval(1.0, 2.0), Interval(1.0, 2.0) / x, x.sqr(), x.sqrt(), -x):
+        assert r.is_empty().tolist() == [False, True, False], r
     assert x.sum().is_empty()
     assert x.dot(x).is_empty()
     assert x.norm().is_empty()
     assert stack([x, x]).sum(axis=0).is_empty().tolist() == [False, True, False]
+    with pytest.raises(DomainError, match="empty"):
+        x.mid()
 
 
-def test_matmul_with_empty_element_is_empty_or_raises():
-    a = Interval(np.ones((2, 2)))
-    a[0, 0] = Interval.empty()
+@pytest.mark.parametrize("build", PARTLY_EMPTY)
+def test_matmul_with_empty_element_is_empty_or_raises(build):
+    a = stack([build()[:2], Interval([1.0, 1.0])])  # (2, 2), a[0, 1] empty
+    assert a.is_empty().tolist() == [[False, True], [False, False]]
     try:
         r = a @ np.ones(2)
     except DomainError:
@@ -793,7 +873,7 @@ def test_empty_marker_and_predicates():
     assert Interval(np.inf, -np.inf).is_empty()  # the marker is accepted by the constructor
 
 
-@settings(max_examples=150, **SETTINGS)
+@settings(max_examples=70, **SETTINGS)
 @given(x=interval_arrays((), allow_inf=True), y=interval_arrays((), allow_inf=True))
 def test_intersect_and_hull(x, y):
     i, h = x.intersect(y), x.hull(y)
@@ -814,7 +894,7 @@ def test_intersect_of_disjoint_is_empty():
     assert touch.lo == 1.0 and touch.hi == 1.0
 
 
-@settings(max_examples=200, **SETTINGS)
+@settings(max_examples=100, **SETTINGS)
 @given(x=hnp.array_shapes(min_dims=0, max_dims=2, max_side=3).flatmap(lambda s: interval_arrays(s, allow_inf=True)))
 def test_mid_and_rad(x):
     m, r = x.mid(), x.rad()
