@@ -116,7 +116,9 @@ def inflation_radius(form: Formulation, c, m0: Interval) -> float:
     (the ``zeta_ij`` of eq. 6). Row ``i`` stays dominant while
     ``mig(m0_ii) - sum_{j != i} |m0_ij| > eps * 3 sum_k zeta[i, k]``.
     """
-    cq = (c @ form.quad.reshape(9, 9)).mag().reshape(9, 3, 3)
+    qm, qr = form.quad_midrad
+    lo, hi = rd.matmul_bounds(c, qm, qr)
+    cq = np.maximum(np.abs(lo), np.abs(hi)).reshape(9, 3, 3)
     zeta = rd.upper_bound(cq, axis=-1)  # (9, 3)
     row = rd.mul_up(3.0, rd.upper_bound(zeta, axis=-1))  # (9,)
     mag = m0.mag()
@@ -129,18 +131,22 @@ def inflation_radius(form: Formulation, c, m0: Interval) -> float:
     return float(np.min(eps))
 
 
-def krawczyk(form: Formulation, rhs: Interval, box: Interval, mid: np.ndarray, c: np.ndarray) -> Interval:
-    """Batched Krawczyk operator: boxes (N, 9), midpoints (N, 9), C (N, 9, 9).
+def krawczyk(
+    form: Formulation, rhs: Interval, box: Interval, mid: np.ndarray, c: np.ndarray, cf: Interval | None = None
+) -> Interval:
+    """Batched Krawczyk operator: boxes (N, 9), points ``mid`` (N, 9) inside
+    them, C (N, 9, 9); ``cf`` may pass a precomputed ``C F(mid, rhs)``.
 
     ``(I - C J(X))(X - m)`` is bounded by ``|I - C J(X)| w`` with
     ``w = max(hi - m, m - lo)``, rounded up.
     """
-    f = form.g_enclosure(Interval._raw(mid, mid)) - rhs  # (N, 9)
-    cf = matvec(c, f)
+    if cf is None:
+        f = form.g_enclosure(Interval._raw(mid, mid, True)) - rhs  # (N, 9)
+        cf = matvec(c, f)
     cj = c @ form.jacobian_enclosure(box)  # (N, 9, 9)
-    r = _EYE - cj
+    rmag = (_EYE - cj).mag()
     w = np.maximum(rd.up(box.hi - mid), rd.up(mid - box.lo))
-    spread = rd.upper_bound(rd.mul_up(r.mag(), w[..., None, :]), axis=-1)
+    spread = rd.upper_bound(rd.mul_up(rmag, w[..., None, :]), axis=-1)
     lo = rd.down(rd.down(mid - cf.hi) - spread)
     hi = rd.up(rd.up(mid - cf.lo) + spread)
     return Interval._raw(lo, hi)
@@ -163,9 +169,10 @@ def analyse(form: Formulation, rhs: Interval, x: np.ndarray, *, krawczyk_steps: 
         return Analysis(x, None, None, 0.0, None)
     if not np.isfinite(c).all():
         return Analysis(x, None, None, 0.0, None)
-    pt = Interval._raw(x, x)
-    m0 = c @ form.jacobian_enclosure(pt)
-    cf = matvec(c, form.g_enclosure(pt) - rhs)
+    p = form.offsets_enclosure(Interval._raw(x, x, True))  # P at x, shared by J and F
+    jx = Interval._raw(form._twocoef, form._twocoef, True) * p[:, None, :]
+    m0 = c @ jx.reshape(9, 9)
+    cf = matvec(c, p.sqr().sum(axis=-1) - rhs)
     r0_mag = (_EYE - m0).mag()
 
     existence, ex_proof, r_u, u_proof = None, None, 0.0, None
@@ -191,8 +198,12 @@ def analyse(form: Formulation, rhs: Interval, x: np.ndarray, *, krawczyk_steps: 
                     r_u, u_proof = float(w), Proof.KRAWCZYK
                 break
             w = rd.up(4.0 * w)
-    if existence is not None:
-        existence = tighten(form, rhs, existence, c, steps=krawczyk_steps)
+    if existence is not None and krawczyk_steps > 0:
+        # First step about x itself (any point of the box will do), reusing C F(x).
+        k = krawczyk(form, rhs, existence[None], x[None], cb, cf[None])[0]
+        existence = existence.intersect(k)
+        if krawczyk_steps > 1 and not existence.is_empty().any():
+            existence = tighten(form, rhs, existence, c, steps=krawczyk_steps - 1)
     return Analysis(x, existence, ex_proof, r_u, u_proof)
 
 

@@ -112,7 +112,7 @@ def _pose_coefficients(rp: Interval, frame: Interval):
     first = Interval(np.array([1.0, 0.0, 0.0]))
     beta = first - c[0] * gm[0] - c[1] * gm[1]
     kappa = c[0] * eta[0] + c[1] * eta[1] - c[2]
-    return stack(gm), stack(eta), beta, kappa
+    return stack([gm[0], gm[1], beta]), stack(eta), kappa
 
 
 def _is_ref_pair(c: np.ndarray) -> bool:
@@ -154,7 +154,7 @@ class Formulation:
     hc4_coef: np.ndarray
     hc4_anchor: np.ndarray
     extra_dist2: Interval
-    pose_coef: tuple[Interval, Interval, Interval, Interval]
+    pose_coef: tuple[Interval, Interval, Interval]
 
     # -- construction --------------------------------------------------
     @classmethod
@@ -230,6 +230,14 @@ class Formulation:
         p = self.offsets(x)
         j = self._twocoef * p[..., :, None, :]
         return j.reshape(p.shape[:-2] + (9, 9))
+
+    @property
+    def quad_midrad(self) -> tuple[np.ndarray, np.ndarray]:
+        """Cached midpoint-radius form of ``quad`` as a (9, 9) matrix."""
+        mr = self.__dict__.get("_quad_mr")
+        if mr is None:
+            mr = self.__dict__.setdefault("_quad_mr", self.quad.reshape(9, 9).midrad())
+        return mr
 
     @property
     def _twocoef(self) -> np.ndarray:
@@ -316,17 +324,18 @@ class Formulation:
         ``g_3 = g_1 x g_2``, ``R = [g_1 g_2 g_3] F^T`` and
         ``p = sum_k beta_k B_k + kappa g_3`` (see :func:`_pose_coefficients`).
         """
-        gmat, eta, beta, kappa = self.pose_coef
+        lin, eta, kappa = self.pose_coef
         b = box.reshape(3, 3)
-        unit = Interval._raw(-np.ones(3), np.ones(3))
-        g1 = (gmat[0][:, None] * b).sum(axis=0) + unit * eta[0].mag()
-        g2 = (gmat[1][:, None] * b).sum(axis=0) + unit * eta[1].mag()
+        unit = Interval._raw(-np.ones(3), np.ones(3), True)
+        rows = lin @ b  # g_1, g_2 without the eta part, and p without kappa g_3
+        g1 = rows[0] + unit * eta[0].mag()
+        g2 = rows[1] + unit * eta[1].mag()
         from .kinematics import _cross
 
         g3 = _cross(g1, g2).intersect(unit)
         g = stack([g1, g2, g3], axis=1)  # columns g_m
         rot = g @ self.platform_frame.T
-        pos = (beta[:, None] * b).sum(axis=0) + kappa * g3
+        pos = rows[2] + kappa * g3
         return pos, rot
 
     def search_domain(self, rhs: Interval) -> Interval:

@@ -141,11 +141,9 @@ def frame_from_points(p1, p2, p3):
 
 
 def _cross(a: Interval, b: Interval) -> Interval:
-    from .interval import stack
-
-    return stack(
-        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-    )
+    """Interval cross product of two (3,) vectors."""
+    i, j = [1, 2, 0], [2, 0, 1]
+    return a[i] * b[j] - a[j] * b[i]
 
 
 def _stack_cols(*cols: Interval) -> Interval:

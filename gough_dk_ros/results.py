@@ -29,6 +29,8 @@ class Proof(enum.Enum):
     KANTOROVICH = "kantorovich"  #: Merlet §3.3 (existence and a uniqueness ball)
     KRAWCZYK = "krawczyk"  #: K(X) in the interior of X (existence and uniqueness in X)
     INFLATION = "inflation"  #: regular interval Jacobian, Merlet §4.2.2 eq. (6)-(7)
+    BRANCH_AND_PRUNE = "branch_and_prune"  #: HC4 / Krawczyk exclusion of the rest of the ball
+    LEG_RANGE = "leg_range"  #: a reading outside the leg's stroke, beyond its error bound
 
 
 @dataclass(frozen=True, eq=False)
@@ -91,7 +93,7 @@ class CertifyResult:
     status: the verdict.
     solutions: for UNIQUE exactly one, for MULTIPLE two or more, else empty.
     reason: a sentence saying why (what was proved, or what ran out).
-    proofs: the tests used, in order, e.g. ``("kantorovich", "inflation")``.
+    proofs: the tests used, in order, e.g. ``(Proof.KANTOROVICH, Proof.INFLATION)``.
     time_s: wall time of the call.
     boxes: boxes processed by branch-and-prune (0 when the fast path decided).
     complete: True when every part of the ball was resolved.
@@ -100,7 +102,7 @@ class CertifyResult:
     status: Verdict
     solutions: tuple[Solution, ...]
     reason: str
-    proofs: tuple[str, ...]
+    proofs: tuple[Proof, ...]
     time_s: float
     boxes: int
     complete: bool

@@ -8,6 +8,7 @@ formulation of one robot so repeated calls do no set-up work.
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from dataclasses import replace
@@ -21,7 +22,7 @@ from .existence import analyse, newton
 from .formulation import Formulation, check_lengths
 from .interval import Interval
 from .kinematics import Pose, make_pose, orientation_bound
-from .results import CertifyResult, SolveAllResult, Solution, Verdict
+from .results import CertifyResult, Proof, SolveAllResult, Solution, Verdict
 from .robot import Robot, default_robot
 from .search import Found, SearchSettings, branch_and_prune, found_from_analysis, register
 
@@ -34,6 +35,18 @@ pass their own; a real-time caller should pass its sample period."""
 DEFAULT_SOLVE_ALL_BUDGET_S = 60.0
 """Default for :func:`solve_all`: start-up and relocalisation are not
 real-time, and the reference instance needs about a second."""
+
+
+def _quiet(method):
+    """Run ``method`` with numpy's floating-point warnings off: infinite
+    bounds and ``0 * inf`` are handled explicitly by the interval layer."""
+
+    @functools.wraps(method)
+    def wrapper(*args, **kwargs):
+        with np.errstate(all="ignore"):
+            return method(*args, **kwargs)
+
+    return wrapper
 
 
 class DKSolver:
@@ -57,7 +70,9 @@ class DKSolver:
         geo = r + self.robot.leg_offsets
         if (geo <= 0).any():
             i = int(np.flatnonzero(geo <= 0)[0])
-            raise InputError(f"leg {i}: reading {r[i]!r} m gives a non-positive length with offset {self.robot.leg_offsets[i]!r} m")
+            raise InputError(
+                f"leg {i}: reading {float(r[i]):g} m gives a non-positive length with offset {float(self.robot.leg_offsets[i]):g} m"
+            )
         return self.form.rhs(r, e), r, e
 
     def _out_of_range(self, r: np.ndarray, e: np.ndarray) -> str | None:
@@ -79,6 +94,7 @@ class DKSolver:
         return Solution(pose, e.reshape(3, 3), bounds, orientation_bound(pose.orientation, rot), f.certificate())
 
     # -- certify ------------------------------------------------------------
+    @_quiet
     def certify(
         self,
         lengths,
@@ -120,16 +136,16 @@ class DKSolver:
 
         why = self._out_of_range(r, e)
         if why:
-            return done(Verdict.NONE, [], why, ["leg_range"])
+            return done(Verdict.NONE, [], why, [Proof.LEG_RANGE])
         box = self.form.x_box_of_pose(center, float(linear_radius), float(angular_radius))
         x, ok = newton(self.form, rhs.mid(), self.form.pose_to_x(center))
-        proofs: list[str] = []
+        proofs: list[Proof] = []
         pre: list[Found] = []
         if ok:
             a = analyse(self.form, rhs, x)
             f = found_from_analysis(a)
             if f is not None:
-                proofs += [a.existence_proof.value, a.uniqueness_proof.value, "krawczyk"]
+                proofs += [a.existence_proof, a.uniqueness_proof, Proof.KRAWCZYK]
                 pre.append(f)
                 if f.regions and box.subset(f.regions[0]).all():
                     inside = f.existence.subset(box).all()
@@ -142,7 +158,7 @@ class DKSolver:
                     )
         deadline = t0 + budget
         out = branch_and_prune(self.form, rhs, box, found=pre, settings=self.settings, deadline=deadline)
-        proofs.append("branch_and_prune")
+        proofs.append(Proof.BRANCH_AND_PRUNE)
         inside, straddle = [], 0
         for f in out.found:
             if f.existence.subset(box).all():
@@ -216,6 +232,7 @@ class DKSolver:
             return LinearFilter(np.zeros((0, 9)), np.zeros(0), np.zeros(0), ())
         return LinearFilter(np.array(rows), np.array(bp), np.array(bk), tuple(names))
 
+    @_quiet
     def solve_all(
         self,
         lengths,

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from gough_dk_ros import InputError, Verdict, default_robot, inverse_kinematics, make_pose
+from gough_dk_ros import InputError, Proof, Verdict, default_robot, inverse_kinematics, make_pose
 from gough_dk_ros.existence import analyse, newton
 from gough_dk_ros.kinematics import quat_to_matrix, rotation_angle
 from gough_dk_ros.robot import PLANAR_66_POSE, planar_66_instance, random_planar_robot
@@ -80,7 +80,7 @@ def test_round_trips_random_planar_robots() -> None:
                 assert len(res.solutions) == 1
                 assert_pose_in_solution(truth, res.solutions[0])
                 assert res.complete
-                assert {"kantorovich", "krawczyk"} & set(res.proofs)
+                assert {Proof.KANTOROVICH, Proof.KRAWCZYK} & set(res.proofs)
             elif res.status is Verdict.MULTIPLE:
                 assert any(_contains(s, truth) for s in res.solutions)
     assert unique >= 0.9 * trials
