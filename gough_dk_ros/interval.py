@@ -73,6 +73,8 @@ class Interval:
         bad = (lo_a > hi_a) & ~((lo_a == np.inf) & (hi_a == -np.inf))
         if bad.any():
             raise InputError("interval with lo > hi (use Interval.empty for empties)")
+        if ((lo_a == np.inf) & (hi_a == np.inf)).any() or ((lo_a == -np.inf) & (hi_a == -np.inf)).any():
+            raise InputError("[inf, inf] and [-inf, -inf] hold no real number")
         self.lo = np.array(lo_a, dtype=float)
         self.hi = np.array(hi_a, dtype=float)
         self.ne = not bool((self.lo > self.hi).any())
@@ -103,6 +105,8 @@ class Interval:
         r = _as_array(radius, "radius")
         if (r < 0).any():
             raise InputError("radius must be >= 0")
+        if not np.isfinite(c).all():
+            raise InputError("around: the centre must be finite")
         return cls._raw(rd.down(c - r), rd.up(c + r), True)
 
     # -- array protocol -----------------------------------------------
@@ -121,9 +125,7 @@ class Interval:
         return Interval._raw(self.lo[key], self.hi[key], self.ne)
 
     def __setitem__(self, key, value) -> None:
-        v = _coerce(value)
-        self.lo[key] = v.lo
-        self.hi[key] = v.hi
+        raise TypeError("Interval is immutable: build a new one (e.g. with stack or np.where on lo/hi)")
 
     @property
     def T(self) -> "Interval":
@@ -345,11 +347,19 @@ def matmul(a: Any, b: Any) -> Interval:
     if (not x.ne and x.is_empty().any()) or (not y.ne and y.is_empty().any()):
         raise DomainError("matmul with empty elements")
     xvec, yvec = x.ndim == 1, y.ndim == 1
+    if x.ndim == 0 or y.ndim == 0:
+        raise ValueError("matmul: scalar operands are not allowed")
     xlo, xhi = (x.lo[None, :], x.hi[None, :]) if xvec else (x.lo, x.hi)
     ylo, yhi = (y.lo[:, None], y.hi[:, None]) if yvec else (y.lo, y.hi)
+    if xlo.shape[-1] != ylo.shape[-2]:
+        raise ValueError(f"matmul: inner dimensions differ ({xlo.shape[-1]} vs {ylo.shape[-2]})")
     # (..., m, n, 1) * (..., 1, n, p) -> sum over n
+    ym = yr = None
     if xlo is xhi:  # point matrix: midpoint-radius form with BLAS (Lemma 3)
         ym, yr = Interval._raw(ylo, yhi).midrad()
+        if not (np.isfinite(yr).all() and np.isfinite(xlo).all()):
+            ym = None  # 0 * inf inside BLAS would be NaN: take the exact path
+    if ym is not None:
         slo, shi = rd.matmul_bounds(xlo, ym, yr)
     else:
         lo, hi = _mul_bounds(xlo[..., :, :, None], xhi[..., :, :, None], ylo[..., None, :, :], yhi[..., None, :, :])

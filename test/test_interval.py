@@ -599,12 +599,6 @@ def test_matmul_with_infinite_bounds_is_sound(sa, sb, data):
     assert_encloses(r, np.matmul(points(a, rnd), points(b, rnd)))
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="the midpoint-radius path of a point matrix times an interval matrix "
-    "computes |A| @ rad(Y) with BLAS, where 0 * inf = NaN; the NaN is widened "
-    "to [-inf, inf] instead of the table's 0 * inf = 0 (sound, not tight)",
-)
 def test_matmul_zero_times_entire():
     r = np.zeros((2, 2)) @ Interval.entire((2, 2))
     assert_encloses(r, np.full((2, 2), Fraction(0), dtype=object))
@@ -680,13 +674,6 @@ def test_matmul_n99_n9_follows_numpy(n):
         c @ Interval(f)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=(AssertionError, pytest.fail.Exception),
-    reason="matmul never checks the contracted dimensions: a size-1 inner "
-    "axis is broadcast, e.g. (3,4) @ (1,5) returns a (3,5) 'enclosure' of an "
-    "undefined product instead of raising like numpy",
-)
 @pytest.mark.parametrize("sa,sb", [((3, 4), (1, 5)), ((3, 1), (4, 5)), ((4,), (1, 5)), ((1, 9, 9), (1, 9))])
 def test_matmul_rejects_mismatched_inner_dimension(sa, sb):
     with pytest.raises(ValueError):
@@ -835,8 +822,13 @@ PARTLY_EMPTY = [
     _partly_empty_constructor,
     _partly_empty_intersect,
     _partly_empty_stack,
-    pytest.param(_partly_empty_setitem, marks=STALE_FLAG),
 ]
+
+
+def test_intervals_are_immutable():
+    x = Interval([1.0, 2.0, 3.0], [1.5, 2.5, 3.5])
+    with pytest.raises(TypeError, match="immutable"):
+        x[1] = Interval.empty()
 
 
 @pytest.mark.parametrize("build", PARTLY_EMPTY)
@@ -926,8 +918,7 @@ def test_mid_and_rad_raise_on_empty():
         Interval.empty().mid()
     with pytest.raises(DomainError, match="empty"):
         Interval.empty().rad()
-    x = Interval([0.0, 1.0])
-    x[0] = Interval.empty()
+    x = Interval([np.inf, 1.0], [-np.inf, 1.0])  # element 0 empty
     with pytest.raises(DomainError, match="empty"):
         x.mid()
 
@@ -1053,12 +1044,6 @@ def test_underflow_keeps_zero_and_sign_information_sound():
     assert r.lo == 0.0 and 0.0 < r.hi <= NORMAL_MIN
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="the constructor accepts [+inf, +inf] and [-inf, -inf] (intervals "
-    "with no real in them, not the empty marker); arithmetic on them returns "
-    "NaN bounds, e.g. Interval(inf) - Interval(inf) == [nan, nan]",
-)
 @pytest.mark.parametrize(
     "build",
     [
@@ -1067,6 +1052,7 @@ def test_underflow_keeps_zero_and_sign_information_sound():
         lambda: Interval(-INF) + Interval(1.0, INF),
         lambda: Interval.around(INF, INF),
     ],
+    ids=["inf-inf", "inf+(-inf)", "(-inf)+[1,inf]", "around(inf,inf)"],
 )
 def test_infinite_point_intervals_are_rejected_or_sound(build):
     try:
