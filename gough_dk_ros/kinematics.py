@@ -101,11 +101,14 @@ def matrix_to_quat(r: np.ndarray) -> np.ndarray:
 
 
 def rotation_angle(q1: Sequence[float], q2: Sequence[float]) -> float:
-    """Angle (rad) of the rotation between two orientations."""
+    """Angle (rad) of the rotation between two orientations (float; accurate
+    for small angles: ``2 atan2(|v|, |w|)`` of ``q1^-1 q2``)."""
     a = np.asarray(q1, float) / np.linalg.norm(q1)
     b = np.asarray(q2, float) / np.linalg.norm(q2)
-    c = min(1.0, abs(float(a @ b)))
-    return 2.0 * math.acos(c)
+    av, aw, bv, bw = a[:3], a[3], b[:3], b[3]
+    w = aw * bw + av @ bv  # conj(a) * b
+    v = aw * bv - bw * av - np.cross(av, bv)
+    return 2.0 * math.atan2(float(np.linalg.norm(v)), abs(float(w)))
 
 
 def platform_points_in_base(platform_points: np.ndarray, pose: Pose) -> np.ndarray:
@@ -171,12 +174,20 @@ _ROT_ROWS = _rotation_rows()
 
 def rotation_enclosure(q: Sequence[float]) -> Interval:
     """Interval matrix enclosing ``R(q / |q|)`` exactly (``q`` a float
-    quaternion): ``R |q|^2 = M vec(q q^T)``, one rigorous product."""
+    quaternion): ``R |q|^2 = M vec(q q^T)``; the 16 products and the norm
+    are bounded by Lemma 1, the integer combination by Lemma 3, and the
+    division by the positive ``|q|^2`` endpoint-wise."""
     qa = np.asarray(q, dtype=float)
-    qq = Interval._raw(qa[:, None], qa[:, None], True) * qa[None, :]
-    n2 = Interval._raw(qa, qa, True).sqr().sum()
-    r = matvec(_ROT_ROWS, qq.reshape(16)) / n2
-    return r.reshape(3, 3)
+    qq = np.multiply.outer(qa, qa).ravel()
+    lo, hi = rd.down(qq), rd.up(qq)
+    n2lo, n2hi = rd.sum_bounds(lo[::5], hi[::5])  # the diagonal: squares
+    m = 0.5 * lo + 0.5 * hi
+    r = np.maximum(rd.up(hi - m), rd.up(m - lo))
+    nlo, nhi = rd.matmul_bounds(_ROT_ROWS, m, r)
+    # n2 > 0: the extreme quotients are at the endpoints
+    rlo = np.minimum(rd.div_down(nlo, n2lo), rd.div_down(nlo, n2hi))
+    rhi = np.maximum(rd.div_up(nhi, n2lo), rd.div_up(nhi, n2hi))
+    return Interval._raw(rlo.reshape(3, 3), rhi.reshape(3, 3), True)
 
 
 def orientation_bound(q: Sequence[float], rotations: Interval) -> float:
