@@ -48,8 +48,12 @@ class SearchSettings:
     hc4_passes: 2 (see :func:`~gough_dk_ros.contractors.hc4`).
     krawczyk_width: 0.02 m; above it ``C J(X)`` is too far from the identity
         for Krawczyk to prove anything, so it would only cost time.
-    min_width: 1e-9 m (a nanometre, far below any sensor); a box this narrow
-        that is still undecided sits on a singularity and stays unresolved.
+    min_width, min_width_error_ratio: 1e-9 m and 0.1. A box narrower than
+        ``max(min_width, min_width_error_ratio * e)``, ``e`` the largest
+        half-width of the right-hand sides' leg lengths, stays unresolved:
+        the solution set itself is about ``e`` wide, so a smaller box that
+        touches it can neither be excluded nor pass Krawczyk, and splitting
+        it further only multiplies boxes (near singular solution branches).
     smear_rounds: 4; bisection uses the smear function (Kearfott; Merlet
         §3.4) except every ``smear_rounds``-th split of a box, which is
         largest-first, so that every variable is eventually split.
@@ -67,6 +71,7 @@ class SearchSettings:
     hc4_passes: int = 2
     krawczyk_width: float = 0.02
     min_width: float = 1e-9
+    min_width_error_ratio: float = 0.1
     smear_rounds: int = 4
     newton_width: float = 0.1
     newton_ratio: float = 8.0
@@ -89,16 +94,28 @@ class Found:
 
 
 @dataclass
+class Unproved:
+    """A cube around a Newton point that holds at most one solution for each
+    length vector (inflation), but where existence could not be proved for
+    the whole error box (typically near a singularity). Its boxes are cut
+    from the search, and the search is then incomplete."""
+
+    regions: list[Interval]
+    x: np.ndarray
+
+
+@dataclass
 class SearchOutcome:
     found: list[Found]
     unresolved: list[Interval] = field(default_factory=list)
     boxes: int = 0
     timed_out: bool = False
     ambiguous: int = 0  # certified boxes that could not be told apart from a known solution
+    unproved: list[Unproved] = field(default_factory=list)
 
     @property
     def complete(self) -> bool:
-        return not self.unresolved and not self.timed_out and self.ambiguous == 0
+        return not self.unresolved and not self.timed_out and self.ambiguous == 0 and not self.unproved
 
 
 def register(form: Formulation, rhs: Interval, found: list[Found], f: Found) -> str:
@@ -154,7 +171,7 @@ def _certify_box(form: Formulation, rhs: Interval, box: Interval, kbox: Interval
     return Found(e, regions, Proof.KRAWCZYK, u_proof, x)
 
 
-def _cut(found: list[Found], lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+def _cut(found: list, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     """Cut, in place, the boxes sticking out of a uniqueness region along a
     single axis to the part outside, and return the mask of the boxes not
     inside a region (Merlet §3.3)."""
@@ -200,15 +217,27 @@ def _newton_probe(form, rhs, target, found, lo, hi, out, iters: int = 6) -> None
         return
     pts = np.unique(np.round(pts, 9), axis=0)
     for p in pts:
-        if any(((p >= r.lo) & (p <= r.hi)).all() for f in found for r in f.regions):
+        if any(((p >= r.lo) & (p <= r.hi)).all() for f in found + out.unproved for r in f.regions):
             continue
         xp, ok = newton(form, target, p, max_iter=4)
         if not ok:
             continue
-        f = found_from_analysis(analyse(form, rhs, xp))
+        a = analyse(form, rhs, xp)
+        f = found_from_analysis(a)
         if f is not None and f.regions:
             if register(form, rhs, found, f) == "ambiguous":
                 out.ambiguous += 1
+        elif a.existence is None and a.uniqueness_radius > 0:
+            # The solution set spreads over about |C| rad(rhs) (linearised);
+            # cut a cube a few times that wide, so the search does not split
+            # the unprovable region into ever smaller boxes. Nothing is
+            # claimed about the cut boxes: the outcome is incomplete.
+            try:
+                spread = float(np.max(np.abs(np.linalg.inv(form.jacobian(xp))) @ (0.5 * (rhs.hi - rhs.lo))))
+            except np.linalg.LinAlgError:
+                spread = 0.0
+            r = max(a.uniqueness_radius, 4.0 * spread)
+            out.unproved.append(Unproved([Interval._raw(xp - r, xp + r)], xp))
 
 
 def _krawczyk_batch(form: Formulation, rhs: Interval, lo: np.ndarray, hi: np.ndarray):
@@ -267,6 +296,8 @@ def _branch_and_prune(form, rhs, domain, found, filt, settings, deadline) -> Sea
     stack_lo, stack_hi, stack_d, stack_t = [lo], [hi], [depth], [tried]
     s = settings
     target = rhs.mid()
+    leg_rad = float(np.max(rd.sqrt_up(rhs.hi[:6]) - np.sqrt(np.maximum(rhs.lo[:6], 0.0)))) / 2
+    min_width = max(s.min_width, s.min_width_error_ratio * leg_rad)
     while stack_lo:
         lo, hi, depth, tried = stack_lo.pop(), stack_hi.pop(), stack_d.pop(), stack_t.pop()
         if len(lo) > s.batch:  # split the batch, keep the rest for later
@@ -283,8 +314,8 @@ def _branch_and_prune(form, rhs, domain, found, filt, settings, deadline) -> Sea
             break
         out.boxes += len(lo)
         lo, hi = lo.copy(), hi.copy()
-        if found:
-            keep = _cut(found, lo, hi)
+        if found or out.unproved:
+            keep = _cut(found + out.unproved, lo, hi)
             lo, hi, depth, tried = lo[keep], hi[keep], depth[keep], tried[keep]
         lo, hi = hc4(form, rhs, lo, hi, s.hc4_passes)
         if filt is not None:
@@ -296,11 +327,11 @@ def _branch_and_prune(form, rhs, domain, found, filt, settings, deadline) -> Sea
         width = (hi - lo).max(axis=1)
         probe = (width <= s.newton_width) & (width * s.newton_ratio <= tried)
         if probe.any():
-            n_before = len(found)
+            n_before = len(found) + len(out.unproved)
             _newton_probe(form, rhs, target, found, lo[probe], hi[probe], out)
             tried[probe] = width[probe]
-            if len(found) > n_before:
-                keep = _cut(found, lo, hi)
+            if len(found) + len(out.unproved) > n_before:
+                keep = _cut(found + out.unproved, lo, hi)
                 lo, hi, depth, tried, width = lo[keep], hi[keep], depth[keep], tried[keep], width[keep]
                 if not len(lo):
                     continue
@@ -322,7 +353,7 @@ def _branch_and_prune(form, rhs, domain, found, filt, settings, deadline) -> Sea
             if not len(lo):
                 continue
         width = (hi - lo).max(axis=1)
-        tiny = width <= s.min_width
+        tiny = width <= min_width
         if tiny.any():
             out.unresolved.extend(Interval._raw(l_, h_) for l_, h_ in zip(lo[tiny], hi[tiny]))
             lo, hi, depth, tried = lo[~tiny], hi[~tiny], depth[~tiny], tried[~tiny]

@@ -178,6 +178,8 @@ class DKSolver:
             reason = "a solution lies on the boundary of the ball"
         elif out.ambiguous:
             reason = "two certified boxes could not be told apart"
+        elif out.unproved:
+            reason = f"{len(out.unproved)} solution region(s) near a singularity: existence not provable over the error box"
         else:
             reason = f"{len(out.unresolved)} boxes unresolved at the minimum width (near a singularity)"
         return done(Verdict.UNDECIDED, [], reason, proofs, out.boxes, False)
@@ -272,10 +274,17 @@ class DKSolver:
                 straddle += 1
         sols = sorted((self._solution(f) for f in kept), key=lambda s: tuple(-s.pose.position[::-1]))
         complete = out.complete and straddle == 0
-        reason = "all boxes resolved" if complete else (
-            "time budget exhausted" if out.timed_out else f"{len(out.unresolved)} unresolved boxes, {straddle} on a filter boundary"
-        )
-        return SolveAllResult(tuple(sols), complete, len(out.unresolved) + straddle + out.ambiguous, time.perf_counter() - t0, out.boxes, reason)
+        if complete:
+            reason = "all boxes resolved"
+        elif out.timed_out:
+            reason = f"time budget of {budget:g} s exhausted"
+        else:
+            reason = (
+                f"{len(out.unresolved)} unresolved boxes, {len(out.unproved)} solution regions whose existence "
+                f"could not be proved (near a singularity), {straddle} on a filter boundary, {out.ambiguous} ambiguous"
+            )
+        unresolved = len(out.unresolved) + len(out.unproved) + straddle + out.ambiguous
+        return SolveAllResult(tuple(sols), complete, unresolved, time.perf_counter() - t0, out.boxes, reason)
 
 
 def certify(robot: Robot | None, lengths, errors=None, **kwargs) -> CertifyResult:
