@@ -308,3 +308,17 @@ def test_kantorovich_is_used_on_a_regular_pose(default_solver: DKSolver) -> None
     assert a.uniqueness_radius > 1e-3  # Merlet: inflation beats Kantorovich's ball
     assert a.existence.contains(form.pose_to_x(truth)).all()
     assert math.isfinite(a.uniqueness_radius)
+
+
+def test_solve_all_symmetric_home_is_honestly_incomplete(default_solver: DKSolver) -> None:
+    """At the symmetric home pose of the default robot some assembly modes
+    are too ill-conditioned to prove with ±5 µm sensors: the search must say
+    so (incomplete, with the reason) rather than run out its budget, and the
+    true pose is still among the certified solutions."""
+    truth = make_pose([0.0, 0.0, 0.512414])
+    readings = inverse_kinematics(default_solver.robot, truth)
+    out = default_solver.solve_all(readings, above_base=True, budget_s=60)
+    assert not out.complete
+    assert "could not be proved" in out.reason
+    assert out.time_s < 60
+    assert any(_contains(s, truth) for s in out.solutions)
