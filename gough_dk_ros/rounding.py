@@ -183,8 +183,13 @@ def matmul_bounds(a, y_mid, y_rad):
     z = np.matmul(a, y_mid)
     t1 = np.matmul(aa, np.abs(y_mid))
     t2 = np.matmul(aa, y_rad)
-    c = (3 * n + 6) * U
-    r = up(up(t2) + up(up(up(t1 + t2) * c) + (6 * n + 6) * _ETA))
+    # r >= t2 + (t1 + t2) (3n + 6) u + (6n + 6) eta, the bound of Lemma 3,
+    # with one outward step: the three inner operations act on non-negative
+    # numbers, so their rounding (relative u each, eta for the product's
+    # underflow) is covered by the extra 4u in c and the extra 2 eta; the
+    # last addition is rounded up by Lemma 1.
+    c = (3 * n + 10) * U
+    r = up((t2 + (t1 + t2) * c) + (6 * n + 8) * _ETA)
     lo = down(z - r)
     hi = up(z + r)
     if not (np.isfinite(lo).all() and np.isfinite(hi).all()):

@@ -116,18 +116,22 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     rng = np.random.default_rng(0)
 
+    # The default robot's home pose is symmetric, and some of its assembly
+    # modes there cannot be certified with ±5 um sensors (solve_all says
+    # "incomplete"); its solve_all row uses a generic pose instead.
+    generic = make_pose([0.01, 0.01, 0.56], Rotation.from_euler("xyz", np.radians([10, -5, 15])).as_quat())
     robots = {
-        "default": (DKSolver(default_robot()), make_pose([0.0, 0.0, 0.512414])),
-        "planar_66": (DKSolver(planar_66_instance()), make_pose(*PLANAR_66_POSE)),
+        "default": (DKSolver(default_robot()), make_pose([0.0, 0.0, 0.512414]), generic),
+        "planar_66": (DKSolver(planar_66_instance()), make_pose(*PLANAR_66_POSE), make_pose(*PLANAR_66_POSE)),
     }
     results = {}
-    for name, (solver, home) in robots.items():
+    for name, (solver, home, solve_pose) in robots.items():
         print(f"[{name}] trajectory ...", file=sys.stderr)
         r = {"trajectory": bench_trajectory(solver, home, args.samples, rng)}
         print(f"[{name}] balls ...", file=sys.stderr)
         r.update(bench_balls(solver, home, args.reps))
         print(f"[{name}] solve_all ...", file=sys.stderr)
-        r["solve_all"] = bench_solve_all(solver, home, 3)
+        r["solve_all"] = bench_solve_all(solver, solve_pose, 3)
         results[name] = r
 
     print("\n## certify over a 1 kHz trajectory (ball: 2 mm, 2 mrad)\n")
