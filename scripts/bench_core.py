@@ -51,8 +51,9 @@ def bench_trajectory(solver: DKSolver, home, n: int, rng) -> dict:
     ang = 1.0 * 1e-3 + 1e-3  # 1 rad/s over 1 ms, plus 1 mrad
     t_cert, t_newt, verdicts = [], [], {}
     inside = True
-    centre = home
-    for truth in trajectory(home, n):
+    poses = list(trajectory(home, n))
+    centre = poses[0]  # the last certified pose, at start-up known
+    for truth in poses:
         readings = inverse_kinematics(robot, truth) + rng.uniform(-1, 1, 6) * robot.sensor_error
         t0 = time.perf_counter()
         res = solver.certify(readings, center=centre, linear_radius=lin, angular_radius=ang, budget_s=0.05)
