@@ -80,7 +80,7 @@ def test_default_robot_sizes() -> None:
     np.testing.assert_array_equal(r.sensor_error, 5e-6)
     np.testing.assert_array_equal(r.leg_offsets, 0.0)
     np.testing.assert_array_equal(r.leg_range, [[0.45, 0.60]] * 6)
-    assert r.base_joint_axes is not None and r.base_joint_max_angle == 0.9
+    assert r.base_joint_axes is not None and r.base_joint_max_angle == 0.27
 
 
 def test_default_robot_home_pose() -> None:

@@ -73,5 +73,9 @@ base_joint_axes:
   - [0.0, 0.0, 1.0]
   - [0.0, 0.0, 1.0]
 
-# Largest angle between a leg and its base joint axis [rad] (0.9 rad = 51.6 deg).
-base_joint_max_angle: 0.9
+# Largest angle between a leg and its base joint axis [rad] (0.27 rad = 15.5 deg).
+# The legs stay within 13.2 deg over the demo and benchmark trajectories
+# (+-2 cm, +-3 deg around home); a wider cone admits a second assembly mode,
+# rotated about 165 deg about z with its legs 17-23 deg from the vertical, so
+# that relocalising by solve_all would never be unique.
+base_joint_max_angle: 0.27
