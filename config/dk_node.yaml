@@ -1,0 +1,32 @@
+# Parameters of the gough_dk node (executable dk_node):
+#   ros2 run gough_dk_ros dk_node --ros-args --params-file config/dk_node.yaml
+# Every value below is the default; see the README's parameter table.
+# Doubles must be written with a decimal point (1.0, not 1): ROS parameters
+# are typed and an integer is refused for a double parameter.
+gough_dk:
+  ros__parameters:
+    robot_file: ""                 # '' = the embedded default robot
+    # sensor_error: [5.0e-6, 5.0e-6, 5.0e-6, 5.0e-6, 5.0e-6, 5.0e-6]   # m; unset = the robot file's
+    leg_names: [leg1, leg2, leg3, leg4, leg5, leg6]
+    input_mode: joint_state        # joint_state | per_leg_joint_state | per_leg_float64
+    per_leg_topics: [leg1/joint_states, leg2/joint_states, leg3/joint_states,
+                     leg4/joint_states, leg5/joint_states, leg6/joint_states]
+    sync_tolerance_s: 0.001        # s, per-leg modes only
+    max_linear_velocity: 0.5       # m/s
+    max_angular_velocity: 1.0      # rad/s
+    linear_margin: 0.001           # m
+    angular_margin: 0.002          # rad
+    # Start/reset pose (x y z qx qy qz qw). Unset: relocalise with solve_all,
+    # which resumes only on exactly one certified solution after the filters
+    # (above_base, joint_limits). The default robot's joint cone (0.27 rad)
+    # is chosen so that this holds over its workspace; with a robot whose
+    # cones admit several assembly modes, give an initial pose.
+    # initial_pose: [0.0, 0.0, 0.512414, 0.0, 0.0, 0.0, 1.0]
+    time_budget_s: 0.004           # s per sample
+    max_sample_gap_s: 0.05         # s
+    relocalise_budget_s: 10.0      # s
+    frame_id: base
+    child_frame_id: platform
+    above_base: true
+    joint_limits: true
+    diagnostics_period_s: 0.5      # s

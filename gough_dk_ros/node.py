@@ -1,0 +1,444 @@
+"""``gough_dk``: the ROS 2 node (executable ``dk_node``).
+
+A thin shell (STYLE lesson 10, ros2/examples): ``__init__`` declares the
+parameters and wires publishers, subscriptions, timers and the service;
+every callback is *adapter -> tracker -> adapters -> publish*. The per-sample
+logic is :class:`gough_dk_ros.tracker.Tracker` (shared with the offline
+replay) and every message conversion is in :mod:`msg_adapters`.
+
+Topics (relative names, remap as usual)
+---------------------------------------
+- sub ``legs`` (``sensor_msgs/JointState``, sensor-data QoS) in
+  ``input_mode: joint_state``; or the six ``per_leg_topics``
+  (``sensor_msgs/JointState`` or ``std_msgs/Float64``, sensor-data QoS),
+  synchronised by stamp within ``sync_tolerance_s``.
+- sub ``leg_errors`` (``std_msgs/Float64MultiArray``, 6 half-widths, m;
+  RELIABLE, VOLATILE, depth 10): replaces the half-widths applied from the
+  next sample on. An invalid message latches the stop.
+- pub ``pose`` (``geometry_msgs/PoseStamped``): only on a unique verdict,
+  stamped with the measurement time, in ``frame_id``.
+- pub ``pose_with_bounds`` (``geometry_msgs/PoseWithCovarianceStamped``):
+  the same pose; the covariance diagonal holds the squared certified
+  half-widths (bounds, not probabilities: :func:`msg_adapters.bounds_covariance`).
+- pub ``stop`` (``std_msgs/Bool``, RELIABLE + TRANSIENT_LOCAL, depth 1):
+  latched; published on every change and every ``diagnostics_period_s``.
+- pub ``/diagnostics`` (``diagnostic_msgs/DiagnosticArray``) every
+  ``diagnostics_period_s``: status ``"gough_dk: tracker"``.
+- pub ``enclosure_marker`` (``visualization_msgs/Marker``): a CUBE of the
+  position bounds; deleted when the stop latches.
+- service ``~/reset`` (``std_srvs/Trigger``): relocalise on the last valid
+  sample (``solve_all`` with the filters, or around ``initial_pose`` when
+  set); resumes only on a unique relocalisation, and answers the reason.
+
+Start-up follows the reset rule on the first valid sample. A 10 ms timer
+latches the stop on stale input (:meth:`Tracker.check_stale`).
+
+``child_frame_id`` names the platform frame: it is the marker namespace and
+the diagnostics' ``hardware_id`` suffix (no TF is broadcast; the wheels have
+no tf2_ros).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from dataclasses import dataclass
+from typing import Any, Callable
+
+import numpy as np
+import rclpy
+import rclpy.exceptions
+import rclpy.logging
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
+import rclpy.executors
+from rclpy.executors import ExternalShutdownException
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from std_msgs.msg import Bool, Float64, Float64MultiArray
+from std_srvs.srv import Trigger
+
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
+from sensor_msgs.msg import JointState
+from visualization_msgs.msg import Marker
+
+import msg_adapters as ad
+
+from .errors import GoughDKError, InputError
+from .kinematics import Pose, make_pose
+from .robot import Robot, default_robot, load_robot
+from .solver import DKSolver
+from .tracker import Measurement, SampleOutcome, Tracker, TrackerConfig, leg_speed_bounds
+
+__all__ = ["DKNode", "ParameterError", "NODE_NAME", "INPUT_MODES", "STOP_QOS", "STALE_CHECK_PERIOD_S", "main"]
+
+NODE_NAME = "gough_dk"
+INPUT_MODES = ("joint_state", "per_leg_joint_state", "per_leg_float64")
+STALE_CHECK_PERIOD_S = 0.01
+"""Period of the stale-input check: stale input is latched at most 10 ms
+after ``max_sample_gap_s``."""
+
+STOP_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+"""Latched stop: a subscriber created after the publish still receives it."""
+
+ERRORS_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+
+_TRACKER_FIELDS = (
+    "max_linear_velocity",
+    "max_angular_velocity",
+    "linear_margin",
+    "angular_margin",
+    "time_budget_s",
+    "max_sample_gap_s",
+    "above_base",
+    "joint_limits",
+    "relocalise_budget_s",
+)
+
+
+class ParameterError(GoughDKError, ValueError):
+    """A parameter value the node cannot run with; the message names it."""
+
+
+# --------------------------------------------------------------------------- #
+# Parameters: declarations and validation (plain functions, no state)
+# --------------------------------------------------------------------------- #
+def _range(lo: float, hi: float) -> list[FloatingPointRange]:
+    return [FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)]
+
+
+@dataclass(frozen=True)
+class _Decl:
+    default: Any  # a value, or a Parameter.Type for "empty by default"
+    description: str
+    read_only: bool = False
+    fp_range: tuple[float, float] | None = None
+    constraints: str = ""
+
+
+PARAMETERS: dict[str, _Decl] = {
+    "robot_file": _Decl("", "Robot YAML file (gough_dk_ros robot format); '' = the embedded default robot.", True),
+    "sensor_error": _Decl(
+        Parameter.Type.DOUBLE_ARRAY,
+        "Half-width of each leg reading's error [m]: 6 values (or 1 for all legs); empty = the robot file's. "
+        "The leg_errors topic replaces it at run time.",
+        constraints="finite, >= 0",
+    ),
+    "leg_names": _Decl(list(ad.DEFAULT_LEG_NAMES), "Joint name of each leg in robot order (JointState.name matching).", True),
+    "input_mode": _Decl("joint_state", "Input shape: joint_state | per_leg_joint_state | per_leg_float64.", True,
+                        constraints="one of " + ", ".join(INPUT_MODES)),
+    "per_leg_topics": _Decl([f"{n}/joint_states" for n in ad.DEFAULT_LEG_NAMES],
+                            "The six per-leg topics, robot order (per_leg_* input modes).", True),
+    "sync_tolerance_s": _Decl(0.001, "Largest stamp spread [s] of six per-leg readings forming one sample.", True, (1e-6, 1.0)),
+    "max_linear_velocity": _Decl(0.5, "Fastest platform translation [m/s]: sets the tracking ball.", False, (1e-6, 100.0)),
+    "max_angular_velocity": _Decl(1.0, "Fastest platform rotation [rad/s]: sets the tracking ball.", False, (1e-6, 100.0)),
+    "linear_margin": _Decl(1e-3, "Added to the ball radius [m]: stamp jitter, model and sensor effects.", False, (0.0, 1.0)),
+    "angular_margin": _Decl(2e-3, "Added to the angular radius [rad].", False, (0.0, math.pi)),
+    "initial_pose": _Decl(
+        Parameter.Type.DOUBLE_ARRAY,
+        "Start/reset pose x y z qx qy qz qw [m, quaternion]: relocalise in a 5 mm / 0.05 rad ball around it; "
+        "empty = solve_all with the filters.",
+        constraints="7 finite numbers, quaternion not zero",
+    ),
+    "time_budget_s": _Decl(0.004, "Per-sample certify budget [s]; over it the verdict is undecided (stop).", False, (1e-5, 10.0)),
+    "max_sample_gap_s": _Decl(0.05, "No valid sample for this long [s] = stale input (stop).", False, (1e-4, 10.0)),
+    "relocalise_budget_s": _Decl(10.0, "Budget of a relocalisation (start-up, ~/reset) [s].", False, (1e-3, 600.0)),
+    "frame_id": _Decl("base", "Frame of the published poses and marker (the base frame).", True),
+    "child_frame_id": _Decl("platform", "Name of the platform frame (marker namespace, diagnostics).", True),
+    "above_base": _Decl(True, "Relocalisation keeps only poses with the platform above the base."),
+    "joint_limits": _Decl(True, "Relocalisation keeps only poses within the base joint limits (if the robot has them)."),
+    "diagnostics_period_s": _Decl(0.5, "Period of /diagnostics and of the periodic stop republish [s].", True, (0.01, 60.0)),
+}
+
+
+def _descriptor(name: str, d: _Decl) -> ParameterDescriptor:
+    desc = ParameterDescriptor(description=d.description, read_only=d.read_only, additional_constraints=d.constraints)
+    if d.fp_range is not None:
+        desc.floating_point_range = _range(*d.fp_range)
+        if not d.constraints:
+            desc.additional_constraints = f"[{d.fp_range[0]:g}, {d.fp_range[1]:g}]"
+    return desc
+
+
+def _as_list(value) -> list:
+    return [] if value is None else list(value)
+
+
+def parse_initial_pose(value) -> Pose | None:
+    """``initial_pose``: empty -> None, else 7 numbers x y z qx qy qz qw."""
+    v = _as_list(value)
+    if not v:
+        return None
+    if len(v) != 7:
+        raise ParameterError(f"initial_pose: expected 7 numbers (x y z qx qy qz qw) or empty, got {len(v)}")
+    try:
+        return make_pose(v[:3], v[3:])
+    except InputError as exc:
+        raise ParameterError(f"initial_pose: {exc}") from None
+
+
+def parse_sensor_error(value, robot: Robot) -> np.ndarray:
+    """``sensor_error``: empty -> the robot's; 1 value -> every leg; 6 values."""
+    v = _as_list(value)
+    if not v:
+        return np.array(robot.sensor_error, dtype=float)
+    if len(v) not in (1, 6):
+        raise ParameterError(f"sensor_error: expected 6 half-widths (or 1, or empty), got {len(v)}")
+    e = np.broadcast_to(np.asarray(v, dtype=float), (6,)).copy()
+    if not (np.isfinite(e).all() and (e >= 0).all()):
+        raise ParameterError(f"sensor_error: half-widths must be finite and >= 0, got {v}")
+    return e
+
+
+def tracker_config(get: Callable[[str], Any]) -> TrackerConfig:
+    """The :class:`TrackerConfig` of the parameters read through ``get``."""
+    try:
+        return TrackerConfig(**{f: get(f) for f in _TRACKER_FIELDS})
+    except InputError as exc:
+        raise ParameterError(str(exc)) from None
+
+
+def load_robot_param(path: str) -> Robot:
+    try:
+        return load_robot(path) if path else default_robot()
+    except GoughDKError as exc:
+        raise ParameterError(f"robot_file {path!r}: {exc}") from None
+
+
+# --------------------------------------------------------------------------- #
+# The node
+# --------------------------------------------------------------------------- #
+class DKNode(Node):
+    """The ``gough_dk`` node. Keyword arguments go to ``rclpy.node.Node``
+    (``context``, ``parameter_overrides``, ...).
+
+    Raises
+    ------
+    ParameterError
+        at construction, on a parameter it cannot run with (the message
+        names the parameter).
+    """
+
+    def __init__(self, node_name: str = NODE_NAME, **kwargs):
+        super().__init__(node_name, **kwargs)
+        try:
+            self._setup()
+        except BaseException:
+            self.destroy_node()
+            raise
+
+    def _setup(self) -> None:
+        for name, d in PARAMETERS.items():
+            try:
+                self.declare_parameter(name, d.default, _descriptor(name, d))
+            except (rclpy.exceptions.ParameterException, TypeError, ValueError) as exc:
+                raise ParameterError(f"{name}: {exc}") from None
+        get = self._param
+        self.robot = load_robot_param(get("robot_file"))
+        try:
+            self.leg_names = ad.check_leg_names(get("leg_names"))
+        except ad.AdapterError as exc:
+            raise ParameterError(str(exc)) from None
+        self.input_mode = get("input_mode")
+        if self.input_mode not in INPUT_MODES:
+            raise ParameterError(f"input_mode: {self.input_mode!r} is not one of {', '.join(INPUT_MODES)}")
+        topics = list(get("per_leg_topics"))
+        if self.input_mode != "joint_state" and (len(topics) != 6 or len(set(topics)) != 6 or "" in topics):
+            raise ParameterError(f"per_leg_topics: expected 6 distinct topic names, got {topics}")
+        self.frame_id, self.child_frame_id = get("frame_id"), get("child_frame_id")
+        for name in ("frame_id", "child_frame_id"):
+            if not get(name):
+                raise ParameterError(f"{name}: must not be empty (RViz and TF consumers need a frame)")
+        self.errors = parse_sensor_error(get("sensor_error"), self.robot)
+        self.initial_pose = parse_initial_pose(get("initial_pose"))
+        self.tracker = Tracker(DKSolver(self.robot), tracker_config(get))
+        self._stop_published: bool | None = None
+
+        self.pub_pose = self.create_publisher(PoseStamped, "pose", 10)
+        self.pub_bounds = self.create_publisher(PoseWithCovarianceStamped, "pose_with_bounds", 10)
+        self.pub_stop = self.create_publisher(Bool, "stop", STOP_QOS)
+        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.pub_marker = self.create_publisher(Marker, "enclosure_marker", 10)
+
+        self.sync: ad.LegSynchroniser | None = None
+        if self.input_mode == "joint_state":
+            self.create_subscription(JointState, "legs", self._on_legs, qos_profile_sensor_data)
+        else:
+            self.sync = ad.LegSynchroniser(get("sync_tolerance_s"))
+            cls, cb = (JointState, self._on_leg_joint_state) if self.input_mode == "per_leg_joint_state" else (Float64, self._on_leg_float64)
+            for i, topic in enumerate(topics):
+                self.create_subscription(cls, topic, lambda msg, i=i: cb(i, msg), qos_profile_sensor_data)
+        self.create_subscription(Float64MultiArray, "leg_errors", self._on_leg_errors, ERRORS_QOS)
+        self.create_service(Trigger, "~/reset", self._on_reset)
+        self.create_timer(STALE_CHECK_PERIOD_S, self._on_stale_timer)
+        self.create_timer(get("diagnostics_period_s"), self._on_diagnostics_timer)
+        self.add_on_set_parameters_callback(self._check_parameters)
+        self.add_post_set_parameters_callback(self._apply_parameters)
+
+        self._publish_stop(True)
+        how = "around initial_pose" if self.initial_pose is not None else "by solve_all"
+        self.get_logger().info(
+            f"robot {self.robot.name!r}, input {self.input_mode}; stopped until the first valid sample localises {how}"
+        )
+
+    # -- helpers ------------------------------------------------------------------
+    def _param(self, name: str):
+        return self.get_parameter_or(name, Parameter(name, value=None)).value
+
+    def _now_ns(self) -> int:
+        return self.get_clock().now().nanoseconds
+
+    def _publish_stop(self, stop: bool) -> None:
+        self.pub_stop.publish(ad.stop_msg(stop))
+        self._stop_published = stop
+
+    def _publish(self, o: SampleOutcome) -> None:
+        """Adapters out: pose and bounds on a unique verdict; the stop on change."""
+        if o.pose is not None:
+            self.pub_pose.publish(ad.pose_stamped(o.result, o.stamp_ns, self.frame_id))
+            self.pub_bounds.publish(ad.pose_with_bounds(o.result, o.stamp_ns, self.frame_id))
+            self.pub_marker.publish(ad.enclosure_marker(o.result, o.stamp_ns, self.frame_id, self.child_frame_id))
+        if o.stop != self._stop_published:
+            self._publish_stop(o.stop)
+            if o.stop:
+                self.pub_marker.publish(ad.delete_marker(o.stamp_ns, self.frame_id, self.child_frame_id))
+                self.get_logger().warning(f"STOP ({o.stop_reason.value}): {o.message}")
+            else:
+                self.get_logger().info(f"tracking: {o.message}")
+
+    def _step(self, m: Measurement) -> None:
+        self._publish(self.tracker.step(m, self.initial_pose, now_ns=self._now_ns()))
+
+    def _reject(self, exc: ad.AdapterError) -> None:
+        self._publish(self.tracker.reject(exc.stamp_ns, str(exc)))
+
+    # -- inputs -------------------------------------------------------------------
+    def _on_legs(self, msg: JointState) -> None:
+        try:
+            m = ad.joint_state_to_measurement(msg, self.leg_names, self.errors)
+        except ad.AdapterError as exc:
+            return self._reject(exc)
+        self._step(m)
+
+    def _on_leg_joint_state(self, leg: int, msg: JointState) -> None:
+        try:
+            value, stamp = ad.per_leg_joint_state(msg, self.leg_names[leg])
+        except ad.AdapterError as exc:
+            return self._reject(exc)
+        self._on_reading(leg, value, stamp)
+
+    def _on_leg_float64(self, leg: int, msg: Float64) -> None:
+        try:
+            value, stamp = ad.float64_reading(msg, self._now_ns())
+        except ad.AdapterError as exc:
+            return self._reject(exc)
+        self._on_reading(leg, value, stamp)
+
+    def _on_reading(self, leg: int, value: float, stamp_ns: int) -> None:
+        s = self.sync.add(leg, value, stamp_ns)
+        if s is None:
+            return
+        speeds = leg_speed_bounds(self.robot, self.tracker.config)
+        self._step(Measurement(s.lengths, ad.skew_inflated_errors(self.errors, s.skew_s, speeds), s.stamp_ns))
+
+    def _on_leg_errors(self, msg: Float64MultiArray) -> None:
+        try:
+            self.errors = ad.errors_from_multiarray(msg)
+        except ad.AdapterError as exc:
+            self._reject(exc)  # unknown accuracy: stop; the previous half-widths stay
+
+    # -- timers and service -----------------------------------------------------------
+    def _on_stale_timer(self) -> None:
+        o = self.tracker.check_stale(self._now_ns())
+        if o is not None:
+            self._publish(o)
+
+    def _on_diagnostics_timer(self) -> None:
+        extra: dict[str, object] = {
+            "input_mode": self.input_mode,
+            "robot": self.robot.name,
+            "relocalisation": "initial_pose" if self.initial_pose is not None else "solve_all",
+        }
+        if self.sync is not None:
+            st = self.sync.stats
+            extra.update(sync_matched=st.matched, sync_unmatched=st.unmatched, sync_unmatched_by_leg=st.unmatched_by_leg)
+        self.pub_diag.publish(
+            ad.diagnostics(self.tracker.stats, self.get_name(), self._now_ns(), f"{self.robot.name}/{self.child_frame_id}", extra)
+        )
+        self._publish_stop(self.tracker.stopped)
+
+    def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        o = self.tracker.localise(None, self.initial_pose)
+        self._publish(o)
+        stale = self.tracker.check_stale(self._now_ns()) if not o.stop else None
+        if stale is not None:  # relocalised on a sample that is already too old
+            self._publish(stale)
+            o = stale
+        response.success, response.message = (not o.stop), o.message
+        self.get_logger().info(f"~/reset: {'resumed' if response.success else 'refused'}: {o.message}")
+        return response
+
+    # -- parameters ------------------------------------------------------------------
+    def _candidate(self, params: list[Parameter]) -> Callable[[str], Any]:
+        new = {p.name: p.value for p in params}
+        return lambda n: new[n] if n in new else self._param(n)
+
+    def _check_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        """Refuse a change the node cannot run with (ranges are checked by
+        rclpy from the descriptors; this checks the rest)."""
+        get = self._candidate(params)
+        try:
+            tracker_config(get)
+            parse_initial_pose(get("initial_pose"))
+            parse_sensor_error(get("sensor_error"), self.robot)
+        except ParameterError as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        return SetParametersResult(successful=True)
+
+    def _apply_parameters(self, params: list[Parameter]) -> None:
+        names = {p.name for p in params}
+        get = self._param
+        if names & set(_TRACKER_FIELDS):
+            self.tracker.config = tracker_config(get)
+        if "initial_pose" in names:
+            self.initial_pose = parse_initial_pose(get("initial_pose"))
+        if "sensor_error" in names:
+            self.errors = parse_sensor_error(get("sensor_error"), self.robot)
+
+
+def main(args=None) -> int:
+    """Init, spin, clean shutdown on SIGINT/SIGTERM. Exit status 2 when a
+    parameter is invalid (the reason is logged).
+
+    The executor is built before the node, so that a signal arriving once
+    the node has announced itself always lands in ``spin``.
+    """
+    rclpy.init(args=args)
+    node = None
+    status = 0
+    try:
+        executor = rclpy.executors.SingleThreadedExecutor()
+        node = DKNode()
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except _rclpy.RCLError:
+        # rclpy race: a signal shuts the context down between the executor's
+        # ok() check and its next wait set; that is a shutdown, not an error
+        if rclpy.ok():
+            raise
+    except ParameterError as exc:
+        rclpy.logging.get_logger(NODE_NAME).fatal(f"invalid parameter: {exc}")
+        status = 2
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return status
+
+
+if __name__ == "__main__":
+    sys.exit(main())

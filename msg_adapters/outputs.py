@@ -1,0 +1,213 @@
+"""Tracker outcomes -> ROS messages (imports the rclpy message types).
+
+The numbers come from :func:`position_half_widths` and
+:func:`bounds_covariance`, which are plain, so a bag writer with another
+message library can reuse them.
+"""
+
+from __future__ import annotations
+
+from typing import Mapping
+
+import numpy as np
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
+from std_msgs.msg import Bool
+from visualization_msgs.msg import Marker
+
+from gough_dk_ros import rounding as rd
+from gough_dk_ros.results import CertifyResult, Verdict
+from gough_dk_ros.tracker import StopReason, TrackerStats
+
+from .stamps import ns_to_stamp
+
+__all__ = [
+    "MARKER_MIN_SCALE_M",
+    "position_half_widths",
+    "bounds_covariance",
+    "pose_stamped",
+    "pose_with_bounds",
+    "stop_msg",
+    "enclosure_marker",
+    "delete_marker",
+    "diagnostic_level",
+    "diagnostics",
+]
+
+MARKER_MIN_SCALE_M = 1e-6
+"""Smallest edge (m) of the enclosure cube, for display only: RViz does not
+draw a zero-size cube. It only ever enlarges the drawn box."""
+
+
+def _unique(result: CertifyResult):
+    if result is None or result.status is not Verdict.UNIQUE:
+        raise ValueError("only a unique verdict has a pose to publish")
+    return result.solutions[0]
+
+
+def position_half_widths(result: CertifyResult) -> np.ndarray:
+    """(3,) half-widths (m) of the certified position bounds *around the
+    published pose*: ``max(p - lo, hi - p)`` per axis, rounded up (the pose
+    need not be the box centre)."""
+    sol = _unique(result)
+    p, b = np.asarray(sol.pose.position, float), sol.position_bounds
+    return np.maximum(rd.up(p - b[:, 0]), rd.up(b[:, 1] - p))
+
+
+def bounds_covariance(result: CertifyResult) -> list[float]:
+    """Row-major 6x6 ``covariance`` of ``PoseWithCovarianceStamped`` (x, y,
+    z, rot-x, rot-y, rot-z) carrying **certified bounds, not probabilities**.
+
+    The diagonal holds squared half-widths: ``h_x^2, h_y^2, h_z^2`` from
+    :func:`position_half_widths`, then ``theta^2`` three times, ``theta`` the
+    certified orientation bound (largest rotation angle, rad, between the
+    published orientation and any orientation consistent with the readings).
+    The true pose satisfies ``|x - x_pub| <= sqrt(cov[0])`` etc. for every
+    length vector in the error box; off-diagonal terms are 0. A consumer
+    that reads this as a Gaussian covariance gets a very conservative one.
+    """
+    sol = _unique(result)
+    h = position_half_widths(result)
+    th = float(sol.orientation_bound)
+    diag = np.concatenate([rd.mul_up(h, h), rd.mul_up(np.full(3, th), np.full(3, th))])
+    cov = np.zeros((6, 6))
+    cov[np.diag_indices(6)] = diag
+    return [float(v) for v in cov.ravel()]
+
+
+def _fill_pose(msg_pose, pose) -> None:
+    p, q = pose.position, pose.orientation
+    msg_pose.position.x, msg_pose.position.y, msg_pose.position.z = (float(v) for v in p)
+    o = msg_pose.orientation
+    o.x, o.y, o.z, o.w = (float(v) for v in q)
+
+
+def pose_stamped(result: CertifyResult, stamp_ns: int, frame_id: str) -> PoseStamped:
+    """The certified pose (unique verdicts only), stamped with the sample's
+    measurement time, in ``frame_id`` (the base frame)."""
+    msg = PoseStamped()
+    msg.header.stamp = ns_to_stamp(stamp_ns)
+    msg.header.frame_id = frame_id
+    _fill_pose(msg.pose, _unique(result).pose)
+    return msg
+
+
+def pose_with_bounds(result: CertifyResult, stamp_ns: int, frame_id: str) -> PoseWithCovarianceStamped:
+    """The certified pose with its bounds as covariance (:func:`bounds_covariance`)."""
+    msg = PoseWithCovarianceStamped()
+    msg.header.stamp = ns_to_stamp(stamp_ns)
+    msg.header.frame_id = frame_id
+    _fill_pose(msg.pose.pose, _unique(result).pose)
+    msg.pose.covariance = bounds_covariance(result)
+    return msg
+
+
+def stop_msg(stop: bool) -> Bool:
+    return Bool(data=bool(stop))
+
+
+def enclosure_marker(result: CertifyResult, stamp_ns: int, frame_id: str, ns: str = "enclosure") -> Marker:
+    """A CUBE spanning the certified position bounds (axis-aligned in
+    ``frame_id``), translucent green, id 0 in namespace ``ns``; each edge at
+    least :data:`MARKER_MIN_SCALE_M`."""
+    b = _unique(result).position_bounds
+    m = Marker()
+    m.header.stamp = ns_to_stamp(stamp_ns)
+    m.header.frame_id = frame_id
+    m.ns, m.id, m.type, m.action = ns, 0, Marker.CUBE, Marker.ADD
+    c = (b[:, 0] + b[:, 1]) / 2
+    m.pose.position.x, m.pose.position.y, m.pose.position.z = (float(v) for v in c)
+    m.pose.orientation.w = 1.0
+    w = np.maximum(b[:, 1] - b[:, 0], MARKER_MIN_SCALE_M)
+    m.scale.x, m.scale.y, m.scale.z = (float(v) for v in w)
+    m.color.r, m.color.g, m.color.b, m.color.a = 0.1, 0.9, 0.2, 0.6
+    m.frame_locked = False
+    return m
+
+
+def delete_marker(stamp_ns: int, frame_id: str, ns: str = "enclosure") -> Marker:
+    """Removes the enclosure cube (published when the stop latches, so RViz
+    does not keep showing a box that no longer holds)."""
+    m = Marker()
+    m.header.stamp = ns_to_stamp(stamp_ns)
+    m.header.frame_id = frame_id
+    m.ns, m.id, m.type, m.action = ns, 0, Marker.CUBE, Marker.DELETE
+    return m
+
+
+def diagnostic_level(stats: TrackerStats) -> bytes:
+    """OK while tracking, WARN when not (yet) localised, ERROR on any other
+    latched stop. In rclpy the level is ``bytes``."""
+    if not stats.stopped:
+        return DiagnosticStatus.OK
+    if stats.stop_reason is StopReason.NOT_LOCALISED:
+        return DiagnosticStatus.WARN
+    return DiagnosticStatus.ERROR
+
+
+def _fmt(v) -> str:
+    if v is None:
+        return "n/a"
+    if isinstance(v, float):
+        return f"{v:.6g}"
+    if isinstance(v, (tuple, list)):
+        return "[" + ", ".join(_fmt(x) for x in v) + "]"
+    if isinstance(v, Mapping):
+        return ", ".join(f"{k}={v[k]}" for k in sorted(v)) or "none"
+    if hasattr(v, "value"):  # enums
+        return str(v.value)
+    return str(v)
+
+
+def diagnostics(
+    stats: TrackerStats,
+    node_name: str,
+    stamp_ns: int,
+    hardware_id: str = "",
+    extra: Mapping[str, object] | None = None,
+) -> DiagnosticArray:
+    """One ``DiagnosticStatus`` named ``"<node_name>: tracker"`` with the
+    tracker's counters as key/values (plus ``extra``)."""
+    st = DiagnosticStatus()
+    st.name = f"{node_name}: tracker"
+    st.hardware_id = hardware_id
+    st.level = diagnostic_level(stats)
+    if stats.stopped:
+        st.message = f"STOP ({stats.stop_reason.value}): {stats.last_message}"
+    else:
+        st.message = f"tracking: {stats.last_message}"
+    p50 = None if stats.solve_time_p50_s is None else stats.solve_time_p50_s * 1e3
+    p99 = None if stats.solve_time_p99_s is None else stats.solve_time_p99_s * 1e3
+    tmax = None if stats.solve_time_max_s is None else stats.solve_time_max_s * 1e3
+    values = {
+        "stop": stats.stopped,
+        "stop_reason": stats.stop_reason,
+        "acquiring": stats.acquiring,
+        "last_verdict": stats.last_verdict,
+        "last_message": stats.last_message,
+        "samples": stats.samples,
+        "accepted": stats.accepted,
+        "unique": stats.unique,
+        "multiple": stats.multiple,
+        "none": stats.none,
+        "undecided": stats.undecided,
+        "rejected": stats.rejected,
+        "rejected_by_reason": stats.rejected_by_reason,
+        "stops": stats.stops,
+        "stops_by_reason": stats.stops_by_reason,
+        "relocalisations": stats.relocalisations,
+        "relocalisation_failures": stats.relocalisation_failures,
+        "solve_time_p50_ms": p50,
+        "solve_time_p99_ms": p99,
+        "solve_time_max_ms": tmax,
+        "position_half_width_max_m": stats.last_position_half_width_m,
+        "orientation_bound_rad": stats.last_orientation_bound_rad,
+        "errors_m": stats.errors,
+    }
+    values.update(extra or {})
+    st.values = [KeyValue(key=k, value=_fmt(v)) for k, v in values.items()]
+    arr = DiagnosticArray()
+    arr.header.stamp = ns_to_stamp(stamp_ns)
+    arr.status = [st]
+    return arr

@@ -1,0 +1,479 @@
+"""The node in-process: one rclpy Context per test (ROS_NOTES), a test node
+publishing leg lengths and listening to every output, spin_once loops with
+deadlines."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from scipy.spatial.transform import Rotation
+
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import qos_profile_sensor_data
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Bool, Float64, Float64MultiArray
+from std_srvs.srv import Trigger
+from visualization_msgs.msg import Marker
+
+import msg_adapters as ad
+from gough_dk_ros import default_robot, inverse_kinematics, make_pose
+from gough_dk_ros.kinematics import rotation_angle
+from gough_dk_ros.node import STOP_QOS, DKNode, ParameterError
+from gough_dk_ros.robot import to_dict
+
+DOMAIN = 87  # this file's own DDS domain
+REPO = Path(__file__).resolve().parents[1]
+ROBOT = default_robot()
+NAMES = list(ad.DEFAULT_LEG_NAMES)
+TRUTH = make_pose((0.01, 0.01, 0.56), Rotation.from_euler("xyz", np.radians([10.0, -5.0, 15.0])).as_quat())
+TRUTH_PARAM = [*map(float, TRUTH.position), *map(float, TRUTH.orientation)]
+
+
+@pytest.fixture
+def ros():
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=DOMAIN)
+    ex = SingleThreadedExecutor(context=ctx)
+    yield ctx, ex
+    # destroy the nodes first: a node left alive keeps its DDS endpoints (a
+    # latched stop, say) visible to the next test in the same domain
+    for node in ex.get_nodes():
+        ex.remove_node(node)
+        node.destroy_node()
+    ex.shutdown()
+    rclpy.shutdown(context=ctx)
+
+
+def spin_until(ex, cond, timeout=10.0) -> bool:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if cond():
+            return True
+        ex.spin_once(timeout_sec=0.02)
+    return bool(cond())
+
+
+class Rig:
+    """The node under test and a test node wired to all of its topics."""
+
+    count = 0
+
+    def __init__(self, ctx, ex, params=()):
+        self.ex = ex
+        # a unique namespace and node name per rig: nothing published by
+        # another test (or another process in this domain) can be mistaken
+        # for this node's output
+        Rig.count += 1
+        tag = f"t{os.getpid()}_{Rig.count}"
+        overrides = [Parameter(k, value=v) for k, v in dict(params).items()]
+        self.dk = DKNode(f"gough_dk_{tag}", namespace=f"/{tag}", context=ctx, parameter_overrides=overrides)
+        self.t = Node("dk_test", namespace=f"/{tag}", context=ctx)
+        ex.add_node(self.dk)
+        ex.add_node(self.t)
+        self.legs = self.t.create_publisher(JointState, "legs", qos_profile_sensor_data)
+        self.errors = self.t.create_publisher(Float64MultiArray, "leg_errors", 10)
+        self.poses, self.bounds, self.stops, self.diags, self.markers = [], [], [], [], []
+        self.t.create_subscription(PoseStamped, "pose", self.poses.append, 10)
+        self.t.create_subscription(PoseWithCovarianceStamped, "pose_with_bounds", self.bounds.append, 10)
+        self.t.create_subscription(Bool, "stop", lambda m: self.stops.append(m.data), STOP_QOS)
+        prefix = f"{self.dk.get_name()}: "
+        self.t.create_subscription(
+            DiagnosticArray, "/diagnostics", lambda m: self.diags.extend(st for st in m.status if st.name.startswith(prefix)), 10
+        )
+        self.t.create_subscription(Marker, "enclosure_marker", self.markers.append, 10)
+        self.reset_client = self.t.create_client(Trigger, f"{self.dk.get_fully_qualified_name()}/reset")
+        per_leg = dict(params).get("input_mode", "joint_state") != "joint_state"
+        assert spin_until(
+            ex,
+            lambda: (per_leg or self.legs.get_subscription_count() >= 1)
+            and bool(self.stops)
+            and self.errors.get_subscription_count() >= 1,
+            5.0,
+        )
+
+    def now(self) -> int:
+        return self.t.get_clock().now().nanoseconds
+
+    def send(self, lengths, names=NAMES, stamp=None) -> int:
+        msg = JointState()
+        stamp = self.now() if stamp is None else stamp
+        msg.header.stamp = ad.ns_to_stamp(stamp)
+        msg.name = list(names)
+        msg.position = [float(x) for x in lengths]
+        self.legs.publish(msg)
+        return stamp
+
+    def send_pose(self, pose, noise=None) -> int:
+        L = inverse_kinematics(ROBOT, pose)
+        return self.send(L if noise is None else L + noise)
+
+    def wait_pose(self, n: int, timeout=10.0) -> bool:
+        return spin_until(self.ex, lambda: len(self.bounds) >= n and len(self.poses) >= n, timeout)
+
+    def wait_stop(self, value: bool, timeout=10.0) -> bool:
+        return spin_until(self.ex, lambda: bool(self.stops) and self.stops[-1] is value, timeout)
+
+    def last_status(self, timeout=5.0) -> DiagnosticStatus:
+        n = len(self.diags)
+        assert spin_until(self.ex, lambda: len(self.diags) > n, timeout)
+        return self.diags[-1]
+
+    def reset(self, timeout=30.0) -> Trigger.Response:
+        assert self.reset_client.wait_for_service(timeout_sec=5.0)
+        fut = self.reset_client.call_async(Trigger.Request())
+        assert spin_until(self.ex, fut.done, timeout)
+        return fut.result()
+
+
+def kv(status: DiagnosticStatus) -> dict[str, str]:
+    return {k.key: k.value for k in status.values}
+
+
+def assert_truth_in_bounds(truth, msg: PoseWithCovarianceStamped) -> None:
+    cov = np.array(msg.pose.covariance).reshape(6, 6)
+    p = msg.pose.pose.position
+    o = msg.pose.pose.orientation
+    h = np.sqrt(np.diag(cov)[:3])
+    assert (np.abs(np.array([p.x, p.y, p.z]) - truth.position) <= h * (1 + 1e-9)).all()
+    assert rotation_angle(truth.orientation, [o.x, o.y, o.z, o.w]) <= math.sqrt(cov[3, 3]) * (1 + 1e-9)
+
+
+def moving(k: int):
+    """Pose k of a slow path: 50 um and 0.01 deg per sample."""
+    return make_pose(
+        np.array(TRUTH.position) + 5e-5 * k * np.array([1.0, -0.5, 0.3]),
+        (Rotation.from_euler("z", 1e-4 * k * 1.7) * Rotation.from_quat(TRUTH.orientation)).as_quat(),
+    )
+
+
+# Generous budgets: these tests check behaviour, not real-time performance,
+# and the stamps come from the wall clock of a possibly loaded machine.
+BASE = {"initial_pose": TRUTH_PARAM, "max_sample_gap_s": 1.0, "time_budget_s": 1.0, "diagnostics_period_s": 0.05}
+
+
+# -- tests -------------------------------------------------------------------------------------
+
+
+def test_poses_with_bounds_contain_the_truth(ros) -> None:
+    rig = Rig(*ros, BASE)
+    assert rig.stops[-1] is True  # stopped until localised
+    rng = np.random.default_rng(7)
+    e = ROBOT.sensor_error
+    n = 60
+    stamps = []
+    for k in range(n):
+        stamps.append(rig.send_pose(moving(k), rng.uniform(-e, e)))
+        assert rig.wait_pose(k + 1), f"no pose for sample {k}: {rig.dk.tracker.stats.last_message}"
+    assert rig.wait_stop(False)
+    for k, (ps, pb) in enumerate(zip(rig.poses, rig.bounds)):
+        got = (ad.stamp_to_ns(pb.header.stamp), ad.stamp_to_ns(ps.header.stamp))
+        assert got == (stamps[k], stamps[k]), (k, got, stamps[: k + 2], [ad.stamp_to_ns(b.header.stamp) for b in rig.bounds[: k + 2]])
+        assert pb.header.frame_id == "base" and ps.header.frame_id == "base"
+        assert_truth_in_bounds(moving(k), pb)
+    assert spin_until(rig.ex, lambda: len(rig.markers) >= n)
+    m = rig.markers[-1]
+    assert m.type == Marker.CUBE and m.header.frame_id == "base" and m.color.a > 0 and m.scale.x > 0
+    st = rig.last_status()
+    assert st.name == f"{rig.dk.get_name()}: tracker" and st.level == DiagnosticStatus.OK
+    d = kv(st)
+    # the first pose is the relocalisation's, the rest are tracking verdicts
+    assert d["unique"] == str(n - 1) and d["relocalisations"] == "1" and d["stop"] == "False" and float(d["solve_time_p99_ms"]) > 0
+
+
+def test_bad_messages_latch_the_stop_with_a_reason(ros) -> None:
+    rig = Rig(*ros, BASE)
+    rig.send_pose(TRUTH)
+    assert rig.wait_pose(1) and rig.wait_stop(False)
+    L = inverse_kinematics(ROBOT, moving(1)).copy()
+    L[2] = math.nan
+    rig.send(L)
+    assert rig.wait_stop(True)
+    st = rig.last_status()
+    assert st.level == DiagnosticStatus.ERROR and isinstance(st.level, bytes)
+    d = kv(st)
+    assert d["stop_reason"] == "invalid_input" and "NaN" in d["last_message"] and "NaN" in st.message
+    # more bad messages: counted, never a pose, the stop stays
+    rig.send(inverse_kinematics(ROBOT, moving(2)), names=NAMES[:5] + ["other"])
+    rig.send(inverse_kinematics(ROBOT, moving(3))[:5], names=NAMES[:5])
+    rig.send(inverse_kinematics(ROBOT, moving(4)), stamp=1)  # time went backwards
+    rig.send(inverse_kinematics(ROBOT, moving(5)))  # a good one: remembered, not certified
+    assert spin_until(rig.ex, lambda: rig.dk.tracker.stats.samples == 6)
+    d = kv(rig.last_status())
+    assert d["rejected"] == "4" and d["rejected_by_reason"] == "invalid_input=3, time_backwards=1"
+    assert len(rig.poses) == 1 and rig.stops[-1] is True
+
+
+def test_reset_service_relocalises(ros, tmp_path) -> None:
+    """Start-up and ~/reset by solve_all, on a robot whose joint limits
+    leave one assembly mode."""
+    f = tmp_path / "tight.yaml"
+    f.write_text(yaml.safe_dump(to_dict(dataclasses.replace(ROBOT, base_joint_max_angle=0.25))))
+    rig = Rig(*ros, {"robot_file": str(f), "max_sample_gap_s": 1.0, "time_budget_s": 1.0})
+    s0 = rig.send_pose(TRUTH)  # start-up: solve_all on the first valid sample
+    assert rig.wait_pose(1) and rig.wait_stop(False)
+    assert_truth_in_bounds(TRUTH, rig.bounds[-1])
+    # a 2 cm jump of one leg, stamped 2 ms later (explicit stamps: the ball
+    # must not depend on how long the start-up took)
+    rig.send(inverse_kinematics(ROBOT, TRUTH) + [0.02, 0, 0, 0, 0, 0], stamp=s0 + 2_000_000)
+    assert rig.wait_stop(True)
+    assert rig.dk.tracker.stop_reason.value == "no_solution", rig.dk.tracker.stats
+    rig.send_pose(moving(1))
+    assert spin_until(rig.ex, lambda: rig.dk.tracker.stats.samples == 3)
+    assert len(rig.poses) == 1  # latched: remembered, not certified
+    r = rig.reset()
+    assert r.success, r.message
+    assert "exactly one solution" in r.message
+    assert rig.wait_stop(False)
+    assert rig.wait_pose(2)  # the relocalised pose is published
+    assert_truth_in_bounds(moving(1), rig.bounds[-1])
+    rig.send_pose(moving(2))
+    assert rig.wait_pose(3)
+
+
+def test_reset_refuses_and_answers_the_reason(ros) -> None:
+    """The default robot: solve_all finds two assembly modes, so start-up
+    stays stopped; a wrong initial pose is refused; the right one resumes."""
+    rig = Rig(*ros, {"max_sample_gap_s": 1.0, "diagnostics_period_s": 0.05})
+    rig.send_pose(TRUTH)
+    assert spin_until(rig.ex, lambda: rig.dk.tracker.stats.relocalisation_failures == 1, 30.0)
+    st = rig.last_status()
+    assert st.level == DiagnosticStatus.WARN and "2 certified solutions" in st.message
+    assert rig.stops[-1] is True and not rig.poses
+    far = [TRUTH_PARAM[0] + 0.03, *TRUTH_PARAM[1:]]
+    assert rig.dk.set_parameters([Parameter("initial_pose", value=far)])[0].successful
+    rig.send_pose(TRUTH)  # a fresh sample (remembered while stopped): reset uses it
+    assert spin_until(rig.ex, lambda: rig.dk.tracker.stats.samples == 2)
+    r = rig.reset()
+    assert not r.success and "none" in r.message
+    assert rig.dk.set_parameters([Parameter("initial_pose", value=TRUTH_PARAM)])[0].successful
+    rig.send_pose(TRUTH)
+    assert spin_until(rig.ex, lambda: rig.dk.tracker.stats.samples == 3)
+    r = rig.reset()
+    assert r.success, r.message
+    assert rig.wait_stop(False) and rig.wait_pose(1)
+
+
+def test_reset_on_a_stale_measurement_is_refused(ros) -> None:
+    rig = Rig(*ros, {**BASE, "max_sample_gap_s": 0.05})
+    rig.send(inverse_kinematics(ROBOT, TRUTH)[:5], names=NAMES[:5])  # rejected: no localisation attempt
+    stamp = rig.now() - 500_000_000  # a valid sample, but 0.5 s old
+    rig.send(inverse_kinematics(ROBOT, TRUTH), stamp=stamp)
+    assert spin_until(rig.ex, lambda: rig.dk.tracker.stats.samples == 2)
+    # start-up localised it, and the stale check caught it before any publish
+    assert spin_until(rig.ex, lambda: rig.dk.tracker.stop_reason.value == "stale_input")
+    spin_until(rig.ex, lambda: False, 0.1)
+    assert False not in rig.stops and not rig.poses
+    r = rig.reset()
+    assert not r.success and "stale" in r.message
+
+
+def test_reset_without_any_measurement(ros) -> None:
+    rig = Rig(*ros, BASE)
+    r = rig.reset()
+    assert not r.success and r.message == "no measurement received yet"
+
+
+def test_stale_input_latches_the_stop(ros) -> None:
+    rig = Rig(*ros, {**BASE, "max_sample_gap_s": 0.05})
+    rig.send_pose(TRUTH)
+    assert rig.wait_pose(1) and rig.wait_stop(False)
+    t0 = time.monotonic()
+    assert rig.wait_stop(True, timeout=5.0)  # nothing more is sent
+    assert time.monotonic() - t0 >= 0.03
+    assert rig.dk.tracker.stop_reason.value == "stale_input"
+    assert "stale" in kv(rig.last_status())["last_message"]
+
+
+def test_late_subscriber_receives_the_latched_stop(ros) -> None:
+    ctx, ex = ros
+    rig = Rig(ctx, ex, BASE)
+    rig.send_pose(TRUTH)
+    assert rig.wait_stop(False)
+    L = inverse_kinematics(ROBOT, TRUTH).copy()
+    L[0] = -1.0
+    rig.send(L)
+    assert rig.wait_stop(True)
+    late = Node("late_listener", namespace=rig.t.get_namespace(), context=ctx)
+    ex.add_node(late)
+    got = []
+    late.create_subscription(Bool, "stop", lambda m: got.append(m.data), STOP_QOS)
+    assert spin_until(ex, lambda: bool(got), 5.0)
+    assert got[0] is True
+
+
+def test_leg_errors_topic(ros) -> None:
+    rig = Rig(*ros, BASE)
+    rig.errors.publish(Float64MultiArray(data=[2e-5] * 6))
+    assert spin_until(rig.ex, lambda: rig.dk.errors[0] == 2e-5)
+    rig.send_pose(TRUTH)
+    assert rig.wait_pose(1)
+    assert kv(rig.last_status())["errors_m"] == "[" + ", ".join(["2e-05"] * 6) + "]"
+    rig.errors.publish(Float64MultiArray(data=[2e-5] * 5))  # invalid: stop, keep the old ones
+    assert rig.wait_stop(True)
+    assert "leg_errors" in rig.dk.tracker.stats.last_message and rig.dk.errors[0] == 2e-5
+
+
+def test_parameters_are_validated_at_run_time(ros) -> None:
+    rig = Rig(*ros, BASE)
+    dk = rig.dk
+    cases = [
+        ("max_linear_velocity", -1.0),  # range of the descriptor
+        ("time_budget_s", 0.0),
+        ("initial_pose", [0.0, 0.0, 0.5]),
+        ("initial_pose", [0.0, 0.0, 0.5, 0.0, 0.0, 0.0, 0.0]),  # zero quaternion
+        ("sensor_error", [math.nan] * 6),
+        ("sensor_error", [1e-6] * 4),
+        ("robot_file", "other.yaml"),  # read-only
+        ("input_mode", "per_leg_float64"),
+        ("max_linear_velocity", 1),  # an integer for a double
+    ]
+    for name, value in cases:
+        before = dk.get_parameter(name).value if name not in ("initial_pose", "sensor_error") else None
+        res = dk.set_parameters([Parameter(name, value=value)])[0]
+        assert not res.successful, (name, value)
+        if before is not None:
+            assert dk.get_parameter(name).value == before
+    assert dk.tracker.config.max_linear_velocity == 0.5
+    assert dk.set_parameters([Parameter("max_linear_velocity", value=0.8)])[0].successful
+    assert dk.tracker.config.max_linear_velocity == 0.8
+    assert dk.set_parameters([Parameter("sensor_error", value=[1e-5])])[0].successful
+    assert (dk.errors == 1e-5).all()
+    # an empty array must be typed (an untyped [] is a byte array in rclpy)
+    assert dk.set_parameters([Parameter("initial_pose", Parameter.Type.DOUBLE_ARRAY, [])])[0].successful
+    assert dk.initial_pose is None
+    desc = dk.describe_parameter("max_linear_velocity")
+    assert desc.description and desc.floating_point_range[0].from_value > 0
+    assert dk.describe_parameter("robot_file").read_only
+
+
+@pytest.mark.parametrize(
+    "params, match",
+    [
+        ({"input_mode": "bogus"}, "input_mode"),
+        ({"max_linear_velocity": -1.0}, "max_linear_velocity"),
+        ({"robot_file": "/nonexistent/robot.yaml"}, "robot_file"),
+        ({"leg_names": ["a", "b"]}, "leg_names"),
+        ({"initial_pose": [1.0, 2.0]}, "initial_pose"),
+        ({"frame_id": ""}, "frame_id"),
+        ({"sync_tolerance_s": 5.0}, "sync_tolerance_s"),
+        ({"input_mode": "per_leg_float64", "per_leg_topics": ["a", "b"]}, "per_leg_topics"),
+    ],
+)
+def test_invalid_parameters_fail_at_start_up(ros, params, match) -> None:
+    ctx, _ = ros
+    with pytest.raises(ParameterError, match=match):
+        DKNode(context=ctx, parameter_overrides=[Parameter(k, value=v) for k, v in params.items()])
+
+
+def test_params_file_loads() -> None:
+    path = REPO / "config" / "dk_node.yaml"
+    ctx = rclpy.Context()
+    rclpy.init(args=["--ros-args", "--params-file", str(path)], context=ctx, domain_id=DOMAIN)
+    try:
+        node = DKNode(context=ctx)
+        data = yaml.safe_load(path.read_text())["gough_dk"]["ros__parameters"]
+        for k, v in data.items():
+            assert node.get_parameter(k).value == v, k
+        assert node.initial_pose is None and (node.errors == ROBOT.sensor_error).all()
+        node.destroy_node()
+    finally:
+        rclpy.shutdown(context=ctx)
+
+
+def test_per_leg_float64_input(ros) -> None:
+    """Six Float64 topics, stamped on receipt and synchronised; slow velocity
+    limits keep the skew widening small."""
+    ctx, ex = ros
+    topics = [f"len{i}" for i in range(6)]
+    rig = Rig(ctx, ex, {**BASE, "input_mode": "per_leg_float64", "per_leg_topics": topics, "sync_tolerance_s": 0.02,
+                        "max_linear_velocity": 0.001, "max_angular_velocity": 0.002})
+    pubs = [rig.t.create_publisher(Float64, t, qos_profile_sensor_data) for t in topics]
+    assert spin_until(ex, lambda: all(p.get_subscription_count() >= 1 for p in pubs), 5.0)
+    for k in range(3):
+        for i, v in enumerate(inverse_kinematics(ROBOT, TRUTH)):
+            pubs[i].publish(Float64(data=float(v)))
+        assert rig.wait_pose(k + 1), rig.dk.tracker.stats.last_message
+    assert_truth_in_bounds(TRUTH, rig.bounds[-1])
+    d = kv(rig.last_status())
+    assert d["sync_matched"] == "3" and d["input_mode"] == "per_leg_float64"
+
+
+def test_per_leg_joint_state_input(ros) -> None:
+    ctx, ex = ros
+    topics = [f"motor_{i}/joint_states" for i in range(6)]
+    rig = Rig(ctx, ex, {**BASE, "input_mode": "per_leg_joint_state", "per_leg_topics": topics})
+    pubs = [rig.t.create_publisher(JointState, t, qos_profile_sensor_data) for t in topics]
+    assert spin_until(ex, lambda: all(p.get_subscription_count() >= 1 for p in pubs), 5.0)
+    for k in range(3):
+        stamp = ad.ns_to_stamp(rig.now())
+        for i, v in enumerate(inverse_kinematics(ROBOT, moving(k))):
+            msg = JointState(name=[f"motor_{i}_joint"], position=[float(v)])
+            msg.header.stamp = stamp
+            pubs[i].publish(msg)
+        assert rig.wait_pose(k + 1), rig.dk.tracker.stats.last_message
+        assert_truth_in_bounds(moving(k), rig.bounds[-1])
+
+
+def _node_process(*ros_args: str) -> subprocess.Popen:
+    env = {**os.environ, "ROS_DOMAIN_ID": str(DOMAIN), "RCUTILS_LOGGING_BUFFERED_STREAM": "0", "PYTHONUNBUFFERED": "1"}
+    return subprocess.Popen(
+        [sys.executable, "-m", "gough_dk_ros.node", "--ros-args", *ros_args],
+        cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+    )
+
+
+def _wait_line(proc: subprocess.Popen, needle: str, timeout: float = 30.0) -> str:
+    import selectors
+
+    sel = selectors.DefaultSelector()
+    sel.register(proc.stdout, selectors.EVENT_READ)
+    seen = []
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if sel.select(timeout=0.2):
+            line = proc.stdout.readline()
+            if not line:
+                break
+            seen.append(line)
+            if needle in line:
+                return line
+    raise AssertionError(f"{needle!r} not printed; got {''.join(seen)!r}")
+
+
+def test_main_shuts_down_cleanly_on_sigint_and_sigterm() -> None:
+    procs = {sig: _node_process("-r", f"__node:=gough_dk_{int(sig)}") for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        for sig, p in procs.items():
+            _wait_line(p, "stopped until the first valid sample")
+            p.send_signal(sig)
+        for sig, p in procs.items():
+            out, _ = p.communicate(timeout=20)
+            assert p.returncode == 0, (sig, out)
+            assert "Traceback" not in out, out
+    finally:
+        for p in procs.values():
+            if p.poll() is None:
+                p.kill()
+
+
+def test_main_reports_an_invalid_parameter() -> None:
+    p = _node_process("-p", "input_mode:=bogus")
+    out, _ = p.communicate(timeout=30)
+    assert p.returncode == 2, out
+    assert "input_mode" in out and "Traceback" not in out
