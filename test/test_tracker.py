@@ -382,15 +382,26 @@ def test_reset_by_solve_all(tight_solver) -> None:
     assert tr.stats.relocalisations == 1
 
 
-def test_reset_by_solve_all_refuses_two_assembly_modes(solver, robot) -> None:
-    """On the default robot a second assembly mode (rotated by about 165 deg,
-    legs about 20 deg from vertical) is above the base and inside the
-    0.9 rad joint limits: relocalisation must refuse, naming the ambiguity."""
-    tr = Tracker(solver)
+def test_reset_by_solve_all_refuses_two_assembly_modes(robot) -> None:
+    """With wide 0.9 rad joint cones the default geometry has a second
+    assembly mode (rotated by about 165 deg, legs about 20 deg from vertical)
+    above the base and inside the limits: relocalisation must refuse, naming
+    the ambiguity."""
+    import dataclasses
+
+    tr = Tracker(DKSolver(dataclasses.replace(robot, base_joint_max_angle=0.9)))
     ok, why = tr.reset(meas(robot, TRUTH, T0))
     assert not ok and "2 certified solutions" in why
     assert tr.stopped and tr.stop_reason is StopReason.NOT_LOCALISED
     assert tr.stats.relocalisation_failures == 1
+
+
+def test_reset_by_solve_all_on_the_default_robot(solver, robot) -> None:
+    """The default robot's 0.27 rad cones leave one assembly mode."""
+    tr = Tracker(solver)
+    ok, why = tr.reset(meas(robot, TRUTH, T0))
+    assert ok, why
+    assert not tr.stopped and tr.last_pose is not None
 
 
 def test_reset_around_initial_pose(solver, robot) -> None:
