@@ -220,11 +220,9 @@ def test_bad_messages_latch_the_stop_with_a_reason(ros) -> None:
 
 
 def test_reset_service_relocalises(ros, tmp_path) -> None:
-    """Start-up and ~/reset by solve_all, on a robot whose joint limits
-    leave one assembly mode."""
-    f = tmp_path / "tight.yaml"
-    f.write_text(yaml.safe_dump(to_dict(dataclasses.replace(ROBOT, base_joint_max_angle=0.25))))
-    rig = Rig(*ros, {"robot_file": str(f), "max_sample_gap_s": 1.0, "time_budget_s": 1.0})
+    """Start-up and ~/reset by solve_all on the default robot, whose joint
+    cones leave one assembly mode."""
+    rig = Rig(*ros, {"max_sample_gap_s": 1.0, "time_budget_s": 1.0})
     s0 = rig.send_pose(TRUTH)  # start-up: solve_all on the first valid sample
     assert rig.wait_pose(1) and rig.wait_stop(False)
     assert_truth_in_bounds(TRUTH, rig.bounds[-1])
@@ -246,10 +244,13 @@ def test_reset_service_relocalises(ros, tmp_path) -> None:
     assert rig.wait_pose(3)
 
 
-def test_reset_refuses_and_answers_the_reason(ros) -> None:
-    """The default robot: solve_all finds two assembly modes, so start-up
-    stays stopped; a wrong initial pose is refused; the right one resumes."""
-    rig = Rig(*ros, {"max_sample_gap_s": 1.0, "diagnostics_period_s": 0.05})
+def test_reset_refuses_and_answers_the_reason(ros, tmp_path) -> None:
+    """With wide (0.9 rad) joint cones solve_all finds two assembly modes, so
+    start-up stays stopped; a wrong initial pose is refused; the right one
+    resumes."""
+    f = tmp_path / "wide.yaml"
+    f.write_text(yaml.safe_dump(to_dict(dataclasses.replace(ROBOT, base_joint_max_angle=0.9))))
+    rig = Rig(*ros, {"robot_file": str(f), "max_sample_gap_s": 1.0, "diagnostics_period_s": 0.05})
     rig.send_pose(TRUTH)
     assert spin_until(rig.ex, lambda: rig.dk.tracker.stats.relocalisation_failures == 1, 30.0)
     st = rig.last_status()
