@@ -370,7 +370,85 @@ def build_parser() -> argparse.ArgumentParser:
             description=f"{c.summary}\n\n{c.schema}",
             formatter_class=argparse.RawDescriptionHelpFormatter,
         )
+    _add_bag_commands(sub)
     return parser
+
+
+# --------------------------------------------------------------------------- #
+# Bag subcommands (not JSON-lines filters; they need the `ros` extra)
+# --------------------------------------------------------------------------- #
+BAG_COMMANDS = ("replay", "play")
+"""Subcommands that work on rosbag2 bags (:mod:`gough_dk_ros.bags`)."""
+
+
+def _add_bag_commands(sub: Any) -> None:
+    replay = sub.add_parser(
+        "replay",
+        help="run a bag's legs messages through the node's logic offline; summary, output bag, plot",
+        description=(
+            "Read a rosbag2 bag (MCAP or sqlite3), run every legs message (sensor_msgs/JointState)\n"
+            "through the node's per-sample logic (no DDS), and print: samples, verdict counts,\n"
+            "stops, solve time p50/p99 and, when the bag has ground_truth at the same stamps, the\n"
+            "largest error of the certified poses and whether the truth was always inside the bounds.\n"
+            "Exit status: 0 done, 1 the truth was outside the certified bounds, 2 bad arguments or bag."
+        ),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    replay.add_argument("bag", metavar="BAG", help="bag folder, or a bare .mcap / .db3 file")
+    replay.add_argument("--out", metavar="OUT_BAG", help="write pose, pose_with_bounds and stop to this new bag")
+    replay.add_argument("--out-storage", choices=("mcap", "sqlite3"), default="mcap", help="storage of --out (default mcap)")
+    replay.add_argument("--plot", metavar="FILE.png", help="draw enclosure size, verdicts and solve time against time")
+    replay.add_argument("--robot", dest="bag_robot", metavar="FILE", help="robot model (YAML); default: the embedded robot")
+    replay.add_argument(
+        "--params", metavar="FILE.yaml",
+        help="the node's parameter file (as for --ros-args --params-file): tracker settings, initial_pose, ...",
+    )
+    replay.add_argument("--legs-topic", default="legs", help="input topic (default legs, in any namespace)")
+    replay.add_argument("--truth-topic", default="ground_truth", help="truth topic (default ground_truth)")
+    replay.add_argument("--no-progress", action="store_true", help="no progress bar")
+    play = sub.add_parser(
+        "play",
+        help="republish a bag's raw messages into the live ROS graph at the recorded rate",
+        description=(
+            "Republish the raw CDR of a rosbag2 bag at the recorded rate (times --rate), for a\n"
+            "live node to consume. Publishers are reliable; a topic recorded as transient-local\n"
+            "(the latched stop) is offered transient-local. Exit status: 0 done, 2 bad arguments or bag."
+        ),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    play.add_argument("bag", metavar="BAG", help="bag folder, or a bare .mcap / .db3 file")
+    play.add_argument("--rate", type=float, default=1.0, help="speed factor (default 1: the recorded rate)")
+    play.add_argument("--topics", nargs="+", metavar="TOPIC", help="topics to play (default all)")
+    play.add_argument("--wait", type=float, default=2.0, metavar="S", help="wait up to S s for a subscriber (default 2)")
+    play.add_argument("--clock", action="store_true", help="also publish the bag time on /clock (for use_sim_time:=true)")
+
+
+def _run_bag_command(args: argparse.Namespace) -> int:
+    """``replay`` and ``play``; the bag modules are imported only here."""
+    try:
+        from . import bags
+    except ImportError as exc:  # the `ros` extra is missing
+        print(f"{PROG}: {args.command} needs the ROS packages (pip install 'gough_dk_ros[ros]'): {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    try:
+        if args.command == "play":
+            n = bags.play(args.bag, rate=args.rate, topics=args.topics, wait_s=args.wait, clock=args.clock)
+            print(f"published {n} messages")
+            return EXIT_OK
+        robot_file = args.bag_robot if args.bag_robot is not None else args.robot
+        robot = load_robot(robot_file) if robot_file is not None else None
+        summary = bags.replay(
+            args.bag, out_bag=args.out, out_storage=args.out_storage, plot=args.plot, robot=robot,
+            params=bags.load_params(args.params) if args.params else None,
+            legs_topic=args.legs_topic, truth_topic=args.truth_topic, progress=not args.no_progress,
+        )
+    except GoughDKError as exc:
+        print(f"{PROG}: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        return 130
+    print(summary.format())
+    return EXIT_BAD_LINE if summary.truth_inside is False else EXIT_OK
 
 
 def _default_stdin() -> TextIO:
@@ -393,6 +471,8 @@ def main(argv: Sequence[str] | None = None, stdin: TextIO | None = None, stdout:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # --help or a usage error, already printed
         return exc.code if isinstance(exc.code, int) else EXIT_USAGE
+    if args.command in BAG_COMMANDS:
+        return _run_bag_command(args)
     try:
         robot = load_robot(args.robot) if args.robot is not None else default_robot()
         solver = DKSolver(robot)

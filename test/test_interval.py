@@ -297,8 +297,12 @@ def adversarial(allow_inf: bool = False) -> st.SearchStrategy[float]:
 
 
 def moderate() -> st.SearchStrategy[float]:
-    """Finite doubles where every result stays in the normal range."""
-    return st.one_of(st.floats(-1e6, 1e6, allow_subnormal=False), st.sampled_from([0.0, 1.0, -1.0, 0.5]))
+    """Finite doubles where every result stays in the normal range (no
+    magnitude below 1e-6, so that even quotients cannot overflow)."""
+    return st.one_of(
+        st.floats(-1e6, 1e6, allow_subnormal=False).filter(lambda v: abs(v) >= 1e-6),
+        st.sampled_from([0.0, 1.0, -1.0, 0.5]),
+    )
 
 
 @st.composite

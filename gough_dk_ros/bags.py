@@ -1,0 +1,835 @@
+"""rosbag2 bags: writing, ``gough-dk replay`` and ``gough-dk play``.
+
+Bags are read and written with `rosbags` (pure Python, MCAP or sqlite3
+storage, rosbag2 format version 9, the ROS 2 Jazzy type store), so neither
+rosbag2 nor DDS is needed:
+
+- :class:`BagWriter` writes rclpy messages. It converts each one field by
+  field into the rosbags message of the same type (:func:`to_rosbags`) and
+  serialises that with rosbags, because rclpy's own CDR carries trailing
+  padding that rosbags refuses to read back (ROS_NOTES, "Bags").
+- :func:`replay` runs every ``legs`` message of a bag through the node's own
+  per-sample logic, offline: the raw CDR becomes an rclpy ``JointState``
+  (``rclpy.serialization.deserialize_message``, which needs no DDS), the
+  node's adapter turns it into a measurement, and
+  :class:`~gough_dk_ros.tracker.Tracker` decides, exactly as in the node.
+  The outputs go to a bag with the node's topics, stamped with the input
+  stamps.
+- :func:`play` republishes the raw CDR of a bag into a live graph at the
+  recorded rate, for a real node to consume.
+
+rclpy and rosbags are imported when a function needs them, not when this
+module is imported.
+"""
+
+from __future__ import annotations
+
+import importlib
+import math
+import os
+import sys
+import time
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, Callable, Iterable, Mapping, Sequence
+
+import numpy as np
+
+from .errors import GoughDKError, InputError
+from .kinematics import rotation_angle
+
+if TYPE_CHECKING:
+    from .robot import Robot
+    from .sim_legs import LegSimulator
+
+__all__ = [
+    "BagError",
+    "BagWriter",
+    "ReplayRecord",
+    "ReplaySummary",
+    "STORAGES",
+    "play",
+    "replay",
+    "to_rosbags",
+    "write_sim_bag",
+]
+
+STORAGES = ("mcap", "sqlite3")
+"""Storage plugins :class:`BagWriter` can write (``bag_storage``)."""
+
+LEGS_TOPIC = "legs"
+TRUTH_TOPIC = "ground_truth"
+OUTPUT_TOPICS = ("pose", "pose_with_bounds", "stop")
+"""The node's output topics that :func:`replay` writes (same names, same
+namespace as the ``legs`` topic it read)."""
+
+
+class BagError(GoughDKError):
+    """A bag cannot be read or written, or lacks a topic; the message says which."""
+
+
+# --------------------------------------------------------------------------- #
+# rclpy message -> rosbags message
+# --------------------------------------------------------------------------- #
+_NUMPY_TYPES = {
+    "double": np.float64,
+    "float": np.float32,
+    "float64": np.float64,
+    "float32": np.float32,
+    "int8": np.int8,
+    "uint8": np.uint8,
+    "int16": np.int16,
+    "uint16": np.uint16,
+    "int32": np.int32,
+    "uint32": np.uint32,
+    "int64": np.int64,
+    "uint64": np.uint64,
+    "octet": np.uint8,
+    "char": np.uint8,
+    "byte": np.uint8,
+    "boolean": np.bool_,
+}
+
+
+def msgtype_of(msg: Any) -> str:
+    """``pkg/msg/Name`` of an rclpy message (instance or class)."""
+    cls = msg if isinstance(msg, type) else type(msg)
+    return f"{cls.__module__.split('.')[0]}/msg/{cls.__name__}"
+
+
+def _element_type(spec: str) -> tuple[str, bool]:
+    """``("double", True)`` for ``sequence<double>``, ``double[36]`` or
+    ``sequence<double, 5>``; ``("std_msgs/Header", False)`` for a scalar."""
+    if spec.startswith("sequence<"):
+        return spec[len("sequence<") : -1].split(",")[0].strip(), True
+    if spec.endswith("]"):
+        return spec[: spec.index("[")], True
+    return spec, False
+
+
+def to_rosbags(msg: Any, typestore: Any) -> Any:
+    """The rosbags message equal, field by field, to the rclpy message ``msg``.
+
+    Primitive arrays become numpy arrays of the rosbags dtype, strings stay
+    strings, nested messages are converted recursively.
+    """
+    cls = typestore.types[msgtype_of(msg)]
+    values = {}
+    for name, spec in msg.get_fields_and_field_types().items():
+        value = getattr(msg, name)
+        base, is_array = _element_type(spec)
+        if "/" in base:  # nested message(s)
+            values[name] = [to_rosbags(v, typestore) for v in value] if is_array else to_rosbags(value, typestore)
+        elif is_array and base in _NUMPY_TYPES:
+            if isinstance(value, list) and value and isinstance(value[0], bytes):  # rclpy's octet sequences
+                value = b"".join(value)
+            if isinstance(value, (bytes, bytearray)):
+                values[name] = np.frombuffer(value, dtype=np.uint8).copy()
+            else:
+                values[name] = np.asarray(value, dtype=_NUMPY_TYPES[base])
+        elif is_array:  # strings
+            values[name] = list(value)
+        elif base in ("octet", "byte", "char") and isinstance(value, bytes):
+            values[name] = value[0]
+        else:
+            values[name] = value
+    return cls(**values)
+
+
+# --------------------------------------------------------------------------- #
+# Writing
+# --------------------------------------------------------------------------- #
+def _storage_plugin(storage: str) -> Any:
+    from rosbags.rosbag2 import StoragePlugin
+
+    try:
+        return {"mcap": StoragePlugin.MCAP, "sqlite3": StoragePlugin.SQLITE3}[storage]
+    except KeyError:
+        raise InputError(f"bag storage must be one of {', '.join(STORAGES)}, got {storage!r}") from None
+
+
+def _latched_qos() -> Any:
+    """rosbags description of the latched QoS of ``stop`` (ROS_NOTES)."""
+    from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+
+    never = QosTime(sec=9223372036, nsec=854775807)
+    return Qos(
+        QosHistory.KEEP_LAST, 1, QosReliability.RELIABLE, QosDurability.TRANSIENT_LOCAL,
+        never, never, QosLiveliness.AUTOMATIC, never, False,
+    )
+
+
+class BagWriter:
+    """A rosbag2 bag (format version 9) being written with rosbags.
+
+    Parameters
+    ----------
+    path: the bag folder to create; it must not exist.
+    storage: ``"mcap"`` (default, what Jazzy's ``ros2 bag record`` writes)
+        or ``"sqlite3"``.
+
+    Connections are added on a topic's first message, with its type taken
+    from the message. Use as a context manager, or call :meth:`close`.
+    """
+
+    def __init__(self, path: str | os.PathLike[str], storage: str = "mcap"):
+        from rosbags.rosbag2 import Writer, WriterError
+        from rosbags.typesys import Stores, get_typestore
+
+        self.path = os.fspath(path)
+        self.typestore = get_typestore(Stores.ROS2_JAZZY)
+        self._conns: dict[str, Any] = {}
+        self.count = 0
+        plugin = _storage_plugin(storage)
+        try:
+            self._writer = Writer(self.path, version=9, storage_plugin=plugin)
+            self._writer.open()
+        except (WriterError, OSError) as exc:
+            raise BagError(f"{self.path}: cannot create bag: {exc}") from None
+
+    def write(self, topic: str, msg: Any, t_ns: int, *, latched: bool = False) -> None:
+        """Append the rclpy message ``msg`` on ``topic`` at ``t_ns``.
+        ``latched`` records the offered QoS as reliable + transient-local
+        (for ``stop``), so that :func:`play` offers it the same way."""
+        conn = self._conns.get(topic)
+        if conn is None:
+            qos = (_latched_qos(),) if latched else ()
+            conn = self._writer.add_connection(topic, msgtype_of(msg), typestore=self.typestore, offered_qos_profiles=qos)
+            self._conns[topic] = conn
+        self._writer.write(conn, int(t_ns), self.serialize(msg))
+        self.count += 1
+
+    def serialize(self, msg: Any) -> bytes:
+        """The CDR this writer stores for the rclpy message ``msg``."""
+        return self.typestore.serialize_cdr(to_rosbags(msg, self.typestore), msgtype_of(msg))
+
+    def close(self) -> None:
+        """Finish the bag (writes its metadata); idempotent."""
+        if self._writer is not None:
+            self._writer.close()
+            self._writer = None
+
+    def __enter__(self) -> BagWriter:
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
+
+
+def write_sim_bag(
+    path: str | os.PathLike[str],
+    sim: LegSimulator,
+    duration_s: float,
+    *,
+    storage: str = "mcap",
+    leg_names: Sequence[str] | None = None,
+    frame_id: str = "base",
+) -> int:
+    """Write ``duration_s`` seconds of ``sim``'s samples to a bag, without
+    DDS: the same ``/legs`` and ``/ground_truth`` messages ``sim_legs``
+    publishes, at each sample's stamp. Returns the number of samples."""
+    from .sim_legs import DEFAULT_LEG_NAMES, sample_messages
+
+    names = DEFAULT_LEG_NAMES if leg_names is None else leg_names
+    n = 0
+    with BagWriter(path, storage) as bag:
+        for sample in sim.samples(duration_s):
+            legs, truth = sample_messages(sample, names, frame_id)
+            bag.write("/" + LEGS_TOPIC, legs, sample.stamp_ns)
+            bag.write("/" + TRUTH_TOPIC, truth, sample.stamp_ns)
+            n += 1
+    return n
+
+
+# --------------------------------------------------------------------------- #
+# Reading
+# --------------------------------------------------------------------------- #
+def _open_reader(path: str | os.PathLike[str]) -> Any:
+    from rosbags.rosbag2 import Reader, ReaderError
+
+    path = os.fspath(path)
+    if not os.path.exists(path):
+        raise BagError(f"{path}: no such bag")
+    try:
+        reader = Reader(path)
+        reader.open()
+    except ReaderError as exc:
+        raise BagError(f"{path}: not a readable rosbag2 bag: {exc}") from None
+    return reader
+
+
+def _matching(conns: Iterable[Any], name: str) -> list[Any]:
+    """Connections whose topic is ``name``, or ends with ``/name`` (so
+    ``legs`` matches ``/legs`` and ``/robot1/legs``)."""
+    name = name.rstrip("/")
+    if name.startswith("/"):
+        return [c for c in conns if c.topic == name]
+    return [c for c in conns if c.topic == name or c.topic.endswith("/" + name)]
+
+
+def _select(reader: Any, name: str, msgtype: str, *, required: bool) -> Any | None:
+    conns = _matching(reader.connections, name)
+    if not conns:
+        if required:
+            have = ", ".join(sorted({c.topic for c in reader.connections})) or "none"
+            raise BagError(f"{reader.path}: no topic {name!r} (topics: {have})")
+        return None
+    topics = sorted({c.topic for c in conns})
+    if len(topics) > 1:
+        raise BagError(f"{reader.path}: several topics match {name!r} ({', '.join(topics)}); name one")
+    wrong = [c for c in conns if c.msgtype != msgtype]
+    if wrong:
+        raise BagError(f"{reader.path}: topic {topics[0]} has type {wrong[0].msgtype}, expected {msgtype}")
+    return conns
+
+
+# --------------------------------------------------------------------------- #
+# Replay
+# --------------------------------------------------------------------------- #
+@dataclass(frozen=True)
+class ReplayRecord:
+    """What the tracker made of one ``legs`` message.
+
+    Attributes
+    ----------
+    stamp_ns: the message's ``header.stamp``.
+    label: the verdict (``unique``, ``multiple``, ``none``, ``undecided``)
+        when the core decided (the start-up localisation gives ``unique``);
+        else ``rejected`` (invalid input) or ``stopped`` (valid, but the
+        stop is latched, or the localisation failed).
+    stop: the stop signal after this sample.
+    solve_time_s: time spent on the sample (0 when the core was not called).
+    position: the certified pose's position, or None unless unique.
+    position_bounds: (3, 2) ``[lo, hi]`` of the position, or None.
+    orientation: the certified quaternion, or None.
+    orientation_bound: certified rotation bound (rad), or None.
+    """
+
+    stamp_ns: int
+    label: str
+    stop: bool
+    solve_time_s: float
+    position: np.ndarray | None = None
+    position_bounds: np.ndarray | None = None
+    orientation: np.ndarray | None = None
+    orientation_bound: float | None = None
+
+
+@dataclass(frozen=True)
+class ReplaySummary:
+    """Result of :func:`replay`.
+
+    Attributes
+    ----------
+    bag: the bag read; out_bag, plot: what was written (or None).
+    samples: ``legs`` messages processed.
+    counts: records per label (see :attr:`ReplayRecord.label`).
+    stops: times the stop latched after running (the tracker's count; the
+        stop before the start-up localisation is not one);
+        stops_by_reason: the same by :class:`~gough_dk_ros.tracker.StopReason` value.
+    relocalisations: successful localisations (start-up included).
+    solve_time_p50_s, solve_time_p99_s, solve_time_max_s: over the samples
+        on which the core was called (NaN when none).
+    truth_compared: unique poses that had a ``ground_truth`` at the same stamp.
+    max_position_error_m, max_orientation_error_rad: largest error of those
+        poses against the truth (None when none was compared).
+    truth_inside: True when the truth was inside the certified position
+        bounds and orientation bound every time (None when none was compared).
+        A certificate is about the readings: a sensor fault the tracker did
+        not catch (a bias within the velocity ball) gives a certified pose
+        away from the truth, and False here.
+    records: one per sample, in bag order.
+    """
+
+    bag: str
+    samples: int
+    counts: Mapping[str, int]
+    stops: int
+    stops_by_reason: Mapping[str, int]
+    relocalisations: int
+    solve_time_p50_s: float
+    solve_time_p99_s: float
+    solve_time_max_s: float
+    truth_compared: int
+    max_position_error_m: float | None
+    max_orientation_error_rad: float | None
+    truth_inside: bool | None
+    out_bag: str | None = None
+    plot: str | None = None
+    records: tuple[ReplayRecord, ...] = field(default=(), repr=False)
+
+    @property
+    def labels(self) -> list[str]:
+        """The verdict sequence, one label per sample."""
+        return [r.label for r in self.records]
+
+    def format(self) -> str:
+        """The summary as printed by ``gough-dk replay``."""
+        n = self.samples
+        counts = ", ".join(f"{k} {v}" for k, v in sorted(self.counts.items(), key=lambda kv: -kv[1])) or "none"
+        unique = self.counts.get("unique", 0)
+        lines = [
+            f"bag:          {self.bag}",
+            f"samples:      {n}",
+            f"verdicts:     {counts}",
+            f"certified:    {100.0 * unique / n if n else 0.0:.1f} % unique",
+            f"stops:        {self.stops}"
+            + (f" ({', '.join(f'{k} {v}' for k, v in sorted(self.stops_by_reason.items()))})" if self.stops else ""),
+            f"solve time:   p50 {1e3 * self.solve_time_p50_s:.3f} ms, p99 {1e3 * self.solve_time_p99_s:.3f} ms, "
+            f"max {1e3 * self.solve_time_max_s:.3f} ms",
+        ]
+        if self.truth_compared:
+            lines.append(
+                f"vs truth:     {self.truth_compared} poses, largest error {1e6 * self.max_position_error_m:.2f} um, "
+                f"{1e3 * self.max_orientation_error_rad:.4f} mrad; truth always inside bounds: "
+                f"{'yes' if self.truth_inside else 'NO'}"
+            )
+        else:
+            lines.append("vs truth:     no ground_truth at the stamps of unique poses")
+        if self.out_bag:
+            lines.append(f"output bag:   {self.out_bag}")
+        if self.plot:
+            lines.append(f"plot:         {self.plot}")
+        return "\n".join(lines)
+
+
+class _Progress:
+    """A progress bar on stderr for long bags: tqdm when installed and stderr
+    is a terminal, nothing otherwise (``enabled=False`` switches it off)."""
+
+    def __init__(self, total: int, enabled: bool):
+        self._bar = None
+        if enabled and total >= 2000 and sys.stderr.isatty():
+            try:
+                from tqdm import tqdm
+            except ImportError:
+                return
+            self._bar = tqdm(total=total, unit="msg", file=sys.stderr, desc="replay", leave=False)
+
+    def update(self) -> None:
+        if self._bar is not None:
+            self._bar.update(1)
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.close()
+
+
+def _percentile(values: Sequence[float], q: float) -> float:
+    return float(np.percentile(values, q)) if len(values) else math.nan
+
+
+def _truth_at(reader: Any, conns: list[Any] | None) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+    """``stamp_ns -> (position, quaternion)`` of every ground_truth message."""
+    if not conns:
+        return {}
+    from msg_adapters.stamps import stamp_to_ns
+    from rosbags.typesys import Stores, get_typestore
+
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    out = {}
+    for conn, _, raw in reader.messages(connections=conns):
+        msg = ts.deserialize_cdr(raw, conn.msgtype)
+        p, q = msg.pose.position, msg.pose.orientation
+        out[stamp_to_ns(msg.header.stamp)] = (np.array([p.x, p.y, p.z]), np.array([q.x, q.y, q.z, q.w]))
+    return out
+
+
+def _record(outcome: Any) -> ReplayRecord:
+    """A :class:`ReplayRecord` of a tracker outcome."""
+    res = outcome.result
+    if res is None:
+        label = "stopped" if outcome.accepted else "rejected"
+        return ReplayRecord(outcome.stamp_ns, label, outcome.stop, float(outcome.solve_time_s))
+    pose = outcome.pose
+    if pose is None:
+        return ReplayRecord(outcome.stamp_ns, res.status.value, outcome.stop, float(outcome.solve_time_s))
+    return ReplayRecord(
+        outcome.stamp_ns,
+        res.status.value,
+        outcome.stop,
+        float(outcome.solve_time_s),
+        np.array(pose.position, dtype=float),
+        np.array(res.position_bounds, dtype=float),
+        np.array(pose.orientation, dtype=float),
+        float(res.orientation_bound),
+    )
+
+
+def replay(
+    bag: str | os.PathLike[str],
+    *,
+    out_bag: str | os.PathLike[str] | None = None,
+    out_storage: str = "mcap",
+    plot: str | os.PathLike[str] | None = None,
+    robot: Robot | None = None,
+    params: Mapping[str, Any] | None = None,
+    legs_topic: str = LEGS_TOPIC,
+    truth_topic: str = TRUTH_TOPIC,
+    progress: bool = True,
+) -> ReplaySummary:
+    """Run every ``legs`` message of ``bag`` through the node's per-sample
+    logic and summarise; see the module docstring.
+
+    Parameters
+    ----------
+    bag: a rosbag2 bag folder, or a bare ``.mcap`` / ``.db3`` file.
+    out_bag: bag folder to create with the node's ``pose``,
+        ``pose_with_bounds`` and ``stop`` messages, each at the stamp of the
+        ``legs`` message it answers; ``stop`` is written on every change, as
+        the node publishes it (latched). None: no output bag.
+    out_storage: ``"mcap"`` or ``"sqlite3"``.
+    plot: PNG to draw (enclosure size, verdicts and solve time against time).
+    robot: the robot model; default the embedded one.
+    params: the node's ROS parameters (the ``ros__parameters`` mapping of a
+        params file), for the tracker settings; default the node's defaults.
+    legs_topic, truth_topic: topic names; a relative name matches in any
+        namespace.
+    progress: show a progress bar on long bags (on a terminal).
+
+    Raises
+    ------
+    BagError
+        When the bag cannot be read, lacks the legs topic, or the output
+        bag cannot be created.
+    """
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import JointState
+
+    reader = _open_reader(bag)
+    try:
+        legs_conns = _select(reader, legs_topic, "sensor_msgs/msg/JointState", required=True)
+        truth_conns = _select(reader, truth_topic, "geometry_msgs/msg/PoseStamped", required=False)
+        truth = _truth_at(reader, truth_conns)
+        total = sum(c.msgcount for c in legs_conns)
+        ns = legs_conns[0].topic[: -len(legs_topic.strip("/").split("/")[-1])]
+        session = _ReplaySession(robot, params)
+        writer = BagWriter(out_bag, out_storage) if out_bag is not None else None
+        records: list[ReplayRecord] = []
+        bar = _Progress(total, progress)
+        try:
+            for _, t_ns, raw in reader.messages(connections=legs_conns):
+                outcomes, outputs = session.step(deserialize_message(raw, JointState), t_ns)
+                records.append(_record(outcomes[-1]))
+                if writer is not None:
+                    for topic, out_msg, latched, t_out in outputs:
+                        writer.write(ns + topic, out_msg, t_out, latched=latched)
+                bar.update()
+        finally:
+            bar.close()
+            if writer is not None:
+                writer.close()
+    finally:
+        reader.close()
+    summary = _summarise(os.fspath(bag), records, truth, session.tracker.stats, out_bag, plot)
+    if plot is not None:
+        plot_records(records, plot)
+    return summary
+
+
+def _summarise(bag: str, records: list[ReplayRecord], truth: Mapping[int, Any], stats: Any, out_bag: Any, plot: Any) -> ReplaySummary:
+    counts: dict[str, int] = {}
+    solve = []
+    max_pos: float | None = None
+    max_rot: float | None = None
+    inside: bool | None = None
+    compared = 0
+    for r in records:
+        counts[r.label] = counts.get(r.label, 0) + 1
+        if r.solve_time_s > 0:
+            solve.append(r.solve_time_s)
+        if r.position is not None and r.stamp_ns in truth:
+            tp, tq = truth[r.stamp_ns]
+            e_pos = float(np.linalg.norm(r.position - tp))
+            e_rot = rotation_angle(r.orientation, tq)
+            ok = bool(np.all(r.position_bounds[:, 0] <= tp) and np.all(tp <= r.position_bounds[:, 1]))
+            ok = ok and e_rot <= r.orientation_bound
+            compared += 1
+            max_pos = e_pos if max_pos is None else max(max_pos, e_pos)
+            max_rot = e_rot if max_rot is None else max(max_rot, e_rot)
+            inside = ok if inside is None else (inside and ok)
+    return ReplaySummary(
+        bag=bag,
+        samples=len(records),
+        counts=counts,
+        stops=stats.stops,
+        stops_by_reason=dict(stats.stops_by_reason),
+        relocalisations=stats.relocalisations,
+        solve_time_p50_s=_percentile(solve, 50),
+        solve_time_p99_s=_percentile(solve, 99),
+        solve_time_max_s=max(solve) if solve else math.nan,
+        truth_compared=compared,
+        max_position_error_m=max_pos,
+        max_orientation_error_rad=max_rot,
+        truth_inside=inside,
+        out_bag=None if out_bag is None else os.fspath(out_bag),
+        plot=None if plot is None else os.fspath(plot),
+        records=tuple(records),
+    )
+
+
+def plot_records(records: Sequence[ReplayRecord], path: str | os.PathLike[str]) -> None:
+    """Draw enclosure size, verdicts and solve time against time to a PNG
+    (matplotlib, Agg backend: no display needed)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    if not records:
+        raise InputError("nothing to plot: the bag has no legs messages")
+    t0 = records[0].stamp_ns
+    t = np.array([(r.stamp_ns - t0) * 1e-9 for r in records])
+    half = np.array(
+        [np.nan if r.position_bounds is None else 0.5 * float(np.max(r.position_bounds[:, 1] - r.position_bounds[:, 0])) for r in records]
+    )
+    rot = np.array([np.nan if r.orientation_bound is None else r.orientation_bound for r in records])
+    labels = sorted({r.label for r in records}, key=lambda s: (s != "unique", s))
+    row = {lab: i for i, lab in enumerate(labels)}
+    fig, ax = plt.subplots(3, 1, sharex=True, figsize=(10, 7.5))
+    ax[0].plot(t, half * 1e6, ".", ms=2, label="position half-width [um]")
+    ax[0].plot(t, rot * 1e6, ".", ms=2, label="orientation bound [urad]")
+    ax[0].set_yscale("log")
+    ax[0].set_ylabel("enclosure")
+    ax[0].legend(loc="upper right", fontsize=8)
+    ax[1].scatter(t, [row[r.label] for r in records], s=4, c=[0 if r.label == "unique" else 1 for r in records], cmap="RdYlGn_r", vmin=0, vmax=1)
+    stop_t = [ti for ti, r in zip(t, records) if r.stop]
+    if stop_t:
+        ax[1].plot(stop_t, [-0.6] * len(stop_t), "|", color="red", ms=6, label="stop latched")
+        ax[1].legend(loc="upper right", fontsize=8)
+    ax[1].set_yticks(range(len(labels)), labels)
+    ax[1].set_ylim(-1, len(labels))
+    ax[1].set_ylabel("verdict")
+    solve = np.array([r.solve_time_s for r in records])
+    ax[2].plot(t[solve > 0], solve[solve > 0] * 1e3, ".", ms=2)
+    ax[2].set_yscale("log")
+    ax[2].set_ylabel("solve time [ms]")
+    ax[2].set_xlabel("time [s]")
+    fig.tight_layout()
+    fig.savefig(os.fspath(path), dpi=100)
+    plt.close(fig)
+
+
+# --------------------------------------------------------------------------- #
+# The node's per-sample logic, offline. All the glue with node.py, tracker.py
+# and msg_adapters is in this section.
+# --------------------------------------------------------------------------- #
+def load_params(path: str | os.PathLike[str], node_name: str | None = None) -> dict[str, Any]:
+    """The ``ros__parameters`` of the node in a ROS parameter file
+    (``gough_dk: {ros__parameters: {...}}``, ``/gough_dk``, or the wildcard
+    ``/**``; a node entry overrides the wildcard)."""
+    import yaml
+
+    from .node import NODE_NAME
+
+    name = node_name or NODE_NAME
+    source = os.fspath(path)
+    try:
+        with open(source, encoding="utf-8") as fh:
+            data = yaml.safe_load(fh)
+    except OSError as exc:
+        raise InputError(f"{source}: cannot read parameter file: {exc.strerror}") from None
+    except yaml.YAMLError as exc:
+        raise InputError(f"{source}: invalid YAML: {exc}") from None
+    if not isinstance(data, dict):
+        raise InputError(f"{source}: expected '{name}: {{ros__parameters: {{...}}}}'")
+    out: dict[str, Any] = {}
+    found = False
+    for key in ("/**", name, "/" + name):
+        entry = data.get(key)
+        if isinstance(entry, dict) and isinstance(entry.get("ros__parameters"), dict):
+            out.update(entry["ros__parameters"])
+            found = True
+    if not found:
+        raise InputError(f"{source}: no '{name}' (or '/**') entry with ros__parameters")
+    return out
+
+
+class _ReplaySession:
+    """The node's handling of ``legs`` messages, without DDS.
+
+    It builds the tracker, the half-widths, the leg names and the initial
+    pose from the node's own parameter parsers (:mod:`gough_dk_ros.node`),
+    converts each message with the node's adapter
+    (:func:`msg_adapters.joint_state_to_measurement`), calls
+    :meth:`Tracker.check_stale` at the message's record time (the node runs
+    it on a 10 ms timer) and then :meth:`Tracker.step`, and produces the
+    messages :meth:`DKNode._publish` would publish.
+    """
+
+    def __init__(self, robot: Robot | None, params: Mapping[str, Any] | None, frame_id: str | None = None):
+        import msg_adapters as ad
+        from rclpy.parameter import Parameter
+
+        from .node import INPUT_MODES, PARAMETERS, load_robot_param, parse_initial_pose, parse_sensor_error, tracker_config
+        from .solver import DKSolver
+        from .tracker import Tracker
+
+        params = dict(params or {})
+        unknown = sorted(set(params) - set(PARAMETERS))
+        if unknown:
+            raise InputError(f"unknown node parameters {unknown} (known: {', '.join(PARAMETERS)})")
+
+        def get(name: str) -> Any:
+            if name in params:
+                return params[name]
+            default = PARAMETERS[name].default
+            return [] if isinstance(default, Parameter.Type) else default
+
+        if get("input_mode") != INPUT_MODES[0]:
+            raise InputError(f"replay reads a JointState legs topic: input_mode {get('input_mode')!r} is not supported")
+        self.ad = ad
+        self.robot = robot if robot is not None else load_robot_param(get("robot_file"))
+        self.leg_names = ad.check_leg_names(get("leg_names"))
+        self.errors = parse_sensor_error(get("sensor_error"), self.robot)
+        self.initial_pose = parse_initial_pose(get("initial_pose"))
+        self.frame_id = frame_id or get("frame_id")
+        self.tracker = Tracker(DKSolver(self.robot), tracker_config(get))
+        self._stop_published: bool | None = None
+
+    @property
+    def stopped(self) -> bool:
+        return self.tracker.stopped
+
+    def step(self, msg: Any, record_ns: int) -> tuple[list[Any], list[tuple[str, Any, bool, int]]]:
+        """One ``legs`` message recorded at ``record_ns``: the outcomes (a
+        stale-input one, if any, then the sample's) and the node's outputs
+        ``(topic, message, latched, t_ns)`` in publish order, ``t_ns`` the
+        stamp of the sample they answer."""
+        outcomes, outputs = [], []
+        if self._stop_published is None:  # the node publishes stop=true at start
+            self._stop_published = True
+            outputs.append(("stop", self.ad.stop_msg(True), True, record_ns))
+        stale = self.tracker.check_stale(record_ns)
+        if stale is not None:
+            outcomes.append(stale)
+        try:
+            m = self.ad.joint_state_to_measurement(msg, self.leg_names, self.errors)
+        except self.ad.AdapterError as exc:
+            outcomes.append(self.tracker.reject(exc.stamp_ns, str(exc)))
+        else:
+            outcomes.append(self.tracker.step(m, self.initial_pose))
+        for o in outcomes:
+            t = o.stamp_ns if o.stamp_ns > 0 else record_ns
+            if o.pose is not None:
+                outputs.append(("pose", self.ad.pose_stamped(o.result, o.stamp_ns, self.frame_id), False, t))
+                outputs.append(("pose_with_bounds", self.ad.pose_with_bounds(o.result, o.stamp_ns, self.frame_id), False, t))
+            if o.stop != self._stop_published:
+                self._stop_published = o.stop
+                outputs.append(("stop", self.ad.stop_msg(o.stop), True, t))
+        return outcomes, outputs
+
+
+# --------------------------------------------------------------------------- #
+# Play
+# --------------------------------------------------------------------------- #
+def _message_class(msgtype: str) -> Any:
+    """The rclpy class of ``pkg/msg/Name``."""
+    pkg, _, name = msgtype.split("/")
+    try:
+        return getattr(importlib.import_module(f"{pkg}.msg"), name)
+    except (ImportError, AttributeError):
+        raise BagError(f"message type {msgtype} is not installed (no Python package {pkg}.msg)") from None
+
+
+def _play_qos(conn: Any) -> Any:
+    """Reliable (it reaches best-effort and reliable subscribers alike);
+    transient-local with depth 1 when the recording offered it (``stop``),
+    so that late subscribers still get the latched value."""
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+    offered = getattr(conn.ext, "offered_qos_profiles", None) or []
+    latched = any(getattr(q.durability, "name", "") == "TRANSIENT_LOCAL" for q in offered)
+    if latched:
+        return QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    return QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+
+
+def play(
+    bag: str | os.PathLike[str],
+    *,
+    rate: float = 1.0,
+    topics: Sequence[str] | None = None,
+    wait_s: float = 2.0,
+    args: Sequence[str] | None = None,
+    domain_id: int | None = None,
+    clock: bool = False,
+    on_message: Callable[[int], None] | None = None,
+) -> int:
+    """Republish ``bag``'s raw CDR into the live graph at ``rate`` times the
+    recorded speed; returns the number of messages published.
+
+    Parameters
+    ----------
+    rate: speed factor (> 0); 1 is the recorded rate.
+    topics: topics to play (relative names match in any namespace);
+        default all.
+    wait_s: wait up to this long for a subscriber on some played topic
+        before starting, so that discovery does not eat the first messages.
+    args: ROS arguments for ``rclpy.init`` (e.g. remappings).
+    domain_id: DDS domain; default ``ROS_DOMAIN_ID``.
+    clock: also publish the bag's time on ``/clock`` (``rosgraph_msgs/Clock``)
+        before each message, like ``ros2 bag play --clock``. A node run with
+        ``use_sim_time:=true`` then judges stale input on the bag's time;
+        without it, the node's clock is the wall clock and the recorded
+        stamps are old.
+    on_message: called with the running count after each publish.
+    """
+    import rclpy
+    from rclpy.node import Node
+
+    if not (math.isfinite(rate) and rate > 0):
+        raise InputError(f"rate must be a finite positive number, got {rate!r}")
+    reader = _open_reader(bag)
+    ctx = rclpy.Context()
+    init_kwargs = {} if domain_id is None else {"domain_id": int(domain_id)}
+    rclpy.init(args=args, context=ctx, **init_kwargs)
+    node = None
+    count = 0
+    try:
+        conns = list(reader.connections)
+        if topics:
+            chosen = []
+            for name in topics:
+                found = _matching(conns, name)
+                if not found:
+                    have = ", ".join(sorted({c.topic for c in conns}))
+                    raise BagError(f"{reader.path}: no topic {name!r} (topics: {have})")
+                chosen += [c for c in found if c not in chosen]
+            conns = chosen
+        node = Node("gough_dk_play", context=ctx)
+        pubs = {}
+        for c in conns:
+            if c.topic not in pubs:
+                pubs[c.topic] = node.create_publisher(_message_class(c.msgtype), c.topic, _play_qos(c))
+        clock_pub = None
+        if clock:
+            from rosgraph_msgs.msg import Clock
+
+            clock_pub = node.create_publisher(Clock, "/clock", 10)
+        deadline = time.monotonic() + wait_s
+        while time.monotonic() < deadline and not any(p.get_subscription_count() for p in pubs.values()):
+            time.sleep(0.02)
+        wall0: float | None = None
+        bag0 = 0
+        for conn, t_ns, raw in reader.messages(connections=conns):
+            if wall0 is None:
+                wall0, bag0 = time.monotonic(), t_ns
+            delay = wall0 + (t_ns - bag0) * 1e-9 / rate - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)
+            if clock_pub is not None:
+                sec, nsec = divmod(int(t_ns), 1_000_000_000)
+                msg = Clock()
+                msg.clock.sec, msg.clock.nanosec = sec, nsec
+                clock_pub.publish(msg)
+            pubs[conn.topic].publish(raw)
+            count += 1
+            if on_message is not None:
+                on_message(count)
+        time.sleep(0.1)  # let the last messages leave
+    finally:
+        reader.close()
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+    return count

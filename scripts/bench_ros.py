@@ -1,0 +1,360 @@
+#!/usr/bin/env python3
+"""ROS benchmark of the node with simulated legs (a table, not a test).
+
+Runs two processes, ``sim_legs`` (at ``--rate``, default 1 kHz) and
+``dk_node``, for ``--seconds`` (default 30), with this script as the
+listener in a third, and prints:
+
+- samples published by ``sim_legs``, processed by the node (its
+  ``/diagnostics`` counters) and dropped between them;
+- the node's verdicts: certified (unique) %, stops and their reasons;
+- latency from a sample's ``header.stamp`` to the listener's receipt of the
+  matching ``pose_with_bounds`` (DDS twice plus the node's work: an upper
+  bound of stamp -> publish), p50 / p99 / max; and the node's own solve
+  time p50 / p99;
+- CPU use of the node process over the run (psutil, or /proc);
+- with ``--truth`` (on in ``--demo``): whether the ground truth was always
+  inside the published bounds (covariance diagonal = squared half-widths).
+
+``--demo`` is what ``scripts/demo`` runs: 6 s at 500 Hz with a live status
+line. The processes run on their own ``ROS_DOMAIN_ID`` (random unless set)
+with discovery limited to this machine (random ids are 150..229, clear of
+the test files' own domains).
+
+    .venv/bin/python scripts/bench_ros.py [--seconds 30] [--rate 1000] [--json FILE]
+    .venv/bin/python scripts/bench_ros.py --demo
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import random
+import re
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+from msg_adapters.stamps import stamp_to_ns
+
+from gough_dk_ros.kinematics import rotation_angle
+
+HOME = [0.0, 0.0, 0.512414, 0.0, 0.0, 0.0, 1.0]
+"""Home pose of the default robot, where sim_legs starts: the node's
+``initial_pose`` (it relocalises in a 5 mm ball around it)."""
+
+
+def parse_args(argv=None) -> argparse.Namespace:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--seconds", type=float, help="how long sim_legs publishes (default 30; 6 with --demo)")
+    ap.add_argument("--rate", type=float, help="sim_legs rate_hz (default 1000; 500 with --demo)")
+    ap.add_argument("--trajectory", default="circle", help="sim_legs trajectory (default circle)")
+    ap.add_argument("--truth", action="store_true", help="also check the ground truth against the bounds")
+    ap.add_argument("--demo", action="store_true", help="the scripts/demo preset: 6 s, 500 Hz, --truth, live line")
+    ap.add_argument("--params-file", help="extra parameter file for dk_node (--ros-args --params-file)")
+    ap.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID, else random)")
+    ap.add_argument("--json", metavar="FILE", help="also write the results as JSON")
+    args = ap.parse_args(argv)
+    args.seconds = args.seconds if args.seconds is not None else (6.0 if args.demo else 30.0)
+    args.rate = args.rate if args.rate is not None else (500.0 if args.demo else 1000.0)
+    args.truth = args.truth or args.demo
+    return args
+
+
+def _pct(values, q) -> float:
+    return float(np.percentile(values, q)) if len(values) else math.nan
+
+
+class CpuMeter:
+    """CPU seconds (user + system) of one process: psutil, else /proc."""
+
+    def __init__(self, pid: int):
+        self.pid = pid
+        try:
+            import psutil
+
+            self._proc = psutil.Process(pid)
+        except ImportError:
+            self._proc = None
+
+    def seconds(self) -> float | None:
+        try:
+            if self._proc is not None:
+                t = self._proc.cpu_times()
+                return t.user + t.system
+            fields = Path(f"/proc/{self.pid}/stat").read_text().rsplit(")", 1)[1].split()
+            return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+        except Exception:  # the process is gone
+            return None
+
+
+class Listener:
+    """The third process's node: pose_with_bounds, stop, /diagnostics and,
+    with ``truth``, ground_truth."""
+
+    def __init__(self, ctx, truth: bool):
+        from diagnostic_msgs.msg import DiagnosticArray
+        from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
+        from rclpy.node import Node
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+        from std_msgs.msg import Bool
+
+        self.node = Node("bench_listener", context=ctx)
+        self.latency_s: list[float] = []
+        self.poses: dict[int, tuple] = {}
+        self.truth: dict[int, tuple] = {}
+        self.stop: bool | None = None
+        self.stop_events: list[tuple[float, bool]] = []  # (monotonic time, new value)
+        self.diag: dict[str, str] = {}
+        self.diag_messages: list[tuple[float, str]] = []
+        stop_qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.node.create_subscription(PoseWithCovarianceStamped, "pose_with_bounds", self._on_pose, 1000)
+        self.node.create_subscription(Bool, "stop", self._on_stop, stop_qos)
+        self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 10)
+        # always subscribed: its last arrival marks the end of the input stream
+        self.keep_truth = truth
+        self.last_input: float | None = None
+        self.node.create_subscription(PoseStamped, "ground_truth", self._on_truth, qos_profile_sensor_data)
+
+    def _on_pose(self, msg) -> None:
+        stamp = stamp_to_ns(msg.header.stamp)
+        self.latency_s.append((time.time_ns() - stamp) * 1e-9)
+        p, q, c = msg.pose.pose.position, msg.pose.pose.orientation, msg.pose.covariance
+        self.poses[stamp] = ((p.x, p.y, p.z), (q.x, q.y, q.z, q.w), (c[0], c[7], c[14], c[21]))
+
+    def _on_truth(self, msg) -> None:
+        self.last_input = time.monotonic()
+        if not self.keep_truth:
+            return
+        p, q = msg.pose.position, msg.pose.orientation
+        self.truth[stamp_to_ns(msg.header.stamp)] = ((p.x, p.y, p.z), (q.x, q.y, q.z, q.w))
+
+    def _on_stop(self, msg) -> None:
+        if bool(msg.data) != self.stop:
+            self.stop_events.append((time.monotonic(), bool(msg.data)))
+        self.stop = bool(msg.data)
+
+    def stops_before(self, t: float) -> int:
+        """Times the stop latched (false -> true) before monotonic time ``t``."""
+        n, prev = 0, None
+        for when, value in self.stop_events:
+            if when > t:
+                break
+            n += prev is False and value
+            prev = value
+        return n
+
+    def _on_diag(self, msg) -> None:
+        for st in msg.status:
+            if st.name.endswith(": tracker"):
+                self.diag = {kv.key: kv.value for kv in st.values}
+                self.diag["_message"] = st.message
+                self.diag_messages.append((time.monotonic(), st.message))
+
+    def truth_check(self) -> tuple[int, bool | None, float | None]:
+        """(poses compared, truth always inside, largest position error m)."""
+        n, inside, worst = 0, None, None
+        for stamp, (p, q, var) in self.poses.items():
+            t = self.truth.get(stamp)
+            if t is None:
+                continue
+            d = np.abs(np.subtract(t[0], p))
+            ok = bool(np.all(d <= np.sqrt(var[:3])) and rotation_angle(t[1], q) <= math.sqrt(var[3]))
+            n += 1
+            inside = ok if inside is None else (inside and ok)
+            e = float(np.linalg.norm(d))
+            worst = e if worst is None else max(worst, e)
+        return n, inside, worst
+
+
+def _diag_int(diag: dict, key: str) -> int | None:
+    try:
+        return int(diag[key])
+    except (KeyError, ValueError):
+        return None
+
+
+def _diag_float(diag: dict, key: str) -> float | None:
+    try:
+        return float(diag[key])
+    except (KeyError, ValueError):
+        return None
+
+
+def _spawn(module: str, ros_args: list[str], log: Path, env: dict) -> subprocess.Popen:
+    cmd = [sys.executable, "-m", module, "--ros-args", *ros_args]
+    return subprocess.Popen(cmd, stdout=log.open("w"), stderr=subprocess.STDOUT, env=env, start_new_session=True)
+
+
+def _stop_process(proc: subprocess.Popen, timeout: float = 10.0) -> int | None:
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+    return proc.returncode
+
+
+def run(args: argparse.Namespace) -> dict:
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+
+    domain = args.domain_id if args.domain_id is not None else int(os.environ.get("ROS_DOMAIN_ID") or random.randint(150, 229))
+    # the same discovery settings in all three processes: this one's
+    # participant is created by rclpy.init below, after this
+    os.environ.update(ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
+    env = dict(os.environ)
+    logs = Path(tempfile.mkdtemp(prefix="gough_dk_bench_"))
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    ex = SingleThreadedExecutor(context=ctx)
+    lis = Listener(ctx, args.truth)
+    ex.add_node(lis.node)
+    pose_param = "initial_pose:=[" + ",".join(repr(v) for v in HOME) + "]"
+    node_args = ["-p", pose_param] + (["--params-file", args.params_file] if args.params_file else [])
+    node = _spawn("gough_dk_ros.node", node_args, logs / "dk_node.log", env)
+    sim = None
+    stop_at_sim_end, stops_during, message_at_sim_end = None, 0, None
+    out: dict = {"domain_id": domain, "rate_hz": args.rate, "seconds": args.seconds, "logs": str(logs)}
+    try:
+        deadline = time.monotonic() + 30.0  # the node publishes stop=true once it is up
+        while lis.stop is None:
+            ex.spin_once(timeout_sec=0.05)
+            if node.poll() is not None or time.monotonic() > deadline:
+                raise RuntimeError(f"dk_node did not come up; its log:\n{(logs / 'dk_node.log').read_text()}")
+        # sim_legs starts once the node (legs) and this listener (ground_truth) hear it
+        sim_args = ["-p", f"rate_hz:={args.rate!r}", "-p", f"duration_s:={args.seconds!r}", "-p", f"trajectory:={args.trajectory}",
+                    "-p", "wait_for_subscribers:=1"]
+        sim = _spawn("gough_dk_ros.sim_legs", sim_args, logs / "sim_legs.log", env)
+        cpu = CpuMeter(node.pid)
+        cpu0, wall0 = cpu.seconds(), time.monotonic()
+        last_line = 0.0
+        tty = sys.stdout.isatty()
+        while sim.poll() is None:
+            ex.spin_once(timeout_sec=0.05)
+            now = time.monotonic()
+            if args.demo and now - last_line >= (0.25 if tty else 1.0):
+                last_line = now
+                lat = lis.latency_s[-2000:]
+                line = (
+                    f"t {now - wall0:5.1f} s | poses {len(lis.poses):6d} | node samples {lis.diag.get('samples', '-'):>6} "
+                    f"| stop {lis.stop} | latency p50 {1e3 * _pct(lat, 50):6.2f} ms p99 {1e3 * _pct(lat, 99):6.2f} ms"
+                )
+                print("\r" + line if tty else line, end="" if tty else "\n", flush=True)
+            if now - wall0 > args.seconds + 60:
+                raise RuntimeError("sim_legs did not finish in time")
+        cpu1, wall1 = cpu.seconds(), time.monotonic()
+        # the node goes stale max_sample_gap_s after the last sample: not a stop of the run
+        stream_end = lis.last_input if lis.last_input is not None else wall1
+        end = time.monotonic() + 1.5  # drain, and let a final /diagnostics arrive
+        while time.monotonic() < end:
+            ex.spin_once(timeout_sec=0.05)
+        stops_during = lis.stops_before(stream_end + 0.01)
+        stop_at_sim_end = next((v for t, v in reversed(lis.stop_events) if t <= stream_end + 0.01), lis.stop)
+        message_at_sim_end = next((m for t, m in reversed(lis.diag_messages) if t <= stream_end + 0.01), None)
+        if args.demo and tty:
+            print()
+    finally:
+        node_rc = _stop_process(node)
+        if sim is not None:
+            _stop_process(sim)
+        ex.shutdown()
+        lis.node.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+    m = re.search(r"published (\d+) samples, skipped (\d+)", (logs / "sim_legs.log").read_text())
+    published, skipped = (int(m.group(1)), int(m.group(2))) if m else (None, None)
+    d = lis.diag
+    samples = _diag_int(d, "samples")
+    unique = _diag_int(d, "unique")
+    compared, inside, worst = lis.truth_check() if args.truth else (0, None, None)
+    out.update(
+        published=published,
+        sim_skipped=skipped,
+        node_samples=samples,
+        dropped=None if published is None or samples is None else published - samples,
+        unique=unique,
+        certified_pct=None if not samples or unique is None else 100.0 * unique / samples,
+        poses_received=len(lis.poses),
+        truth_received=len(lis.truth),
+        stops=stops_during,
+        stops_by_reason=d.get("stops_by_reason"),
+        rejected=_diag_int(d, "rejected"),
+        stop_at_end=stop_at_sim_end,
+        last_message=message_at_sim_end,
+        latency_p50_s=_pct(lis.latency_s, 50),
+        latency_p99_s=_pct(lis.latency_s, 99),
+        latency_max_s=max(lis.latency_s) if lis.latency_s else math.nan,
+        solve_p50_ms=_diag_float(d, "solve_time_p50_ms"),
+        solve_p99_ms=_diag_float(d, "solve_time_p99_ms"),
+        node_cpu_pct=None if cpu0 is None or cpu1 is None else 100.0 * (cpu1 - cpu0) / (wall1 - wall0),
+        truth_compared=compared,
+        truth_inside=inside,
+        max_position_error_m=worst,
+        node_exit=node_rc,
+    )
+    return out
+
+
+def _fmt(v, unit="", scale=1.0, digits=2) -> str:
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return "n/a"
+    if isinstance(v, float):
+        return f"{v * scale:.{digits}f}{unit}"
+    return f"{v}{unit}"
+
+
+def table(r: dict) -> str:
+    rows = [
+        ("sim_legs rate", _fmt(r["rate_hz"], " Hz", digits=0)),
+        ("duration", _fmt(r["seconds"], " s", digits=1)),
+        ("samples published (sim_legs)", _fmt(r["published"]) + (f" (+{r['sim_skipped']} skipped: sim timer overruns)" if r.get("sim_skipped") else "")),
+        ("samples processed (dk_node)", _fmt(r["node_samples"])),
+        ("dropped", _fmt(r["dropped"])),
+        ("certified (unique)", _fmt(r["certified_pct"], " %", digits=1)),
+        ("poses received (listener)", _fmt(r["poses_received"])),
+        ("stops while sim_legs ran", _fmt(r["stops"]) + (f" (node totals: {r['stops_by_reason']})" if r.get("stops") else "")),
+        ("stop latched when sim_legs ended", _fmt(r["stop_at_end"])),
+        ("latency stamp -> pose p50", _fmt(r["latency_p50_s"], " ms", 1e3, 3)),
+        ("latency stamp -> pose p99", _fmt(r["latency_p99_s"], " ms", 1e3, 3)),
+        ("latency stamp -> pose max", _fmt(r["latency_max_s"], " ms", 1e3, 3)),
+        ("node solve time p50 / p99", f"{_fmt(r['solve_p50_ms'], ' ms', digits=3)} / {_fmt(r['solve_p99_ms'], ' ms', digits=3)}"),
+        ("node CPU (100 % = one core)", _fmt(r["node_cpu_pct"], " %", digits=1)),
+    ]
+    if r["truth_compared"]:
+        rows.append(("truth always inside the bounds", "yes" if r["truth_inside"] else "NO"))
+        rows.append(("poses checked against truth", _fmt(r["truth_compared"])))
+        rows.append(("largest position error", _fmt(r["max_position_error_m"], " um", 1e6, 2)))
+    w = max(len(k) for k, _ in rows)
+    lines = [f"{k:<{w}}  {v}" for k, v in rows]
+    if r.get("stop_at_end"):
+        lines.append(f"(node: {r['last_message']})")
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    args = parse_args(argv)
+    print(f"sim_legs at {args.rate:g} Hz and dk_node for {args.seconds:g} s ...", flush=True)
+    try:
+        r = run(args)
+    except RuntimeError as exc:
+        print(f"bench_ros: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        return 130
+    print(table(r))
+    if args.json:
+        Path(args.json).write_text(json.dumps(r, indent=2, default=str))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,42 @@
+"""setuptools shim for colcon (ament_python); pip reads pyproject.toml.
+
+The metadata, packages and console scripts (``gough-dk``, ``dk_node``,
+``sim_legs``) come from ``pyproject.toml``. This file adds what a ROS install
+needs beside the Python package (ROS_NOTES, "ros2 run compatibility"): the
+ament index marker (how ``ros2 run`` and ``ament_index_python`` find the
+package), ``package.xml`` and the parameter files, under
+``share/gough_dk_ros``; ``setup.cfg`` puts the console scripts in
+``lib/gough_dk_ros``.
+"""
+
+from glob import glob
+
+from setuptools import setup
+from setuptools.dist import Distribution
+
+PACKAGE = "gough_dk_ros"
+
+
+class _Distribution(Distribution):
+    """colcon reads the configured distribution back through
+    ``ast.literal_eval(repr(...))``; setuptools turns pyproject's
+    ``requires-python`` into a ``SpecifierSet``, whose repr is not a literal,
+    so colcon fails to identify the package. Keep it as the equivalent string
+    (what ``setup(python_requires=...)`` would hold)."""
+
+    def parse_config_files(self, *args, **kwargs):
+        super().parse_config_files(*args, **kwargs)
+        if self.python_requires is not None:
+            self.python_requires = str(self.python_requires)
+        if getattr(self.metadata, "python_requires", None) is not None:
+            self.metadata.python_requires = str(self.metadata.python_requires)
+
+
+setup(
+    distclass=_Distribution,
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+        (f"share/{PACKAGE}/config", sorted(glob("config/*.yaml"))),
+    ],
+)
