@@ -83,6 +83,15 @@ after ``max_sample_gap_s``."""
 STOP_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 """Latched stop: a subscriber created after the publish still receives it."""
 
+LEGS_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE)
+"""The ``legs`` subscription keeps only the newest sample (sensor-data QoS,
+depth 1). When certifying takes longer than a sample period, the node then
+always solves the latest reading instead of a growing backlog: the ball is
+built from the stamps, so a skipped sample costs nothing in rigour, while a
+backlog would grow ``dt``, the ball, and the solve time, until the budget
+runs out. Skipped samples show up as the gap between published and
+processed counts."""
+
 ERRORS_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 
 _TRACKER_FIELDS = (
@@ -264,7 +273,7 @@ class DKNode(Node):
 
         self.sync: ad.LegSynchroniser | None = None
         if self.input_mode == "joint_state":
-            self.create_subscription(JointState, "legs", self._on_legs, qos_profile_sensor_data)
+            self.create_subscription(JointState, "legs", self._on_legs, LEGS_QOS)
         else:
             self.sync = ad.LegSynchroniser(get("sync_tolerance_s"))
             cls, cb = (JointState, self._on_leg_joint_state) if self.input_mode == "per_leg_joint_state" else (Float64, self._on_leg_float64)

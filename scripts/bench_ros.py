@@ -64,6 +64,8 @@ def parse_args(argv=None) -> argparse.Namespace:
     args.seconds = args.seconds if args.seconds is not None else (6.0 if args.demo else 30.0)
     args.rate = args.rate if args.rate is not None else (500.0 if args.demo else 1000.0)
     args.truth = args.truth or args.demo
+    if args.demo and args.params_file is None:
+        args.params_file = str(Path(__file__).resolve().parents[1] / "config" / "demo.yaml")
     return args
 
 
