@@ -11,6 +11,7 @@ gough_dk:
     input_mode: joint_state        # joint_state | per_leg_joint_state | per_leg_float64
     per_leg_topics: [leg1/joint_states, leg2/joint_states, leg3/joint_states,
                      leg4/joint_states, leg5/joint_states, leg6/joint_states]
+    legs_queue_depth: 1            # 1 = always solve the newest sample (skip, never queue)
     sync_tolerance_s: 0.001        # s, per-leg modes only
     max_linear_velocity: 0.5       # m/s
     max_angular_velocity: 1.0      # rad/s

@@ -83,14 +83,13 @@ after ``max_sample_gap_s``."""
 STOP_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 """Latched stop: a subscriber created after the publish still receives it."""
 
-LEGS_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE)
-"""The ``legs`` subscription keeps only the newest sample (sensor-data QoS,
-depth 1). When certifying takes longer than a sample period, the node then
-always solves the latest reading instead of a growing backlog: the ball is
-built from the stamps, so a skipped sample costs nothing in rigour, while a
-backlog would grow ``dt``, the ball, and the solve time, until the budget
-runs out. Skipped samples show up as the gap between published and
-processed counts."""
+# The ``legs`` subscription keeps only the newest sample by default
+# (``legs_queue_depth`` = 1, best effort). When certifying takes longer than a
+# sample period, the node then always solves the latest reading instead of a
+# growing backlog: the ball is built from the stamps, so a skipped sample costs
+# nothing in rigour, while a backlog would grow ``dt``, the ball, and the solve
+# time, until the budget runs out. Skipped samples show up as the gap between
+# published and processed counts.
 
 ERRORS_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 
@@ -140,6 +139,14 @@ PARAMETERS: dict[str, _Decl] = {
                         constraints="one of " + ", ".join(INPUT_MODES)),
     "per_leg_topics": _Decl([f"{n}/joint_states" for n in ad.DEFAULT_LEG_NAMES],
                             "The six per-leg topics, robot order (per_leg_* input modes).", True),
+    "legs_queue_depth": _Decl(
+        1,
+        "Queue depth of the legs subscription (best effort). 1 = always solve the newest sample: when a solve "
+        "takes longer than a sample period, samples are skipped instead of queued (the ball comes from the "
+        "stamps, so skipping is sound). Larger = process every sample of short bursts.",
+        True,
+        constraints="integer in [1, 100]",
+    ),
     "sync_tolerance_s": _Decl(0.001, "Largest stamp spread [s] of six per-leg readings forming one sample.", True, (1e-6, 1.0)),
     "max_linear_velocity": _Decl(0.5, "Fastest platform translation [m/s]: sets the tracking ball.", False, (1e-6, 100.0)),
     "max_angular_velocity": _Decl(1.0, "Fastest platform rotation [rad/s]: sets the tracking ball.", False, (1e-6, 100.0)),
@@ -273,7 +280,11 @@ class DKNode(Node):
 
         self.sync: ad.LegSynchroniser | None = None
         if self.input_mode == "joint_state":
-            self.create_subscription(JointState, "legs", self._on_legs, LEGS_QOS)
+            depth = get("legs_queue_depth")
+            if not (isinstance(depth, int) and 1 <= depth <= 100):
+                raise ParameterError(f"legs_queue_depth: expected an integer in [1, 100], got {depth!r}")
+            qos = QoSProfile(depth=depth, reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE)
+            self.create_subscription(JointState, "legs", self._on_legs, qos)
         else:
             self.sync = ad.LegSynchroniser(get("sync_tolerance_s"))
             cls, cb = (JointState, self._on_leg_joint_state) if self.input_mode == "per_leg_joint_state" else (Float64, self._on_leg_float64)

@@ -208,12 +208,17 @@ def test_bad_messages_latch_the_stop_with_a_reason(ros) -> None:
     assert st.level == DiagnosticStatus.ERROR and isinstance(st.level, bytes)
     d = kv(st)
     assert d["stop_reason"] == "invalid_input" and "NaN" in d["last_message"] and "NaN" in st.message
-    # more bad messages: counted, never a pose, the stop stays
-    rig.send(inverse_kinematics(ROBOT, moving(2)), names=NAMES[:5] + ["other"])
-    rig.send(inverse_kinematics(ROBOT, moving(3))[:5], names=NAMES[:5])
-    rig.send(inverse_kinematics(ROBOT, moving(4)), stamp=1)  # time went backwards
-    rig.send(inverse_kinematics(ROBOT, moving(5)))  # a good one: remembered, not certified
-    assert spin_until(rig.ex, lambda: rig.dk.tracker.stats.samples == 6)
+    # more bad messages: counted, never a pose, the stop stays. The legs
+    # subscription keeps only the newest sample, so send one at a time.
+    sends = [
+        lambda: rig.send(inverse_kinematics(ROBOT, moving(2)), names=NAMES[:5] + ["other"]),
+        lambda: rig.send(inverse_kinematics(ROBOT, moving(3))[:5], names=NAMES[:5]),
+        lambda: rig.send(inverse_kinematics(ROBOT, moving(4)), stamp=1),  # time went backwards
+        lambda: rig.send(inverse_kinematics(ROBOT, moving(5))),  # a good one: remembered, not certified
+    ]
+    for k, send in enumerate(sends):
+        send()
+        assert spin_until(rig.ex, lambda k=k: rig.dk.tracker.stats.samples == 3 + k)
     d = kv(rig.last_status())
     assert d["rejected"] == "4" and d["rejected_by_reason"] == "invalid_input=3, time_backwards=1"
     assert len(rig.poses) == 1 and rig.stops[-1] is True
@@ -271,7 +276,7 @@ def test_reset_refuses_and_answers_the_reason(ros, tmp_path) -> None:
 
 
 def test_reset_on_a_stale_measurement_is_refused(ros) -> None:
-    rig = Rig(*ros, {**BASE, "max_sample_gap_s": 0.05})
+    rig = Rig(*ros, {**BASE, "max_sample_gap_s": 0.05, "legs_queue_depth": 5})
     rig.send(inverse_kinematics(ROBOT, TRUTH)[:5], names=NAMES[:5])  # rejected: no localisation attempt
     stamp = rig.now() - 500_000_000  # a valid sample, but 0.5 s old
     rig.send(inverse_kinematics(ROBOT, TRUTH), stamp=stamp)
