@@ -31,6 +31,7 @@ class Proof(enum.Enum):
     INFLATION = "inflation"  #: regular interval Jacobian, Merlet §4.2.2 eq. (6)-(7)
     BRANCH_AND_PRUNE = "branch_and_prune"  #: HC4 / Krawczyk exclusion of the rest of the ball
     LEG_RANGE = "leg_range"  #: a reading outside the leg's stroke, beyond its error bound
+    SOLVE_ALL = "solve_all"  #: a complete search of the whole domain found exactly one solution
 
 
 @dataclass(frozen=True, eq=False)

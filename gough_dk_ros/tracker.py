@@ -73,7 +73,7 @@ import numpy as np
 
 from .errors import InputError
 from .kinematics import Pose, make_pose
-from .results import CertifyResult, SolveAllResult, Verdict
+from .results import CertifyResult, Proof, SolveAllResult, Verdict
 from .solver import DKSolver
 
 __all__ = [
@@ -543,7 +543,7 @@ class Tracker:
         its localisation (a reset while running stops it until proven
         again), then resumes only on a proof of exactly one pose. On success
         ``result`` is a ``unique`` :class:`CertifyResult` (from ``solve_all``
-        its proofs end with ``"solve_all"``), so a caller can publish it.
+        its proofs are ``(Proof.SOLVE_ALL,)``), so a caller can publish it.
         """
         t0 = time.perf_counter()
         try:
@@ -593,7 +593,7 @@ class Tracker:
                 how = "by solve_all"
                 t = sa.time_s
                 res = (
-                    CertifyResult(Verdict.UNIQUE, sa.solutions, why, ("solve_all",), sa.time_s, sa.boxes, True)
+                    CertifyResult(Verdict.UNIQUE, sa.solutions, why, (Proof.SOLVE_ALL,), sa.time_s, sa.boxes, True)
                     if ok else None
                 )
         except InputError as exc:
