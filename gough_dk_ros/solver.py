@@ -75,8 +75,12 @@ class DKSolver:
             )
         return self.form.rhs(r, e), r, e
 
-    def _out_of_range(self, r: np.ndarray, e: np.ndarray) -> str | None:
-        geo = r + self.robot.leg_offsets
+    def out_of_range(self, readings: np.ndarray, errors: np.ndarray) -> str | None:
+        """The reason why some leg's length (reading + offset) lies outside
+        its stroke by more than its error half-width, or None. Such a
+        reading has no pose of this robot: certify answers "none"."""
+        geo = np.asarray(readings, float) + self.robot.leg_offsets
+        e = np.asarray(errors, float)
         lr = self.robot.leg_range
         bad = (geo + e < lr[:, 0]) | (geo - e > lr[:, 1])
         if bad.any():
@@ -134,7 +138,7 @@ class DKSolver:
             sols = tuple(self._solution(f) for f in found)
             return CertifyResult(status, sols, reason, tuple(proofs), time.perf_counter() - t0, boxes, complete)
 
-        why = self._out_of_range(r, e)
+        why = self.out_of_range(r, e)
         if why:
             return done(Verdict.NONE, [], why, [Proof.LEG_RANGE])
         box = self.form.x_box_of_pose(center, float(linear_radius), float(angular_radius))
@@ -257,7 +261,7 @@ class DKSolver:
         if not (math.isfinite(budget) and budget > 0):
             raise InputError("budget_s must be a finite positive number of seconds")
         rhs, r, e = self._rhs(lengths, errors)
-        why = self._out_of_range(r, e)
+        why = self.out_of_range(r, e)
         if why:
             return SolveAllResult((), True, 0, time.perf_counter() - t0, 0, why)
         filt = self.filters(rhs, above_base=above_base, joint_limits=joint_limits)

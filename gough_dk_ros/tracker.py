@@ -426,7 +426,7 @@ class Tracker:
                     f"stamp {stamp} ns is {(last - stamp) * 1e-9:.6g} s before the last valid sample's {last} ns",
                 )
         # the core's own range test (one place computes it, STYLE lesson 12)
-        why = self.solver._out_of_range(r, e)
+        why = self.solver.out_of_range(r, e)
         if why:
             raise _Rejected(StopReason.INVALID_INPUT, why)
         return r, e, stamp
