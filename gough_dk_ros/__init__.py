@@ -1,7 +1,7 @@
 """gough_dk_ros: certified forward kinematics of parallel robots.
 
 The numeric core (this package) never imports rclpy; the ROS node lives in
-``gough_dk_ros.node`` and the message conversions in ``msg_adapters``.
+``gough_dk_ros.ros.node`` and the message conversions in ``msg_adapters``.
 """
 
 from .errors import GoughDKError, InputError, ModelError

@@ -378,7 +378,7 @@ def build_parser() -> argparse.ArgumentParser:
 # Bag subcommands (not JSON-lines filters; they need the `ros` extra)
 # --------------------------------------------------------------------------- #
 BAG_COMMANDS = ("replay", "play")
-"""Subcommands that work on rosbag2 bags (:mod:`gough_dk_ros.bags`)."""
+"""Subcommands that work on rosbag2 bags (:mod:`gough_dk_ros.ros.bags`)."""
 
 
 def _add_bag_commands(sub: Any) -> None:
@@ -426,7 +426,7 @@ def _add_bag_commands(sub: Any) -> None:
 def _run_bag_command(args: argparse.Namespace) -> int:
     """``replay`` and ``play``; the bag modules are imported only here."""
     try:
-        from . import bags
+        from .ros import bags
     except ImportError as exc:  # the `ros` extra is missing
         print(f"{PROG}: {args.command} needs the ROS packages (pip install 'gough_dk_ros[ros]'): {exc}", file=sys.stderr)
         return EXIT_USAGE

@@ -1,6 +1,6 @@
 """Per-sample logic of the node: validate, certify in the reachable ball,
 latch the stop. Plain Python, no rclpy (STYLE lesson 10): the live node
-(:mod:`gough_dk_ros.node`) and the offline bag replay call exactly this code,
+(:mod:`gough_dk_ros.ros.node`) and the offline bag replay call exactly this code,
 so their verdicts are the same.
 
 One sample goes through :meth:`Tracker.process`:

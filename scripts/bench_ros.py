@@ -223,7 +223,7 @@ def run(args: argparse.Namespace) -> dict:
     ex.add_node(lis.node)
     pose_param = "initial_pose:=[" + ",".join(repr(v) for v in HOME) + "]"
     node_args = ["-p", pose_param] + (["--params-file", args.params_file] if args.params_file else [])
-    node = _spawn("gough_dk_ros.node", node_args, logs / "dk_node.log", env)
+    node = _spawn("gough_dk_ros.ros.node", node_args, logs / "dk_node.log", env)
     sim = None
     stop_at_sim_end, stops_during, message_at_sim_end = None, 0, None
     out: dict = {"domain_id": domain, "rate_hz": args.rate, "seconds": args.seconds, "logs": str(logs)}
@@ -236,7 +236,7 @@ def run(args: argparse.Namespace) -> dict:
         # sim_legs starts once the node (legs) and this listener (ground_truth) hear it
         sim_args = ["-p", f"rate_hz:={args.rate!r}", "-p", f"duration_s:={args.seconds!r}", "-p", f"trajectory:={args.trajectory}",
                     "-p", "wait_for_subscribers:=1"]
-        sim = _spawn("gough_dk_ros.sim_legs", sim_args, logs / "sim_legs.log", env)
+        sim = _spawn("gough_dk_ros.ros.sim_legs", sim_args, logs / "sim_legs.log", env)
         cpu = CpuMeter(node.pid)
         cpu0, wall0 = cpu.seconds(), time.monotonic()
         last_line = 0.0

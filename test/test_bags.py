@@ -1,4 +1,4 @@
-"""Bags (:mod:`gough_dk_ros.bags`): writing rclpy messages with rosbags,
+"""Bags (:mod:`gough_dk_ros.ros.bags`): writing rclpy messages with rosbags,
 ``gough-dk replay`` (its verdicts equal the tracker's on the same samples,
 and the live node's on the same run), ``gough-dk play``."""
 
@@ -26,8 +26,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
 
 from gough_dk_ros import cli, default_robot
-from gough_dk_ros.bags import BagError, BagWriter, _open_reader, load_params, play, replay, write_sim_bag
-from gough_dk_ros.sim_legs import HOME_POSE, FaultConfig, LegSimulator, SimConfig
+from gough_dk_ros.ros.bags import BagError, BagWriter, _open_reader, load_params, play, replay, write_sim_bag
+from gough_dk_ros.ros.sim_legs import HOME_POSE, FaultConfig, LegSimulator, SimConfig
 from gough_dk_ros.solver import DKSolver
 from gough_dk_ros.tracker import Measurement, Tracker, TrackerConfig
 
@@ -198,8 +198,8 @@ def test_live_node_and_replay_agree(ros, tmp_path):
     """sim_legs writes a bag while the node runs on its messages (one
     executor, so the node sees every sample); replaying the bag gives the
     poses, the verdict counts and the stop the node produced live."""
-    node_mod = pytest.importorskip("gough_dk_ros.node")
-    from gough_dk_ros.sim_legs import SimLegsNode
+    node_mod = pytest.importorskip("gough_dk_ros.ros.node")
+    from gough_dk_ros.ros.sim_legs import SimLegsNode
 
     ctx, ex = ros
     # tight velocity limits, so the bias is caught whatever the executor's

@@ -34,7 +34,7 @@ from visualization_msgs.msg import Marker
 import msg_adapters as ad
 from gough_dk_ros import default_robot, inverse_kinematics, make_pose
 from gough_dk_ros.kinematics import rotation_angle
-from gough_dk_ros.node import STOP_QOS, DKNode, ParameterError
+from gough_dk_ros.ros.node import STOP_QOS, DKNode, ParameterError
 from gough_dk_ros.robot import to_dict
 
 DOMAIN = 87  # this file's own DDS domain
@@ -439,7 +439,7 @@ def test_per_leg_joint_state_input(ros) -> None:
 def _node_process(*ros_args: str) -> subprocess.Popen:
     env = {**os.environ, "ROS_DOMAIN_ID": str(DOMAIN), "RCUTILS_LOGGING_BUFFERED_STREAM": "0", "PYTHONUNBUFFERED": "1"}
     return subprocess.Popen(
-        [sys.executable, "-m", "gough_dk_ros.node", "--ros-args", *ros_args],
+        [sys.executable, "-m", "gough_dk_ros.ros.node", "--ros-args", *ros_args],
         cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
     )
 

@@ -1,4 +1,4 @@
-"""The simulated legs (:mod:`gough_dk_ros.sim_legs`): the plain generator
+"""The simulated legs (:mod:`gough_dk_ros.ros.sim_legs`): the plain generator
 (paths, noise, pose files, each fault mode, and what the tracker makes of
 each fault), then the ROS node in-process (one Context per test, this
 file's own DDS domain)."""
@@ -15,7 +15,7 @@ import pytest
 
 from gough_dk_ros import InputError, default_robot, inverse_kinematics, make_pose
 from gough_dk_ros.kinematics import rotation_angle
-from gough_dk_ros.sim_legs import (
+from gough_dk_ros.ros.sim_legs import (
     DEFAULT_LEG_NAMES,
     HOME_POSE,
     Fault,
@@ -288,7 +288,7 @@ def test_singularity_sweep_stops_before_or_at_the_singular_orientation():
 # The module and the node
 # --------------------------------------------------------------------------- #
 def test_the_generator_does_not_import_rclpy():
-    code = "import sys, gough_dk_ros.sim_legs as s; s.LegSimulator().sample_at(0.1); assert 'rclpy' not in sys.modules"
+    code = "import sys, gough_dk_ros.ros.sim_legs as s; s.LegSimulator().sample_at(0.1); assert 'rclpy' not in sys.modules"
     subprocess.run([sys.executable, "-c", code], check=True)
 
 
@@ -321,7 +321,7 @@ def _listener(ctx):
 def test_node_publishes_legs_and_truth_at_the_rate(ros, tmp_path):
     from rclpy.parameter import Parameter
 
-    from gough_dk_ros.sim_legs import SimLegsNode
+    from gough_dk_ros.ros.sim_legs import SimLegsNode
 
     ctx, ex = ros
     names = ["a", "b", "c", "d", "e", "f"]
@@ -355,7 +355,7 @@ def test_node_publishes_legs_and_truth_at_the_rate(ros, tmp_path):
             ik = inverse_kinematics(ROBOT, make_pose([p.x, p.y, p.z], [q.x, q.y, q.z, q.w]))
             assert (np.abs(np.array(m.position) - ik) <= ROBOT.sensor_error + 1e-12).all()
     # everything published is in the bag
-    from gough_dk_ros.bags import _open_reader
+    from gough_dk_ros.ros.bags import _open_reader
 
     reader = _open_reader(tmp_path / "bag")
     counts = {c.topic: c.msgcount for c in reader.connections}
@@ -366,7 +366,7 @@ def test_node_publishes_legs_and_truth_at_the_rate(ros, tmp_path):
 def test_node_refuses_bad_parameters(ros):
     from rclpy.parameter import Parameter
 
-    from gough_dk_ros.sim_legs import SimLegsNode
+    from gough_dk_ros.ros.sim_legs import SimLegsNode
 
     ctx, _ = ros
     for params, message in (
@@ -388,7 +388,7 @@ def test_default_leg_names_match_the_node_adapter():
 def test_node_waits_for_subscribers_before_starting_the_path(ros):
     from rclpy.parameter import Parameter
 
-    from gough_dk_ros.sim_legs import SimLegsNode
+    from gough_dk_ros.ros.sim_legs import SimLegsNode
 
     ctx, ex = ros
     params = {"rate_hz": 200.0, "duration_s": 0.3, "wait_for_subscribers": 1}

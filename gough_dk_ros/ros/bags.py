@@ -34,11 +34,11 @@ from typing import TYPE_CHECKING, Any, Callable, Iterable, Mapping, Sequence
 
 import numpy as np
 
-from .errors import GoughDKError, InputError
-from .kinematics import rotation_angle
+from ..errors import GoughDKError, InputError
+from ..kinematics import rotation_angle
 
 if TYPE_CHECKING:
-    from .robot import Robot
+    from ..robot import Robot
     from .sim_legs import LegSimulator
 
 __all__ = [
@@ -648,7 +648,7 @@ class _ReplaySession:
     """The node's handling of ``legs`` messages, without DDS.
 
     It builds the tracker, the half-widths, the leg names and the initial
-    pose from the node's own parameter parsers (:mod:`gough_dk_ros.node`),
+    pose from the node's own parameter parsers (:mod:`gough_dk_ros.ros.node`),
     converts each message with the node's adapter
     (:func:`msg_adapters.joint_state_to_measurement`), calls
     :meth:`Tracker.check_stale` at the message's record time (the node runs
@@ -661,8 +661,8 @@ class _ReplaySession:
         from rclpy.parameter import Parameter
 
         from .node import INPUT_MODES, PARAMETERS, load_robot_param, parse_initial_pose, parse_sensor_error, tracker_config
-        from .solver import DKSolver
-        from .tracker import Tracker
+        from ..solver import DKSolver
+        from ..tracker import Tracker
 
         params = dict(params or {})
         unknown = sorted(set(params) - set(PARAMETERS))

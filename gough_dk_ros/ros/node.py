@@ -66,11 +66,11 @@ from visualization_msgs.msg import Marker
 
 import msg_adapters as ad
 
-from .errors import GoughDKError, InputError
-from .kinematics import Pose, make_pose
-from .robot import Robot, default_robot, load_robot
-from .solver import DKSolver
-from .tracker import Measurement, SampleOutcome, Tracker, TrackerConfig, leg_speed_bounds
+from ..errors import GoughDKError, InputError
+from ..kinematics import Pose, make_pose
+from ..robot import Robot, default_robot, load_robot
+from ..solver import DKSolver
+from ..tracker import Measurement, SampleOutcome, Tracker, TrackerConfig, leg_speed_bounds
 
 __all__ = ["DKNode", "ParameterError", "NODE_NAME", "INPUT_MODES", "STOP_QOS", "STALE_CHECK_PERIOD_S", "main"]
 

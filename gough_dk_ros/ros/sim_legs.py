@@ -54,9 +54,9 @@ from typing import Any, Iterator, NamedTuple, Sequence
 import numpy as np
 import yaml
 
-from .errors import InputError
-from .kinematics import Pose, inverse_kinematics, make_pose
-from .robot import Robot, default_robot
+from ..errors import InputError
+from ..kinematics import Pose, inverse_kinematics, make_pose
+from ..robot import Robot, default_robot
 
 __all__ = [
     "HOME_POSE",
@@ -570,7 +570,7 @@ def _define_node_class() -> type:
     from geometry_msgs.msg import PoseStamped
     from sensor_msgs.msg import JointState
 
-    from .robot import load_robot
+    from ..robot import load_robot
 
     def desc(text: str, lo: float | None = None, hi: float | None = None, integer: bool = False) -> ParameterDescriptor:
         d = ParameterDescriptor(description=text, read_only=True)
@@ -786,7 +786,7 @@ def main(args: Sequence[str] | None = None) -> int:
     import rclpy
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
-    from .errors import GoughDKError
+    from ..errors import GoughDKError
 
     rclpy.init(args=args)
     node = None
