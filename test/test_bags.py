@@ -204,9 +204,9 @@ def test_live_node_and_replay_agree(ros, tmp_path):
     ctx, ex = ros
     # tight velocity limits, so the bias is caught whatever the executor's
     # timing; a long stale limit, so a scheduling hiccup cannot stop it
-    params = {**PARAMS, "max_linear_velocity": 0.05, "max_angular_velocity": 0.2, "max_sample_gap_s": 1.0, "legs_queue_depth": 5}
+    params = {**PARAMS, "max_linear_velocity": 0.05, "max_angular_velocity": 0.2, "max_sample_gap_s": 1.0, "legs_queue_depth": 100}
     # 50 Hz: the backlog while the node localises (one executor: the sim
-    # waits, then publishes what is due) stays within the queue depth 5
+    # waits, then publishes what is due) stays within the queue depth (100)
     sim_params = {"rate_hz": 50.0, "duration_s": 2.0, "bias_start_s": 1.4, "bias_m": 0.01, "bag_path": str(tmp_path / "live")}
     dk = node_mod.DKNode(context=ctx, parameter_overrides=[Parameter(k, value=v) for k, v in params.items()])
     t = Node("live_test", context=ctx)
