@@ -155,6 +155,7 @@ class Formulation:
     hc4_anchor: np.ndarray
     extra_dist2: Interval
     pose_coef: tuple[Interval, Interval, Interval]
+    rho_cap: np.ndarray
 
     # -- construction --------------------------------------------------
     @classmethod
@@ -173,7 +174,11 @@ class Formulation:
         lmax = np.asarray(robot.leg_range, float)[:, 1]
         pnorm = Interval(pp).norm(axis=1).hi
         anorm = Interval(bp).norm(axis=1).hi
-        p_max = float(np.min(rd.up(rd.up(anorm + lmax) + pnorm)))  # |p| <= |A_i| + rho_i + |b_i|
+        # |p| <= |A_i| + rho_i + |b_i| for any leg i, with rho_i <= 2 lmax_i:
+        # readings within their stroke up to the error bound stay below it,
+        # and rhs() refuses lengths beyond it.
+        rho_cap = rd.mul_up(2.0, lmax)
+        p_max = float(np.min(rd.up(rd.up(anorm + rho_cap) + pnorm)))
         ai = Interval(alpha)
         one_minus = (1.0 - ai.sum(axis=1)).mag()
         r = (Interval(pp) - ai @ rp).norm(axis=1).hi
@@ -206,7 +211,7 @@ class Formulation:
         hc4_anchor = np.vstack([anchor, np.zeros((len(rows), 3))])
         return cls(
             robot, refs, alpha, coef, anchor, dist2, residual, lipschitz, quad, frame, frame_f, ref_pts,
-            hc4_coef, hc4_anchor, extra, _pose_coefficients(rp, frame),
+            hc4_coef, hc4_anchor, extra, _pose_coefficients(rp, frame), rho_cap,
         )
 
     def hc4_rhs(self, rhs: Interval) -> Interval:
@@ -273,13 +278,15 @@ class Formulation:
         off = np.asarray(self.robot.leg_offsets, float)
         lo = rd.down(rd.down(rd.down(rd_ + off) - er) - self.residual)
         hi = rd.up(rd.up(rd.up(rd_ + off) + er) + self.residual)
+        if (hi > self.rho_cap).any():
+            i = int(np.flatnonzero(hi > self.rho_cap)[0])
+            raise InputError(
+                f"leg {i}: length up to {float(hi[i]):g} m (reading + offset + error) exceeds twice the "
+                f"leg's maximum {float(self.rho_cap[i] / 2):g} m, beyond the model's bounds"
+            )
         rho = Interval._raw(np.maximum(lo, 0.0), hi)
         r = rho.sqr()
         return Interval._raw(np.concatenate([r.lo, self.dist2.lo]), np.concatenate([r.hi, self.dist2.hi]))
-
-    def leg_length_bounds(self, readings: np.ndarray, errors: np.ndarray) -> Interval:
-        r = self.rhs(readings, errors)[:6]
-        return Interval._raw(np.sqrt(r.lo), rd.sqrt_up(r.hi))
 
     # -- poses ---------------------------------------------------------
     def pose_to_x(self, pose: Pose) -> np.ndarray:

@@ -31,6 +31,7 @@ __all__ = [
     "frame_from_points",
     "rotation_enclosure",
     "orientation_bound",
+    "cos_enclosure",
 ]
 
 
@@ -188,6 +189,24 @@ def rotation_enclosure(q: Sequence[float]) -> Interval:
     rlo = np.minimum(rd.div_down(nlo, n2lo), rd.div_down(nlo, n2hi))
     rhi = np.maximum(rd.div_up(nhi, n2lo), rd.div_up(nhi, n2hi))
     return Interval._raw(rlo.reshape(3, 3), rhi.reshape(3, 3), True)
+
+
+def cos_enclosure(x: float) -> Interval:
+    """Interval enclosing ``cos(x)`` exactly for a double ``0 <= x <= pi``.
+
+    Taylor series to degree 32 in interval arithmetic, plus the Lagrange
+    remainder ``|x|^34 / 34!`` (below 1e-20 for ``x <= pi``): no libm
+    accuracy is assumed."""
+    if not (0.0 <= x <= math.pi):
+        raise InputError(f"cos_enclosure: {x!r} is outside [0, pi]")
+    x2 = Interval(x).sqr()
+    term = Interval(1.0)
+    total = Interval(1.0)
+    for k in range(1, 17):  # terms (-1)^k x^(2k) / (2k)!, k <= 16
+        term = term * x2 / float((2 * k - 1) * (2 * k))
+        total = total - term if k % 2 else total + term
+    rem = term * x2 / float(33 * 34)  # |x|^34 / 34! bounds the rest
+    return total + Interval._raw(-rem.hi, rem.hi)
 
 
 def orientation_bound(q: Sequence[float], rotations: Interval) -> float:

@@ -21,7 +21,7 @@ from .errors import InputError
 from .existence import analyse, newton
 from .formulation import Formulation, check_lengths
 from .interval import Interval
-from .kinematics import Pose, make_pose, orientation_bound
+from .kinematics import Pose, cos_enclosure, make_pose, orientation_bound
 from .results import CertifyResult, Proof, SolveAllResult, Solution, Verdict
 from .robot import Robot, default_robot
 from .search import Found, SearchSettings, branch_and_prune, found_from_analysis, register
@@ -215,7 +215,7 @@ class DKSolver:
                 names.append(f"platform point {i} above the base")
         if joint_limits and self.robot.base_joint_axes is not None:
             lam = float(self.robot.base_joint_max_angle)
-            cos_l = Interval(math.cos(lam)) + Interval(-4e-16, 4e-16)  # libm cos: within 2 ulp
+            cos_l = cos_enclosure(lam)  # rigorous, no libm accuracy assumed
             rho = rhs[:6]
             rho = Interval._raw(rd.sqrt_down(np.maximum(rho.lo, 0)), rd.sqrt_up(rho.hi))
             for i in range(6):

@@ -79,3 +79,26 @@ def test_inverse_kinematics_home_lengths() -> None:
     robot = default_robot()
     lengths = inverse_kinematics(robot, make_pose([0, 0, 0.512414]))
     assert np.allclose(lengths, 0.52, atol=1e-5)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.floats(0.0, np.pi))
+def test_cos_enclosure_contains_exact_cosine(x) -> None:
+    """Against a rational Taylor sum of 40 terms (truncation below 1e-60)."""
+    from gough_dk_ros.kinematics import cos_enclosure
+
+    c = cos_enclosure(x)
+    fx2, term, total = F(x) ** 2, F(1), F(1)
+    for k in range(1, 40):
+        term = term * fx2 / ((2 * k - 1) * (2 * k))
+        total += -term if k % 2 else term
+    slack = F(1, 10**50)
+    assert F(c.lo) <= total - slack and total + slack <= F(c.hi)
+    assert c.hi - c.lo < 1e-13
+
+
+def test_cos_enclosure_rejects_outside_domain() -> None:
+    from gough_dk_ros.kinematics import cos_enclosure
+
+    with pytest.raises(InputError, match="outside"):
+        cos_enclosure(4.0)

@@ -322,3 +322,10 @@ def test_solve_all_symmetric_home_is_honestly_incomplete(default_solver: DKSolve
     assert "could not be proved" in out.reason
     assert out.time_s < 60
     assert any(_contains(s, truth) for s in out.solutions)
+
+
+def test_absurd_error_bound_is_refused(default_solver: DKSolver) -> None:
+    """The model's rigorous constants assume lengths below twice the stroke's
+    maximum; a half-width that reaches beyond is refused, not mis-certified."""
+    with pytest.raises(InputError, match="beyond the model's bounds"):
+        default_solver.certify([0.52] * 6, [1.0] * 6, center=make_pose([0, 0, 0.5]), linear_radius=0.01, angular_radius=0.01)
