@@ -7,7 +7,9 @@ The numeric core (this package) never imports rclpy; the ROS node lives in
 from .errors import GoughDKError, InputError, ModelError
 from .interval import Interval
 from .kinematics import Pose, inverse_kinematics, make_pose
-from .results import Certificate, CertifyResult, Proof, SolveAllResult, Solution, Verdict
+from .results import (
+    Certificate, CertifyResult, Proof, RegionStatus, RegionsResult, SolutionRegion, SolveAllResult, Solution, Verdict,
+)
 from .robot import Robot, default_robot, load_robot
 
 __all__ = [
@@ -27,4 +29,7 @@ __all__ = [
     "Solution",
     "CertifyResult",
     "SolveAllResult",
+    "RegionStatus",
+    "SolutionRegion",
+    "RegionsResult",
 ]

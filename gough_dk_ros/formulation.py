@@ -28,6 +28,28 @@ differ from the true ``B_i = p + R b_i``. The difference is
 bounded rigorously (``p`` is bounded by the leg ranges) and added to the
 length error of leg ``i`` (triangle inequality), so a solution of the model
 with widened lengths encloses the true robot's solution.
+
+**Uncertain geometry** (Merlet §4.2.4; Grandon, Daney, Papegay §4). The
+robot's points are boxes, ``nominal ± tolerance``:
+
+- base points enter as *interval anchors* ``a_e``: every enclosure below
+  (``offsets_enclosure``, hence ``F``, ``J`` and the existence operators)
+  and the HC4 projections take the anchor box as a parameter, so a
+  statement proved holds for every base geometry in it;
+- platform tolerances of a point-form platform are moved into the leg
+  lengths: the unknowns are the *nominal* reference points
+  ``p + R b_rk`` (so ``alpha`` and the distances stay exact and the pose is
+  the true one), and the true ``B_i`` is within ``|tol_i|`` of the nominal
+  one, which widens leg ``i`` by ``|tol_i|`` (triangle inequality; exact
+  worst case for a ball of tolerances);
+- a 3-2-1 platform given by interval distances (Grandon et al. eq. 2)
+  keeps the true ``B_1, B_2, B_3`` as unknowns: the legs attach to them
+  exactly (unit rows of ``alpha``) and ``dist2`` are intervals;
+- leg offset tolerances widen the leg lengths.
+
+For each geometry and length vector in the boxes, the existence operators
+prove one solution and the uniqueness operators at most one: a solution
+*region* (the union over the boxes) is enclosed, never called a point.
 """
 
 from __future__ import annotations
@@ -49,14 +71,46 @@ PAIRS = ((0, 1), (0, 2), (1, 2))  # reference pairs of the distance equations
 
 def _affine_coefficients(pp: np.ndarray, refs: tuple[int, int, int]) -> np.ndarray:
     """Least-squares ``alpha`` with ``b_i ≈ sum_k alpha_ik b_rk`` and
-    ``sum_k alpha_ik = 1`` (eq. 3); exact unit rows for the reference legs."""
+    ``sum_k alpha_ik = 1`` (eq. 3); exact unit rows for the points equal to
+    a reference point (the reference legs, and shared joints as in 3-2-1)."""
     m = np.vstack([pp[list(refs)].T, np.ones(3)])  # 4 x 3
     rhs = np.vstack([pp.T, np.ones(len(pp))])  # 4 x 6
     alpha = np.linalg.lstsq(m, rhs, rcond=None)[0].T
-    for k, r in enumerate(refs):
-        alpha[r] = 0.0
-        alpha[r, k] = 1.0
+    for i in range(len(pp)):
+        for k, r in enumerate(refs):
+            if np.array_equal(pp[i], pp[r]):
+                alpha[i] = 0.0
+                alpha[i, k] = 1.0
     return alpha
+
+
+def _tolerances(robot):
+    """Base, platform and leg-offset tolerances of ``robot`` (zeros when it
+    has none) and its interval platform distances (or None)."""
+    btol = np.asarray(getattr(robot, "base_tolerance", None) if getattr(robot, "base_tolerance", None) is not None else np.zeros((6, 3)), float)
+    ptol = np.asarray(getattr(robot, "platform_tolerance", None) if getattr(robot, "platform_tolerance", None) is not None else np.zeros((6, 3)), float)
+    otol = np.asarray(getattr(robot, "leg_offset_tolerance", None) if getattr(robot, "leg_offset_tolerance", None) is not None else np.zeros(6), float)
+    pdist = getattr(robot, "platform_distances", None)
+    return btol, ptol, otol, (None if pdist is None else np.asarray(pdist, float))
+
+
+def _triangle_spread(pdist: np.ndarray, ref_pts: np.ndarray) -> np.ndarray:
+    """Bound of ``|b_k - b_k^nom|`` for the canonical triangle of a 3-2-1
+    platform (``b_1 = 0``, ``b_2`` on the x axis, ``b_3`` in the xy plane)
+    when its sides range over the interval distances ``pdist`` (3, 2):
+    ``u = (d12^2 + d13^2 - d23^2) / (2 d12)``, ``v = sqrt(d13^2 - u^2)``."""
+    d12, d13, d23 = (Interval._raw(pdist[i, :1], pdist[i, 1:]) for i in range(3))
+    u = (d12.sqr() + d13.sqr() - d23.sqr()) / (2.0 * d12)
+    v2 = d13.sqr() - u.sqr()
+    if not (v2.lo > 0).all():
+        raise ModelError("platform_distances", "the distances admit a flat triangle")
+    v = v2.sqrt()
+    dev = [
+        Interval(np.zeros(1)),
+        stack([d12 - ref_pts[1, 0], Interval(np.zeros(1)), Interval(np.zeros(1))]),
+        stack([u - ref_pts[2, 0], v - ref_pts[2, 1], Interval(np.zeros(1))]),
+    ]
+    return np.array([float(np.max(d.norm(axis=0).hi)) for d in dev])
 
 
 def choose_reference_points(platform_points: np.ndarray) -> tuple[int, int, int]:
@@ -152,38 +206,59 @@ class Formulation:
     platform_frame_float: np.ndarray
     ref_points: np.ndarray
     hc4_coef: np.ndarray
-    hc4_anchor: np.ndarray
     extra_dist2: Interval
     pose_coef: tuple[Interval, Interval, Interval]
     rho_cap: np.ndarray
+
+    anchor_iv: Interval
+    hc4_anchor_iv: Interval
+    offset_tol: np.ndarray
+    ref_spread: np.ndarray
+    distance_form: bool
+    shared_pairs: tuple[tuple[int, int], ...]
 
     # -- construction --------------------------------------------------
     @classmethod
     def build(cls, robot, refs: tuple[int, int, int] | None = None) -> "Formulation":
         pp = np.asarray(robot.platform_points, float)
         bp = np.asarray(robot.base_points, float)
+        btol, ptol, otol, pdist = _tolerances(robot)
+        distance_form = pdist is not None
         refs = tuple(refs) if refs is not None else choose_reference_points(pp)
         alpha = _affine_coefficients(pp, refs)
         coef = np.vstack([alpha, [[1.0, -1.0, 0.0], [1.0, 0.0, -1.0], [0.0, 1.0, -1.0]]])
         anchor = np.vstack([bp, np.zeros((3, 3))])
+        a_iv = Interval._raw(rd.down(bp - btol), rd.up(bp + btol))
+        anchor_iv = Interval._raw(np.vstack([a_iv.lo, np.zeros((3, 3))]), np.vstack([a_iv.hi, np.zeros((3, 3))]))
         ref_pts = pp[list(refs)]
         rp = Interval(ref_pts)
-        dist2 = stack([(rp[j] - rp[k]).sqr().sum() for j, k in PAIRS])
+        if distance_form:
+            if not (np.abs(alpha) == np.eye(3)[np.argmax(np.abs(alpha), axis=1)]).all():
+                raise ModelError("platform_distances", "the distance form needs every leg attached to B1, B2 or B3")
+            dist2 = Interval._raw(pdist[:, 0], pdist[:, 1]).sqr()
+            ref_spread = _triangle_spread(pdist, ref_pts)
+        else:
+            dist2 = stack([(rp[j] - rp[k]).sqr().sum() for j, k in PAIRS])
+            ref_spread = np.zeros(3)
 
         # Model residual bound (module docstring).
         lmax = np.asarray(robot.leg_range, float)[:, 1]
-        pnorm = Interval(pp).norm(axis=1).hi
-        anorm = Interval(bp).norm(axis=1).hi
+        pnorm = rd.up(Interval(pp).norm(axis=1).hi + Interval(ptol).norm(axis=1).hi)
+        anorm = a_iv.mag()
+        anorm = Interval(anorm).norm(axis=1).hi
         # |p| <= |A_i| + rho_i + |b_i| for any leg i, with rho_i <= 2 lmax_i:
         # readings within their stroke up to the error bound stay below it,
         # and rhs() refuses lengths beyond it.
         rho_cap = rd.mul_up(2.0, lmax)
         p_max = float(np.min(rd.up(rd.up(anorm + rho_cap) + pnorm)))
+        if distance_form:
+            p_max = float(np.min(rd.up(anorm + rho_cap)))  # p = B_1
         ai = Interval(alpha)
         one_minus = (1.0 - ai.sum(axis=1)).mag()
         r = (Interval(pp) - ai @ rp).norm(axis=1).hi
         residual = rd.up(rd.mul_up(one_minus, p_max) + r)
-        residual[list(refs)] = 0.0  # unit rows: exact
+        residual[[i for i in range(len(pp)) if any(np.array_equal(pp[i], pp[k]) for k in refs)]] = 0.0  # unit rows
+        residual = rd.up(residual + Interval(ptol).norm(axis=1).hi)  # platform tolerance
 
         s = rd.upper_bound(np.abs(coef), axis=1)
         lipschitz = float(np.max(rd.mul_up(6.0, rd.mul_up(s, s))))
@@ -208,11 +283,48 @@ class Formulation:
             d2.append(d.sqr())
         extra = stack(d2) if d2 else Interval.empty((0,))
         hc4_coef = np.vstack([coef] + ([np.array(rows)] if rows else []))
-        hc4_anchor = np.vstack([anchor, np.zeros((len(rows), 3))])
+        zeros = np.zeros((len(rows), 3))
+        hc4_anchor_iv = Interval._raw(np.vstack([anchor_iv.lo, zeros]), np.vstack([anchor_iv.hi, zeros]))
         return cls(
             robot, refs, alpha, coef, anchor, dist2, residual, lipschitz, quad, frame, frame_f, ref_pts,
-            hc4_coef, hc4_anchor, extra, _pose_coefficients(rp, frame), rho_cap,
+            hc4_coef, extra, _pose_coefficients(rp, frame), rho_cap,
+            anchor_iv, hc4_anchor_iv, otol, ref_spread, distance_form,
+            tuple((i, j) for i, j in itertools.combinations(range(6), 2) if np.array_equal(pp[i], pp[j])),
         )
+
+    @property
+    def uncertain_geometry(self) -> bool:
+        """True when some base, platform or offset tolerance is non-zero
+        (solutions are then regions, Merlet §4.2.4)."""
+        btol, ptol, otol, pdist = _tolerances(self.robot)
+        return bool(btol.any() or ptol.any() or otol.any() or (pdist is not None and (pdist[:, 1] > pdist[:, 0]).any()))
+
+    def shared_rows(self, rhs: Interval) -> tuple[np.ndarray, Interval, Interval]:
+        """Linear equations of the legs that share a platform point
+        (Grandon, Daney, Papegay §4: "vanishing square terms by
+        subtraction"): legs ``i, j`` on the same ``B = sum_k alpha_ik B_rk``
+        give ``2 B . (A_j - A_i) = rho_i^2 - rho_j^2 - |A_i|^2 + |A_j|^2``.
+
+        Returns ``(mask, G, R)``: ``G`` (P, 9) interval coefficients of
+        ``x`` (zero where ``mask`` is False), ``R`` (P,) the right-hand
+        sides; the anchor boxes enter as independent intervals."""
+        cache = self.__dict__.get("_shared_cache")
+        if cache is None:
+            a = self.anchor_iv
+            g_rows, mask, consts = [], [], []
+            for i, j in self.shared_pairs:
+                d = a[j] - a[i]  # (3,)
+                g = 2.0 * (Interval(self.alpha[i])[:, None] * d[None, :])  # (3 k, 3 c)
+                g_rows.append(g.reshape(9))
+                mask.append(np.repeat(self.alpha[i] != 0, 3))
+                consts.append(a[j].sqr().sum() - a[i].sqr().sum())
+            cache = self.__dict__.setdefault("_shared_cache", (np.array(mask).reshape(-1, 9), stack(g_rows) if g_rows else None, stack(consts) if consts else None))
+        mask, g, c = cache
+        if g is None:
+            return mask, None, None
+        i = [p[0] for p in self.shared_pairs]
+        j = [p[1] for p in self.shared_pairs]
+        return mask, g, rhs[i] - rhs[j] + c
 
     def hc4_rhs(self, rhs: Interval) -> Interval:
         """Right-hand sides of the 2B system: the nine, then the redundant
@@ -254,11 +366,13 @@ class Formulation:
 
         Each variable occurs once per equation, so this is the exact range
         up to rounding (Merlet §4.2.1); one point-times-interval product
-        (midpoint-radius, Lemma 3 of :mod:`~gough_dk_ros.rounding`)."""
+        (midpoint-radius, Lemma 3 of :mod:`~gough_dk_ros.rounding`). The
+        anchors are boxes when the base geometry is uncertain."""
         b = box.reshape(box.shape[:-1] + (3, 3))
         m, r = b.midrad()
         lo, hi = rd.matmul_bounds(self.coef, m, r)
-        return Interval._raw(rd.down(lo - self.anchor), rd.up(hi - self.anchor), True)
+        a = self.anchor_iv
+        return Interval._raw(rd.down(lo - a.hi), rd.up(hi - a.lo), True)
 
     def g_enclosure(self, box: Interval) -> Interval:
         return self.offsets_enclosure(box).sqr().sum(axis=-1)
@@ -272,10 +386,11 @@ class Formulation:
     def rhs(self, readings: np.ndarray, errors: np.ndarray) -> Interval:
         """Right-hand sides for sensor ``readings`` with half-widths
         ``errors``: legs ``[rho_lo, rho_hi]^2`` widened by the model residual,
-        then the distances ``d^2``."""
+        and by the leg-offset tolerance, then the distances ``d^2``."""
         rd_ = np.asarray(readings, float)
         er = np.asarray(errors, float)
         off = np.asarray(self.robot.leg_offsets, float)
+        er = rd.up(er + self.offset_tol)
         lo = rd.down(rd.down(rd.down(rd_ + off) - er) - self.residual)
         hi = rd.up(rd.up(rd.up(rd_ + off) + er) + self.residual)
         if (hi > self.rho_cap).any():
@@ -305,7 +420,8 @@ class Formulation:
         bn = self.__dict__.get("_ref_norms")
         if bn is None:
             bn = self.__dict__.setdefault("_ref_norms", Interval(self.ref_points).norm(axis=1).hi)
-        h = rd.up(lin + rd.mul_up(ang, bn))  # (3,)
+        # ref_spread: a 3-2-1 platform's true triangle differs from the nominal
+        h = rd.up(rd.up(lin + rd.mul_up(ang, bn)) + self.ref_spread)  # (3,)
         box = Interval._raw(rd.down(centre.lo - h[:, None]), rd.up(centre.hi + h[:, None]))
         return box.reshape(9)
 
@@ -331,8 +447,13 @@ class Formulation:
         ``g_3 = g_1 x g_2``, ``R = [g_1 g_2 g_3] F^T`` and
         ``p = sum_k beta_k B_k + kappa g_3`` (see :func:`_pose_coefficients`).
         """
-        lin, eta, kappa = self.pose_coef
         b = box.reshape(3, 3)
+        if self.distance_form:
+            # 3-2-1 by distances: the platform frame is that of B1, B2, B3
+            # (origin B1, x towards B2, z normal), so p = B1 and R is the
+            # frame of the three boxes.
+            return b[0], frame_from_points(b[0], b[1], b[2])
+        lin, eta, kappa = self.pose_coef
         unit = Interval._raw(-np.ones(3), np.ones(3), True)
         rows = lin @ b  # g_1, g_2 without the eta part, and p without kappa g_3
         g1 = rows[0] + unit * eta[0].mag()
@@ -349,8 +470,8 @@ class Formulation:
         """Bounds of the reference points from the leg lengths (Merlet
         §4.2.1): ``B_rk`` lies within ``rho_rk`` of ``A_rk``."""
         rho = rd.sqrt_up(rhs.hi[list(self.refs)])
-        a = np.asarray(self.robot.base_points, float)[list(self.refs)]
-        return Interval._raw(rd.down(a - rho[:, None]), rd.up(a + rho[:, None])).reshape(9)
+        a = self.anchor_iv[list(self.refs)]
+        return Interval._raw(rd.down(a.lo - rho[:, None]), rd.up(a.hi + rho[:, None])).reshape(9)
 
 
 def check_lengths(readings, errors) -> tuple[np.ndarray, np.ndarray]:

@@ -11,7 +11,10 @@ import numpy as np
 from .interval import Interval
 from .kinematics import Pose
 
-__all__ = ["Verdict", "Proof", "Certificate", "Solution", "CertifyResult", "SolveAllResult"]
+__all__ = [
+    "Verdict", "Proof", "Certificate", "Solution", "CertifyResult", "SolveAllResult",
+    "RegionStatus", "SolutionRegion", "RegionsResult",
+]
 
 
 class Verdict(enum.Enum):
@@ -139,3 +142,72 @@ class SolveAllResult:
     time_s: float
     boxes: int
     reason: str = field(default="")
+
+
+class RegionStatus(enum.Enum):
+    """What is proved about a solution region under uncertain geometry."""
+
+    PROVED = "proved"  #: K(X) inside X: for every geometry and length exactly one solution in X
+    ENCLOSED = "enclosed"  #: region enclosed, existence not proved (maybe empty, maybe several)
+
+
+@dataclass(frozen=True, eq=False)
+class SolutionRegion:
+    """One solution region of :meth:`~gough_dk_ros.DKSolver.solve_regions`
+    (Merlet §4.2.4; Grandon, Daney, Papegay §4).
+
+    Attributes
+    ----------
+    status: PROVED or ENCLOSED (never "unique" without a proof).
+    bpoints: (3, 3) outer enclosure of the reference points (rows B_r1..B_r3)
+        over every geometry and length vector in the boxes.
+    uniqueness: (3, 3) for PROVED, the box in which each geometry has exactly
+        one solution; None otherwise.
+    position_bounds: (3, 2) ``[lo, hi]`` of the platform origin.
+    rotation: (3, 3) interval enclosure of the rotation matrix.
+    pose: float pose at the midpoint of ``bpoints`` (an estimate).
+    leaves: branch-and-prune boxes merged into this region.
+    """
+
+    status: RegionStatus
+    bpoints: Interval
+    uniqueness: Interval | None
+    position_bounds: np.ndarray
+    rotation: Interval
+    pose: Pose
+    leaves: int
+
+    @property
+    def precision(self) -> np.ndarray:
+        """(9,) half-widths of the B-point coordinates (Grandon et al.'s
+        "precision vector")."""
+        return rd_half_width(self.bpoints)
+
+
+@dataclass(frozen=True, eq=False)
+class RegionsResult:
+    """Result of :meth:`~gough_dk_ros.DKSolver.solve_regions`.
+
+    Attributes
+    ----------
+    regions: the solution regions; their union holds every solution of every
+        geometry in the boxes when ``complete``.
+    complete: False when the time budget ran out (the remaining boxes are
+        then ENCLOSED regions, so nothing is lost, but they are coarse).
+    consistency: "2B" or "3B".
+    time_s, boxes, reason: as in :class:`SolveAllResult`.
+    """
+
+    regions: tuple[SolutionRegion, ...]
+    complete: bool
+    consistency: str
+    time_s: float
+    boxes: int
+    reason: str = ""
+
+
+def rd_half_width(box: Interval) -> np.ndarray:
+    """Half-widths of a box, rounded up (an upper bound of the exact ones)."""
+    from . import rounding as rd
+
+    return rd.up(0.5 * rd.up(box.hi - box.lo)).ravel()

@@ -26,13 +26,13 @@ import numpy as np
 
 from . import rounding as rd
 from .bisection import bisect
-from .contractors import LinearFilter, box_empty, hc4, linear_contract
+from .contractors import LinearFilter, box_empty, contract, hc4, linear_contract, shave
 from .existence import analyse, krawczyk, newton, tighten
 from .formulation import Formulation
 from .interval import Interval
 from .results import Certificate, Proof
 
-__all__ = ["SearchSettings", "Found", "SearchOutcome", "branch_and_prune"]
+__all__ = ["SearchSettings", "Found", "SearchOutcome", "branch_and_prune", "Region", "RegionOutcome", "solution_regions"]
 
 
 @dataclass(frozen=True)
@@ -57,6 +57,10 @@ class SearchSettings:
     smear_rounds: 4; bisection uses the smear function (Kearfott; Merlet
         §3.4) except every ``smear_rounds``-th split of a box, which is
         largest-first, so that every variable is eventually split.
+    consistency: "2B" (HC4 only) or "3B" (:func:`~gough_dk_ros.contractors.shave`
+        after HC4). Default 2B: for point problems Krawczyk and the Newton
+        probes do the work and 3B costs about 20 HC4 batches a round; 3B
+        pays under wide uncertain geometry (Grandon et al. Table 2).
     newton_width, newton_ratio: 0.1 m and 8. A box narrower than
         ``newton_width`` runs a batched Newton from its midpoint, and again
         each time it has shrunk ``newton_ratio`` times since. A converged
@@ -75,6 +79,11 @@ class SearchSettings:
     smear_rounds: int = 4
     newton_width: float = 0.1
     newton_ratio: float = 8.0
+    consistency: str = "2B"
+
+    def __post_init__(self):
+        if self.consistency not in ("2B", "3B"):
+            raise ValueError(f"consistency must be '2B' or '3B', got {self.consistency!r}")
 
 
 @dataclass
@@ -317,9 +326,7 @@ def _branch_and_prune(form, rhs, domain, found, filt, settings, deadline) -> Sea
         if found or out.unproved:
             keep = _cut(found + out.unproved, lo, hi)
             lo, hi, depth, tried = lo[keep], hi[keep], depth[keep], tried[keep]
-        lo, hi = hc4(form, rhs, lo, hi, s.hc4_passes)
-        if filt is not None:
-            lo, hi = linear_contract(filt, lo, hi)
+        lo, hi = _filter(form, rhs, lo, hi, filt, s.consistency, s.hc4_passes)
         keep = ~box_empty(lo, hi)
         lo, hi, depth, tried = lo[keep], hi[keep], depth[keep], tried[keep]
         if not len(lo):
@@ -367,3 +374,166 @@ def _branch_and_prune(form, rhs, domain, found, filt, settings, deadline) -> Sea
     out.found = found
     return out
 
+
+
+# --------------------------------------------------------------------------- #
+# Solution regions under uncertain geometry
+# --------------------------------------------------------------------------- #
+@dataclass
+class Region:
+    """A box enclosing part or all of a solution region (Merlet §4.2.4).
+
+    ``proved``: ``K(box)`` lies in the interior of ``box``, so for every
+    geometry and length vector in the boxes exactly one solution lies in
+    ``box``, and it lies in ``existence``. Otherwise the box only encloses
+    solutions (if any): "region enclosed, existence not proved".
+    """
+
+    box: Interval
+    existence: Interval | None
+    proved: bool
+    leaves: int
+
+
+@dataclass
+class RegionOutcome:
+    regions: list[Region]
+    boxes: int = 0
+    timed_out: bool = False
+
+    @property
+    def complete(self) -> bool:
+        return not self.timed_out
+
+
+def _try_krawczyk(form: Formulation, rhs: Interval, lo: np.ndarray, hi: np.ndarray):
+    """Parametric Krawczyk on boxes (N, 9): mask of boxes with ``K(X)``
+    inside ``X`` and the contracted ``X ∩ K(X)``. ``J`` and ``F`` enclose
+    every geometry in the boxes, so the proof holds for each of them."""
+    klo, khi, unique, _ = _krawczyk_batch(form, rhs, lo, hi)
+    return unique, klo, khi
+
+
+def _components(lo: np.ndarray, hi: np.ndarray) -> list[np.ndarray]:
+    """Index arrays of the connected components of boxes (closed boxes that
+    intersect, faces included, are connected)."""
+    n = len(lo)
+    parent = np.arange(n)
+
+    def find(i):
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    for i in range(n):
+        touch = np.flatnonzero(((lo[i + 1 :] <= hi[i]) & (lo[i] <= hi[i + 1 :])).all(axis=1)) + i + 1
+        for j in touch:
+            ri, rj = find(i), find(int(j))
+            if ri != rj:
+                parent[rj] = ri
+    roots = np.array([find(i) for i in range(n)])
+    return [np.flatnonzero(roots == r) for r in np.unique(roots)]
+
+
+def solution_regions(
+    form: Formulation,
+    rhs: Interval,
+    domain: Interval,
+    *,
+    filt: LinearFilter | None = None,
+    precision: float = 0.01,
+    consistency: str = "3B",
+    settings: SearchSettings = SearchSettings(),
+    deadline: float = np.inf,
+) -> RegionOutcome:
+    """Enclose every solution region in ``domain`` (Grandon, Daney,
+    Papegay §4.1–4.2, algorithm 4, with our certification on top).
+
+    Branch-and-prune with 2B filtering (:func:`contract`); a box is a leaf
+    when parametric Krawczyk proves it holds exactly one solution per
+    geometry, or when it is narrower than ``precision`` (the paper used
+    10 mm to separate solutions; the hulls below do the sharpening, §5:
+    "splitting ... does not enhance the sharpness"). With ``consistency =
+    "3B"`` the hulls get 3B (:func:`shave`). Unproved leaves are merged into
+    the hulls of their connected components ("convex hull of the connected
+    boxes", §4.1); each hull is filtered again with ``consistency`` and
+    gets one more Krawczyk attempt. No box is dropped
+    unless a contractor proved it empty, so the regions enclose every
+    solution of every geometry in the boxes; on timeout the remaining boxes
+    become unproved regions and the outcome is incomplete.
+    """
+    if consistency not in ("2B", "3B"):
+        raise ValueError(f"consistency must be '2B' or '3B', got {consistency!r}")
+    with np.errstate(all="ignore"):
+        return _solution_regions(form, rhs, domain, filt, float(precision), consistency, settings, deadline)
+
+
+def _filter(form, rhs, lo, hi, filt, consistency, passes):
+    if consistency == "3B":
+        return shave(form, rhs, lo, hi, filt, passes=passes)
+    return contract(form, rhs, lo, hi, filt, passes)
+
+
+def _solution_regions(form, rhs, domain, filt, precision, consistency, s, deadline) -> RegionOutcome:
+    out = RegionOutcome([])
+    stack_lo, stack_hi, stack_d = [domain.lo[None].copy()], [domain.hi[None].copy()], [np.zeros(1, int)]
+    leaf_lo, leaf_hi = [], []
+    while stack_lo:
+        lo, hi, depth = stack_lo.pop(), stack_hi.pop(), stack_d.pop()
+        if len(lo) > s.batch:
+            stack_lo.append(lo[s.batch:])
+            stack_hi.append(hi[s.batch:])
+            stack_d.append(depth[s.batch:])
+            lo, hi, depth = lo[: s.batch], hi[: s.batch], depth[: s.batch]
+        if time.perf_counter() > deadline or out.boxes >= s.max_boxes:
+            out.timed_out = True
+            leaf_lo += [lo] + stack_lo
+            leaf_hi += [hi] + stack_hi
+            break
+        out.boxes += len(lo)
+        lo, hi = contract(form, rhs, lo, hi, filt, s.hc4_passes)
+        keep = ~box_empty(lo, hi)
+        lo, hi, depth = lo[keep], hi[keep], depth[keep]
+        if not len(lo):
+            continue
+        width = (hi - lo).max(axis=1)
+        small = width <= s.krawczyk_width
+        if small.any():
+            idx = np.flatnonzero(small)
+            ok, klo, khi = _try_krawczyk(form, rhs, lo[idx], hi[idx])
+            for j in np.flatnonzero(ok):
+                b = Interval._raw(lo[idx[j]], hi[idx[j]])
+                out.regions.append(Region(b, Interval._raw(klo[j], khi[j]), True, 1))
+            done = np.zeros(len(lo), bool)
+            done[idx[ok]] = True
+            lo, hi, depth, width = lo[~done], hi[~done], depth[~done], width[~done]
+        leaf = width <= precision
+        if leaf.any():
+            leaf_lo.append(lo[leaf])
+            leaf_hi.append(hi[leaf])
+            lo, hi, depth = lo[~leaf], hi[~leaf], depth[~leaf]
+        if not len(lo):
+            continue
+        llo, lhi, rlo, rhi = bisect(form, lo, hi, depth, s.smear_rounds)
+        stack_lo.append(np.concatenate([llo, rlo]))
+        stack_hi.append(np.concatenate([lhi, rhi]))
+        stack_d.append(np.concatenate([depth + 1, depth + 1]))
+    if leaf_lo:
+        lo, hi = np.concatenate(leaf_lo), np.concatenate(leaf_hi)
+        comps = _components(lo, hi)
+        hlo = np.array([lo[c].min(axis=0) for c in comps])
+        hhi = np.array([hi[c].max(axis=0) for c in comps])
+        sizes = [len(c) for c in comps]
+        proved = np.zeros(len(comps), bool)
+        klo, khi = hlo, hhi
+        if not out.timed_out:  # all hulls in one batch
+            hlo, hhi = _filter(form, rhs, hlo, hhi, filt, consistency, s.hc4_passes)
+            keep = ~box_empty(hlo, hhi)
+            hlo, hhi, sizes = hlo[keep], hhi[keep], [n for n, k in zip(sizes, keep) if k]
+            proved, klo, khi = _try_krawczyk(form, rhs, hlo, hhi)
+        for j in range(len(hlo)):
+            b = Interval._raw(hlo[j], hhi[j])
+            e = Interval._raw(klo[j], khi[j]) if proved[j] else None
+            out.regions.append(Region(b, e, bool(proved[j]), sizes[j]))
+    return out

@@ -22,11 +22,13 @@ from .existence import analyse, newton
 from .formulation import Formulation, check_lengths
 from .interval import Interval
 from .kinematics import Pose, cos_enclosure, make_pose, orientation_bound
-from .results import CertifyResult, Proof, SolveAllResult, Solution, Verdict
+from .results import CertifyResult, Proof, RegionStatus, RegionsResult, SolutionRegion, SolveAllResult, Solution, Verdict
 from .robot import Robot, default_robot
-from .search import Found, SearchSettings, branch_and_prune, found_from_analysis, register
+from .search import Found, SearchSettings, branch_and_prune, found_from_analysis, register, solution_regions
 
-__all__ = ["DKSolver", "certify", "solve_all", "DEFAULT_CERTIFY_BUDGET_S", "DEFAULT_SOLVE_ALL_BUDGET_S"]
+__all__ = [
+    "DKSolver", "certify", "solve_all", "DEFAULT_CERTIFY_BUDGET_S", "DEFAULT_SOLVE_ALL_BUDGET_S", "DEFAULT_REGION_PRECISION",
+]
 
 DEFAULT_CERTIFY_BUDGET_S = 1.0
 """Library default for :func:`certify`: generous, since the node and the CLI
@@ -35,6 +37,14 @@ pass their own; a real-time caller should pass its sample period."""
 DEFAULT_SOLVE_ALL_BUDGET_S = 60.0
 """Default for :func:`solve_all`: start-up and relocalisation are not
 real-time, and the reference instance needs about a second."""
+
+
+DEFAULT_REGION_PRECISION = 0.05
+"""Default ``precision`` (m) of :meth:`DKSolver.solve_regions`: leaves of
+5 cm separate solutions farther apart than that; closer ones merge into one
+region that is then not PROVED (never silently). Grandon et al. used 10 mm
+on a robot twice as large; at 10 mm the example needs several times more
+boxes for the same hulls (splitting "does not enhance the sharpness", §5)."""
 
 
 def _quiet(method):
@@ -200,12 +210,12 @@ class DKSolver:
 
         The model residual ``delta_i`` moves ``B_i`` by at most
         ``delta_i``, so the pruning bound is lowered and the acceptance
-        bound raised by it.
+        bound raised by it; uncertain base points enter as their boxes.
         """
         rows, bp, bk, names = [], [], [], []
         alpha, delta = self.form.alpha, self.form.residual
         if above_base:
-            zmax = float(np.max(self.robot.base_points[:, 2]))
+            zmax = float(np.max(self.form.anchor_iv.hi[:6, 2]))
             for i in range(6):
                 a = np.zeros(9)
                 a[2::3] = alpha[i]
@@ -225,7 +235,7 @@ class DKSolver:
                     a[3 * k : 3 * k + 3] = alpha[i, k] * t
                 # alpha_ik t_c is rounded: bound the row error into b
                 err = rd.up(float(np.sum(np.abs(a))) * 4 * rd.U * 10.0)
-                at = (Interval(self.robot.base_points[i]) * t).sum()
+                at = (self.form.anchor_iv[i] * t).sum()  # the base point's box
                 rhs_b = at + rho[i] * cos_l
                 # the rounded row changes a . x by at most err * |x|_inf
                 xmax = float(np.max(np.abs(self.form.search_domain(rhs).mag())))
@@ -289,6 +299,71 @@ class DKSolver:
             )
         unresolved = len(out.unresolved) + len(out.unproved) + straddle + out.ambiguous
         return SolveAllResult(tuple(sols), complete, unresolved, time.perf_counter() - t0, out.boxes, reason)
+
+
+    @_quiet
+    def solve_regions(
+        self,
+        lengths,
+        errors=None,
+        *,
+        precision: float = DEFAULT_REGION_PRECISION,
+        consistency: str = "3B",
+        above_base: bool = False,
+        joint_limits: bool = False,
+        budget_s: float | None = None,
+    ) -> RegionsResult:
+        """Enclose every solution region when the geometry is uncertain
+        (Merlet §4.2.4; Grandon, Daney, Papegay §4.1–4.2).
+
+        Branch-and-prune with 2B filtering down to ``precision`` (m), then
+        the hulls of connected boxes, filtered with ``consistency`` ("2B" or
+        "3B"), then parametric Krawczyk on each: PROVED regions hold exactly
+        one solution for every geometry and length in the boxes, the others
+        are "region enclosed, existence not proved". Works for exact
+        geometry too (the regions are then the solutions' spreads over the
+        error box).
+        """
+        t0 = time.perf_counter()
+        budget = DEFAULT_SOLVE_ALL_BUDGET_S if budget_s is None else float(budget_s)
+        if not (math.isfinite(budget) and budget > 0):
+            raise InputError("budget_s must be a finite positive number of seconds")
+        if not (isinstance(precision, (int, float, np.floating)) and math.isfinite(precision) and precision > 0):
+            raise InputError(f"precision must be a finite number > 0, got {precision!r}")
+        if consistency not in ("2B", "3B"):
+            raise InputError(f"consistency must be '2B' or '3B', got {consistency!r}")
+        rhs, r, e = self._rhs(lengths, errors)
+        why = self.out_of_range(r, e)
+        if why:
+            return RegionsResult((), True, consistency, time.perf_counter() - t0, 0, why)
+        filt = self.filters(rhs, above_base=above_base, joint_limits=joint_limits)
+        domain = self.form.search_domain(rhs)
+        out = solution_regions(
+            self.form, rhs, domain, filt=filt, precision=float(precision), consistency=consistency,
+            settings=self.settings, deadline=t0 + budget,
+        )
+        regions = []
+        for reg in out.regions:
+            box = reg.existence if reg.proved else reg.box
+            pos, rot = self.form.pose_enclosure(box)
+            regions.append(
+                SolutionRegion(
+                    RegionStatus.PROVED if reg.proved else RegionStatus.ENCLOSED,
+                    box.reshape(3, 3),
+                    reg.box.reshape(3, 3) if reg.proved else None,
+                    np.column_stack([pos.lo, pos.hi]),
+                    rot,
+                    self.form.x_to_pose(box.mid()),
+                    reg.leaves,
+                )
+            )
+        regions.sort(key=lambda g: tuple(g.bpoints.mid().ravel()))
+        n_p = sum(g.status is RegionStatus.PROVED for g in regions)
+        if out.complete:
+            reason = f"{len(regions)} regions, {n_p} with existence and uniqueness proved for every geometry"
+        else:
+            reason = f"time budget of {budget:g} s exhausted; the remaining boxes are enclosed regions"
+        return RegionsResult(tuple(regions), out.complete, consistency, time.perf_counter() - t0, out.boxes, reason)
 
 
 def certify(robot: Robot | None, lengths, errors=None, **kwargs) -> CertifyResult:
