@@ -19,10 +19,13 @@ One sample goes through :meth:`Tracker.process`:
    certified pose (Merlet §4.1, the "tracking" use of the certified solver)::
 
        dt             = (stamp - last_stamp) s
-       linear_radius  = max_linear_velocity  * dt + linear_margin
-       angular_radius = max_angular_velocity * dt + angular_margin   (<= pi)
+       linear_radius  = max_linear_velocity  * dt + linear_margin  + sqrt(3) h
+       angular_radius = max_angular_velocity * dt + angular_margin + o   (<= pi)
 
-   centred on the last certified pose, and :meth:`DKSolver.certify` decides.
+   centred on the last certified pose estimate; ``h`` (largest position
+   half-width) and ``o`` (orientation bound) of its certified enclosure add
+   the distance from the estimate to any pose in that enclosure, which
+   matters under uncertain geometry (a solution region). Then :meth:`DKSolver.certify` decides.
    ``unique`` publishes; ``multiple``, ``none`` and ``undecided`` latch the
    stop with :attr:`StopReason.MULTIPLE`, :attr:`~StopReason.NO_SOLUTION`,
    :attr:`~StopReason.UNDECIDED` and the core's reason.
@@ -75,6 +78,8 @@ from .errors import InputError
 from .kinematics import Pose, make_pose
 from .results import CertifyResult, Proof, SolveAllResult, Verdict
 from .solver import DKSolver
+
+_SQRT3_UP = 1.7320508075688774  # > sqrt(3)
 
 __all__ = [
     "Measurement",
@@ -483,8 +488,10 @@ class Tracker:
             return self._outcome(stamp, True, None, f"stopped ({self.stop_reason.value}): sample kept for reset, not certified")
         cfg = self.config
         dt = (stamp - self.last_stamp_ns) * 1e-9
-        lin = cfg.max_linear_velocity * dt + cfg.linear_margin
-        ang = min(cfg.max_angular_velocity * dt + cfg.angular_margin, math.pi)
+        # The true last pose lies anywhere in the last certified enclosure
+        # (a region under uncertain geometry), not only at its estimate.
+        lin = cfg.max_linear_velocity * dt + cfg.linear_margin + _SQRT3_UP * (self._last_hw or 0.0)
+        ang = min(cfg.max_angular_velocity * dt + cfg.angular_margin + (self._last_ob or 0.0), math.pi)
         budget = cfg.relocalise_budget_s if self.acquiring else cfg.time_budget_s
         try:
             res = self.solver.certify(

@@ -193,11 +193,14 @@ def test_ball_uses_velocity_limits_and_margins(solver, robot) -> None:
     tr = running(Spy(robot), cfg)
     calls.clear()
     centre = tr.last_pose
+    st = tr.stats  # plus the spread of the last certified enclosure (documented)
+    hw, ob = st.last_position_half_width_m, st.last_orientation_bound_rad
     t = tr.last_stamp_ns + 5_000_000
     tr.process(meas(robot, TRUTH, t))
     (kw,) = calls
-    assert kw["linear_radius"] == pytest.approx(0.3 * 0.005 + 2e-3)
-    assert kw["angular_radius"] == pytest.approx(0.7 * 0.005 + 3e-3)
+    assert hw > 0 and ob > 0
+    assert kw["linear_radius"] == pytest.approx(0.3 * 0.005 + 2e-3 + math.sqrt(3) * hw)
+    assert kw["angular_radius"] == pytest.approx(0.7 * 0.005 + 3e-3 + ob)
     assert kw["budget_s"] == cfg.time_budget_s
     np.testing.assert_array_equal(kw["center"].position, centre.position)  # the last certified pose
 
