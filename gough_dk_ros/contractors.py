@@ -35,68 +35,115 @@ def box_empty(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     return (lo > hi).any(axis=-1)
 
 
-def _sqr_preimage(u: Interval, s: Interval) -> Interval:
-    """Hull of ``{v in u : v^2 in s}`` (``s`` already intersected with
-    ``[0, inf)``; an empty ``s`` gives an empty result)."""
-    e = s.is_empty() | u.is_empty()
-    slo = np.where(e, 0.0, s.lo)
-    shi = np.where(e, 0.0, s.hi)
-    r_lo = np.maximum(rd.down(np.sqrt(slo)), 0.0)  # sqrt correctly rounded
-    r_hi = rd.sqrt_up(shi)
-    pos = u.intersect(Interval._raw(r_lo, r_hi))
-    neg = u.intersect(Interval._raw(-r_hi, -r_lo))
-    lo = np.minimum(neg.lo, pos.lo)  # empty parts have lo = +inf, hi = -inf
-    hi = np.maximum(neg.hi, pos.hi)
-    lo = np.where(e, np.inf, lo)
-    hi = np.where(e, -np.inf, hi)
-    return Interval._raw(lo, hi)
+def _hc4_data(form: Formulation):
+    """Per-formulation constants of :func:`hc4`, computed once."""
+    d = form.__dict__.get("_hc4_data")
+    if d is None:
+        coef = form.hc4_coef  # (m eq, 3 k)
+        c = coef[:, :, None]  # (m, k, 1)
+        unit = bool(np.isin(coef, (-1.0, 0.0, 1.0)).all())  # products and quotients exact
+        a = form.hc4_anchor_iv
+        d = form.__dict__.setdefault(
+            "_hc4_data", (c, c != 0.0, c > 0, np.where(c != 0.0, c, 1.0), unit, a.lo, a.hi)
+        )
+    return d
 
 
-def hc4(form: Formulation, rhs: Interval, lo: np.ndarray, hi: np.ndarray, passes: int = 2):
+def hc4(form: Formulation, rhs: Interval, lo: np.ndarray, hi: np.ndarray, passes: int = 2, tol: float = 0.0):
     """HC4 on boxes ``[lo, hi]`` (N, 9); returns contracted ``(lo, hi)``.
 
+    Equation ``sum_c (sum_k c_ek x_kc - a_ec)^2 = rhs_e`` as the tree
+    ``t = c x -> u = sum_k t - a -> s = u^2 -> sum_c s``: forward
+    evaluation, intersection with ``rhs``, backward projection (Benhamou et
+    al. 1999), on raw bound arrays with every bound rounded outward
+    (:mod:`~gough_dk_ros.rounding`); products and quotients by coefficients
+    in {-1, 0, 1} are exact and skip the rounding. A box with an empty
+    intermediate interval comes out empty (``lo = inf``, ``hi = -inf``).
+
     ``passes = 2``: the second pass usually gains a further few percent,
-    a third rarely pays for itself inside branch-and-prune.
+    a third rarely pays for itself inside branch-and-prune. ``tol > 0``
+    stops early once no width shrank by more than ``tol`` of itself in a
+    pass (used by :func:`shave`, which wants the fixed point).
     """
-    coef = form.hc4_coef  # (m eq, 3 k): the nine, then redundant distances
-    nz = coef != 0.0
-    cpos = coef > 0
-    anchor = form.hc4_anchor_iv  # (m, 3 c), boxes under uncertain base geometry
-    rhs = form.hc4_rhs(rhs)
-    coef_i = Interval._raw(coef[:, :, None], coef[:, :, None])
+    c, nz, cpos, csafe, unit, alo, ahi = _hc4_data(form)
+    r = form.hc4_rhs(rhs)
+    rlo, rhi = r.lo, r.hi
+    lo, hi = lo.copy(), hi.copy()
+    dead = (lo > hi).any(axis=1)
+    lo[dead], hi[dead] = np.inf, -np.inf
+    act = np.flatnonzero(~dead)
     for _ in range(passes):
-        b = Interval._raw(lo.reshape(-1, 1, 3, 3), hi.reshape(-1, 1, 3, 3))  # (N, 1, k, c)
-        t = coef_i * b  # (N, e, k, c)
-        u = t.sum(axis=-2) - anchor  # (N, e, c)
-        s = u.sqr()
-        tot = s.sum(axis=-1).intersect(rhs)  # (N, e)
-        # backward: s_c in tot - (sum of the other two)
-        others = s[..., [1, 2, 0]] + s[..., [2, 0, 1]]
-        s = s.intersect(Interval._raw(tot.lo[..., None], tot.hi[..., None]) - others)
-        s = s.intersect(Interval._raw(np.zeros(1), np.full(1, np.inf)))
-        u = _sqr_preimage(u, s)
-        # t_k in (u + a) - sum of the other t
-        upa = u + anchor  # sum_k t_k = u + a for some a in the anchor box
-        t_oth = t[..., [1, 2, 0], :] + t[..., [2, 0, 1], :]
-        t = t.intersect(Interval._raw(upa.lo[..., None, :], upa.hi[..., None, :]) - t_oth)
-        # B_k in t_k / c_ek (coefficient zero: no information)
-        c = np.where(nz, coef, 1.0)[:, :, None]
-        q_a = rd.div_down(t.lo, c)
-        q_b = rd.div_down(t.hi, c)
-        p_a = rd.div_up(t.lo, c)
-        p_b = rd.div_up(t.hi, c)
-        pos = cpos[:, :, None]
-        plo = np.where(pos, q_a, q_b)
-        phi = np.where(pos, p_b, p_a)
-        emp = t.lo > t.hi
-        plo = np.where(emp, np.inf, plo)
-        phi = np.where(emp, -np.inf, phi)
-        plo = np.where(nz[:, :, None], plo, -np.inf)
-        phi = np.where(nz[:, :, None], phi, np.inf)
-        nlo = np.maximum(b.lo[:, 0], plo.max(axis=1)).reshape(-1, 9)
-        nhi = np.minimum(b.hi[:, 0], phi.min(axis=1)).reshape(-1, 9)
-        lo, hi = nlo, nhi
+        if not len(act):
+            break
+        nlo, nhi = _hc4_pass(lo[act], hi[act], c, nz, cpos, csafe, unit, alo, ahi, rlo, rhi)
+        keep = ~(nlo > nhi).any(axis=1)  # empty boxes are final
+        if tol > 0:
+            w_old = hi[act] - lo[act]
+            keep &= ((w_old - np.maximum(nhi - nlo, 0.0)) > tol * w_old).any(axis=1)
+        lo[act], hi[act] = nlo, nhi
+        act = act[keep]
     return lo, hi
+
+
+def _hc4_pass(lo, hi, c, nz, cpos, csafe, unit, alo, ahi, rlo, rhi):
+    """One forward-backward pass of :func:`hc4` on live boxes (N, 9)."""
+    down, up = rd.down, rd.up
+    n = len(lo)
+    blo = lo.reshape(n, 1, 3, 3)  # (N, 1, k, c)
+    bhi = hi.reshape(n, 1, 3, 3)
+    p1, p2 = c * blo, c * bhi  # (N, m, k, c); 0 * inf is nan, masked below
+    tl = np.where(nz, np.minimum(p1, p2), 0.0)
+    th = np.where(nz, np.maximum(p1, p2), 0.0)
+    if not unit:
+        tl, th = down(tl), up(th)
+    ul = down(down(down(tl[:, :, 0] + tl[:, :, 1]) + tl[:, :, 2]) - ahi)  # (N, m, c)
+    uh = up(up(up(th[:, :, 0] + th[:, :, 1]) + th[:, :, 2]) - alo)
+    pos, neg = ul >= 0, uh <= 0
+    sl = np.where(pos, down(ul * ul), np.where(neg, down(uh * uh), 0.0))
+    sh = np.where(pos, up(uh * uh), np.where(neg, up(ul * ul), up(np.maximum(ul * ul, uh * uh))))
+    totl = np.maximum(down(down(sl[..., 0] + sl[..., 1]) + sl[..., 2]), rlo)  # (N, m)
+    toth = np.minimum(up(up(sh[..., 0] + sh[..., 1]) + sh[..., 2]), rhi)
+    bad = (totl > toth).any(axis=1)
+    # s_c in tot - (the other two), and s_c >= 0
+    ol = down(sl[..., [1, 2, 0]] + sl[..., [2, 0, 1]])
+    oh = up(sh[..., [1, 2, 0]] + sh[..., [2, 0, 1]])
+    snl = np.maximum(np.maximum(down(totl[..., None] - oh), sl), 0.0)
+    snh = np.minimum(up(toth[..., None] - ol), sh)
+    bad |= (snl > snh).any(axis=(1, 2))
+    # u_c in +-sqrt(s_c), intersected with u_c
+    qlo = np.maximum(down(np.sqrt(np.maximum(snl, 0.0))), 0.0)  # sqrt is correctly rounded
+    qhi = rd.sqrt_up(np.maximum(snh, 0.0))
+    pl, ph = np.maximum(ul, qlo), np.minimum(uh, qhi)
+    nl, nh = np.maximum(ul, -qhi), np.minimum(uh, -qlo)
+    pe, ne = pl > ph, nl > nh
+    bad |= (pe & ne).any(axis=(1, 2))
+    ul = np.where(pe, nl, np.where(ne, pl, np.minimum(pl, nl)))
+    uh = np.where(pe, nh, np.where(ne, ph, np.maximum(ph, nh)))
+    # t_k in (u + a) - (the other two t)
+    vl = down(ul + alo)[:, :, None, :]
+    vh = up(uh + ahi)[:, :, None, :]
+    otl = down(tl[:, :, [1, 2, 0]] + tl[:, :, [2, 0, 1]])
+    oth = up(th[:, :, [1, 2, 0]] + th[:, :, [2, 0, 1]])
+    tnl = np.maximum(tl, down(vl - oth))
+    tnh = np.minimum(th, up(vh - otl))
+    bad |= ((tnl > tnh) & nz).any(axis=(1, 2, 3))
+    # x_k in t_k / c_ek (coefficient zero: no information)
+    if unit:
+        qa, qb = tnl / csafe, tnh / csafe
+    else:
+        qa, qb = rd.div_down(tnl, csafe), rd.div_up(tnh, csafe)
+    if unit:
+        ql, qh = np.where(cpos, qa, qb), np.where(cpos, qb, qa)
+    else:
+        ql = np.where(cpos, qa, rd.div_down(tnh, csafe))
+        qh = np.where(cpos, qb, rd.div_up(tnl, csafe))
+    ql = np.where(nz, ql, -np.inf)
+    qh = np.where(nz, qh, np.inf)
+    nlo = np.maximum(lo, ql.max(axis=1).reshape(n, 9))
+    nhi = np.minimum(hi, qh.min(axis=1).reshape(n, 9))
+    dead = bad | (nlo > nhi).any(axis=1) | np.isnan(nlo).any(axis=1) | np.isnan(nhi).any(axis=1)
+    nlo[dead], nhi[dead] = np.inf, -np.inf
+    return nlo, nhi
 
 
 @dataclass(frozen=True)
@@ -148,38 +195,52 @@ def linear_contract(filt: LinearFilter, lo: np.ndarray, hi: np.ndarray):
 
 
 def shared_contract(form: Formulation, rhs: Interval, lo: np.ndarray, hi: np.ndarray):
-    """2B on the linear equations of legs sharing a platform point
-    (:meth:`~gough_dk_ros.formulation.Formulation.shared_rows`), with
-    interval coefficients: ``G_v x_v in R - sum_{u != v} G_u x_u``."""
-    mask, g, r = form.shared_rows(rhs)
-    if g is None:
+    """2B on the differences of equations sharing a reference point
+    (:meth:`~gough_dk_ros.formulation.Formulation.shared_rows`):
+    ``u_c = 2 B_kc - S_c`` gets ``u_c in (R - sum_{c' != c} D_c' u_c') / D_c``
+    (where ``0`` is not in ``D_c``), then ``B_kc in (u_c + S_c) / 2``."""
+    rows = form.shared_rows(rhs)
+    if rows is None:
         return lo, hi
-    x = Interval._raw(lo[:, None, :], hi[:, None, :])  # (N, 1, 9)
-    t = g[None] * x  # (N, P, 9)
-    t_lo = np.where(mask, t.lo, 0.0)
-    t_hi = np.where(mask, t.hi, 0.0)
-    s_lo, s_hi = rd.sum_bounds(t_lo, t_hi)  # (N, P)
-    oth_lo = rd.down(s_lo[..., None] - t_lo)  # <= sum of the others' lower ends
-    oth_hi = rd.up(s_hi[..., None] - t_hi)
-    oth_lo = np.where(np.isnan(oth_lo), -np.inf, oth_lo)
-    oth_hi = np.where(np.isnan(oth_hi), np.inf, oth_hi)
-    tv = Interval._raw(r.lo[None, :, None], r.hi[None, :, None]) - Interval._raw(oth_lo, oth_hi)
-    usable = mask[None] & ((g.lo > 0) | (g.hi < 0))[None] & np.isfinite(oth_lo) & np.isfinite(oth_hi)
-    gs = Interval._raw(np.where(usable, g.lo, 1.0), np.where(usable, g.hi, 1.0))
-    tv = Interval._raw(np.where(usable, tv.lo, -1.0), np.where(usable, tv.hi, 1.0))
-    q = tv / gs  # (N, P, 9)
-    qlo = np.where(usable, q.lo, -np.inf).max(axis=1)
-    qhi = np.where(usable, q.hi, np.inf).min(axis=1)
-    return np.maximum(lo, qlo), np.minimum(hi, qhi)
+    k, pe, pf, r = rows
+    n = len(lo)
+    a = form.anchor_iv[:6]
+    ends = Interval._raw(
+        np.concatenate([np.broadcast_to(a.lo, (n, 6, 3)), lo.reshape(n, 3, 3)], axis=1),
+        np.concatenate([np.broadcast_to(a.hi, (n, 6, 3)), hi.reshape(n, 3, 3)], axis=1),
+    )  # (N, 9 endpoints, 3)
+    d = ends[:, pf] - ends[:, pe]  # (N, P, 3)
+    sm = ends[:, pf] + ends[:, pe]
+    cols = 3 * k[:, None] + np.arange(3)  # (P, 3) variables of B_k
+    b = Interval._raw(lo[:, cols], hi[:, cols])
+    t = d * (2.0 * b - sm)
+    s_lo, s_hi = rd.sum_bounds(t.lo, t.hi)  # (N, P)
+    oth_lo = rd.down(s_lo[..., None] - t.lo)  # <= sum of the others' lower ends
+    oth_hi = rd.up(s_hi[..., None] - t.hi)
+    usable = ((d.lo > 0) | (d.hi < 0)) & np.isfinite(oth_lo) & np.isfinite(oth_hi)
+    rhs_t = Interval._raw(r.lo[None, :, None], r.hi[None, :, None]) - Interval._raw(
+        np.where(usable, oth_lo, 0.0), np.where(usable, oth_hi, 0.0)
+    )
+    ds = Interval._raw(np.where(usable, d.lo, 1.0), np.where(usable, d.hi, 1.0))
+    bn = 0.5 * (rhs_t / ds + sm)  # halving is exact
+    nlo = np.where(usable, bn.lo, -np.inf)
+    nhi = np.where(usable, bn.hi, np.inf)
+    lo, hi = lo.copy(), hi.copy()
+    for p in range(len(k)):
+        c = cols[p]
+        lo[:, c] = np.maximum(lo[:, c], nlo[:, p])
+        hi[:, c] = np.minimum(hi[:, c], nhi[:, p])
+    return lo, hi
 
 
-def contract(form: Formulation, rhs: Interval, lo, hi, filt: "LinearFilter | None" = None, passes: int = 2):
-    """2B: HC4, the shared-joint equations and the linear filters; the
-    contractor every search uses."""
-    lo, hi = hc4(form, rhs, lo, hi, passes)
+def contract(
+    form: Formulation, rhs: Interval, lo, hi, filt: "LinearFilter | None" = None, passes: int = 2, tol: float = 0.0
+):
+    """2B: HC4, the shared-point equations and the linear filters; the
+    contractor every search uses (``passes`` and ``tol`` as in :func:`hc4`)."""
     if form.shared_pairs:
         lo, hi = shared_contract(form, rhs, lo, hi)
-        lo, hi = hc4(form, rhs, lo, hi, 1)
+    lo, hi = hc4(form, rhs, lo, hi, passes, tol)
     if filt is not None and filt.size:
         lo, hi = linear_contract(filt, lo, hi)
     return lo, hi
@@ -192,10 +253,11 @@ def shave(
     hi: np.ndarray,
     filt: "LinearFilter | None" = None,
     *,
-    min_slice_ratio: float = 1.0 / 64,
-    max_rounds: int = 24,
-    restarts: int = 2,
-    passes: int = 2,
+    min_slice_ratio: float = 1.0 / 256,
+    max_rounds: int = 40,
+    restarts: int = 6,
+    passes: int = 20,
+    tol: float = 1e-3,
 ):
     """3B consistency on boxes (N, 9); returns contracted ``(lo, hi)``.
 
@@ -208,15 +270,16 @@ def shave(
 
     Slice width (Grandon et al. do not give theirs): it starts at a quarter
     of the variable's width and adapts by doubling and halving, so a bound
-    moves in ``O(log(width / slice))`` rounds. ``min_slice_ratio = 1/64``
-    stops at 1.6 % of the width: on Grandon et al.'s example 1/128 gains
-    under 1 % more for 20 % more time. When every bound is final the pass
-    restarts on the shrunk box (shaving one variable helps the others), at
-    most ``restarts = 2`` times, or earlier once no width shrank by 1 %.
-    ``max_rounds = 24`` rounds a pass, each one 2B batch of ``18 N``
-    slices with ``passes = 2`` HC4 passes.
+    moves in ``O(log(width / slice))`` rounds; ``min_slice_ratio = 1/256``
+    of the width. The 2B inside runs HC4 to its fixed point (``passes =
+    20``, stopping per box once no width shrinks by ``tol = 1e-3``): on
+    Grandon et al.'s example the HC4 passes, not the slice width, decide
+    how close 3B gets (2 passes: 6 % wider than 20). When every bound is
+    final the pass restarts on the shrunk box (shaving one variable helps
+    the others), at most ``restarts = 6`` times, or earlier once no width
+    shrank by 1 %; ``max_rounds = 40`` rounds a pass.
     """
-    lo, hi = contract(form, rhs, lo.copy(), hi.copy(), filt, passes)
+    lo, hi = contract(form, rhs, lo.copy(), hi.copy(), filt, passes, tol)
     n = len(lo)
     if n == 0:
         return lo, hi
@@ -241,7 +304,7 @@ def shave(
             sel = np.concatenate([act_lo, act_hi], axis=1)  # (N, 18)
             blo = np.concatenate([l_lo, u_lo], axis=1)[sel]
             bhi = np.concatenate([l_hi, u_hi], axis=1)[sel]
-            clo, chi = contract(form, rhs, blo, bhi, filt, passes)
+            clo, chi = contract(form, rhs, blo, bhi, filt, passes, tol)
             emp = box_empty(clo, chi)
             rows, cols = np.nonzero(sel)
             var = cols % 9
@@ -266,7 +329,7 @@ def shave(
             r_, v_ = rows[m], var[m]
             new_hi[r_, v_] = np.minimum(hi[r_, v_], chi[k[m], v_])
             s_hi[r_, v_] *= 0.5
-            lo, hi = contract(form, rhs, new_lo, new_hi, filt, passes)
+            lo, hi = contract(form, rhs, new_lo, new_hi, filt, passes, tol)
             live = ~box_empty(lo, hi)
             w = np.maximum(hi - lo, 0.0)
             s_lo = np.minimum(s_lo, np.maximum(w, min_s))

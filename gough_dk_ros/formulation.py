@@ -299,32 +299,39 @@ class Formulation:
         btol, ptol, otol, pdist = _tolerances(self.robot)
         return bool(btol.any() or ptol.any() or otol.any() or (pdist is not None and (pdist[:, 1] > pdist[:, 0]).any()))
 
-    def shared_rows(self, rhs: Interval) -> tuple[np.ndarray, Interval, Interval]:
-        """Linear equations of the legs that share a platform point
+    def shared_rows(self, rhs: Interval):
+        """Differences of two equations on the same reference point
         (Grandon, Daney, Papegay §4: "vanishing square terms by
-        subtraction"): legs ``i, j`` on the same ``B = sum_k alpha_ik B_rk``
-        give ``2 B . (A_j - A_i) = rho_i^2 - rho_j^2 - |A_i|^2 + |A_j|^2``.
+        subtraction"). Equations ``||B_k - P_e||^2 = r_e`` and
+        ``||B_k - P_f||^2 = r_f``, where ``P`` is a base point (a leg on
+        ``B_k``) or another reference point (a rigid distance), give with
+        ``D = P_f - P_e`` and ``S = P_f + P_e``
 
-        Returns ``(mask, G, R)``: ``G`` (P, 9) interval coefficients of
-        ``x`` (zero where ``mask`` is False), ``R`` (P,) the right-hand
-        sides; the anchor boxes enter as independent intervals."""
+            sum_c D_c (2 B_kc - S_c) = r_e - r_f,
+
+        linear in ``B_k``, in a form in which ``P`` occurs twice and ``B_k``
+        once (the expanded ``2 B_k.D - |P_f|^2 + |P_e|^2`` loses 5 % on
+        Grandon et al.'s example).
+
+        Returns ``(k, pe, pf, R)`` or None: the reference point (P,), the
+        endpoint indices (P,) into ``[A_0..A_5, B_r1, B_r2, B_r3]`` and the
+        interval ``R`` (P,)."""
         cache = self.__dict__.get("_shared_cache")
         if cache is None:
-            a = self.anchor_iv
-            g_rows, mask, consts = [], [], []
-            for i, j in self.shared_pairs:
-                d = a[j] - a[i]  # (3,)
-                g = 2.0 * (Interval(self.alpha[i])[:, None] * d[None, :])  # (3 k, 3 c)
-                g_rows.append(g.reshape(9))
-                mask.append(np.repeat(self.alpha[i] != 0, 3))
-                consts.append(a[j].sqr().sum() - a[i].sqr().sum())
-            cache = self.__dict__.setdefault("_shared_cache", (np.array(mask).reshape(-1, 9), stack(g_rows) if g_rows else None, stack(consts) if consts else None))
-        mask, g, c = cache
-        if g is None:
-            return mask, None, None
-        i = [p[0] for p in self.shared_pairs]
-        j = [p[1] for p in self.shared_pairs]
-        return mask, g, rhs[i] - rhs[j] + c
+            ends: dict[int, list[tuple[int, int]]] = {0: [], 1: [], 2: []}  # k -> [(endpoint, equation)]
+            for e in range(6):
+                nz = np.flatnonzero(self.alpha[e])
+                if len(nz) == 1 and self.alpha[e, nz[0]] == 1.0:
+                    ends[int(nz[0])].append((e, e))
+            for q, (j, k) in enumerate(PAIRS):
+                ends[j].append((6 + k, 6 + q))
+                ends[k].append((6 + j, 6 + q))
+            rows = [(k, pe, pf, ee, ef) for k, lst in ends.items() for (pe, ee), (pf, ef) in itertools.combinations(lst, 2)]
+            cache = self.__dict__.setdefault("_shared_cache", tuple(np.array(c, int) for c in zip(*rows)) if rows else None)
+        if cache is None:
+            return None
+        k, pe, pf, ee, ef = cache
+        return k, pe, pf, rhs[ee] - rhs[ef]
 
     def hc4_rhs(self, rhs: Interval) -> Interval:
         """Right-hand sides of the 2B system: the nine, then the redundant

@@ -471,7 +471,7 @@ def solution_regions(
 
 def _filter(form, rhs, lo, hi, filt, consistency, passes):
     if consistency == "3B":
-        return shave(form, rhs, lo, hi, filt, passes=passes)
+        return shave(form, rhs, lo, hi, filt)
     return contract(form, rhs, lo, hi, filt, passes)
 
 

@@ -72,6 +72,11 @@ class DKSolver:
         self.robot = robot if robot is not None else default_robot()
         self.form = Formulation.build(self.robot)
         self.settings = settings
+        # Krawczyk steps after an existence proof: one brings the box to the
+        # error box's own spread for exact geometry; a region under uncertain
+        # geometry keeps shrinking for a few more (default robot, ±50 µm:
+        # 2.3 mm after one step, 1.6 mm after four).
+        self._krawczyk_steps = 4 if self.form.uncertain_geometry else 1
 
     # -- inputs -----------------------------------------------------------
     def _rhs(self, lengths, errors) -> tuple[Interval, np.ndarray, np.ndarray]:
@@ -156,7 +161,7 @@ class DKSolver:
         proofs: list[Proof] = []
         pre: list[Found] = []
         if ok:
-            a = analyse(self.form, rhs, x)
+            a = analyse(self.form, rhs, x, krawczyk_steps=self._krawczyk_steps)
             f = found_from_analysis(a)
             if f is not None:
                 proofs += [a.existence_proof, a.uniqueness_proof, Proof.KRAWCZYK]
