@@ -38,9 +38,9 @@ from typing import Any, Callable, Mapping, Sequence, TextIO
 
 from .errors import GoughDKError, InputError
 from .kinematics import Pose, inverse_kinematics, make_pose
-from .results import CertifyResult, SolveAllResult, Solution
+from .results import CertifyResult, RegionsResult, SolutionRegion, SolveAllResult, Solution
 from .robot import default_robot, load_robot
-from .solver import DEFAULT_CERTIFY_BUDGET_S, DEFAULT_SOLVE_ALL_BUDGET_S, DKSolver
+from .solver import DEFAULT_CERTIFY_BUDGET_S, DEFAULT_REGION_PRECISION, DEFAULT_SOLVE_ALL_BUDGET_S, DKSolver
 
 __all__ = ["Command", "COMMANDS", "EXIT_OK", "EXIT_BAD_LINE", "EXIT_USAGE", "build_parser", "handle_line", "main"]
 
@@ -187,6 +187,29 @@ def _solve_all_out(res: SolveAllResult) -> dict[str, Any]:
     }
 
 
+def _region(reg: SolutionRegion) -> dict[str, Any]:
+    b = reg.bpoints
+    return {
+        "status": reg.status.value,
+        "bpoints": [[[float(lo), float(hi)] for lo, hi in zip(b.lo[k], b.hi[k])] for k in range(3)],
+        "precision": [float(v) for v in reg.precision],
+        "position_bounds": _bounds(reg.position_bounds),
+        "pose": reg.pose.to_dict(),
+        "leaves": int(reg.leaves),
+    }
+
+
+def _solve_regions_out(res: RegionsResult) -> dict[str, Any]:
+    return {
+        "regions": [_region(g) for g in res.regions],
+        "complete": bool(res.complete),
+        "consistency": res.consistency,
+        "time_s": float(res.time_s),
+        "boxes": int(res.boxes),
+        "reason": res.reason,
+    }
+
+
 # --------------------------------------------------------------------------- #
 # Commands
 # --------------------------------------------------------------------------- #
@@ -215,6 +238,22 @@ def _run_solve_all(solver: DKSolver, req: Mapping[str, Any]) -> dict[str, Any]:
     budget = _optional(req, "budget_s", _number, positive=True)
     res = solver.solve_all(lengths, errors, above_base=bool(above), budget_s=budget)
     return _solve_all_out(res)
+
+
+def _run_solve_regions(solver: DKSolver, req: Mapping[str, Any]) -> dict[str, Any]:
+    lengths = _vector(req["lengths"], "lengths", 6)
+    errors = _optional(req, "errors", _vector, 6, minimum=0.0)
+    precision = _optional(req, "precision", _number, positive=True)
+    consistency = req.get("consistency", "3B")
+    if consistency not in ("2B", "3B"):
+        raise InputError(f'consistency: expected "2B" or "3B", got {_describe(consistency)}')
+    above = _optional(req, "above_base", _boolean)
+    budget = _optional(req, "budget_s", _number, positive=True)
+    res = solver.solve_regions(
+        lengths, errors, precision=DEFAULT_REGION_PRECISION if precision is None else precision,
+        consistency=consistency, above_base=bool(above), budget_s=budget,
+    )
+    return _solve_regions_out(res)
 
 
 @dataclass(frozen=True)
@@ -286,6 +325,22 @@ COMMANDS: dict[str, Command] = {
             ("lengths",),
             ("errors", "above_base", "budget_s"),
             _run_solve_all,
+        ),
+        Command(
+            "solve-regions",
+            "enclosures of every solution region under uncertain geometry (2B/3B, hulls of connected boxes)",
+            'in:  {"lengths": [6], "errors": [6] (optional), "precision": m (optional, > 0;\n'
+            f'      default {DEFAULT_REGION_PRECISION:g}), "consistency": "2B"|"3B" (optional, default "3B"),\n'
+            '      "above_base": bool (optional), "budget_s": s (optional, > 0)}\n'
+            'out: {"regions": [region, ...], "complete": bool, "consistency": str,\n'
+            '      "time_s": s, "boxes": int, "reason": str}\n'
+            'a region is {"status": "proved"|"enclosed", "bpoints": [[[lo, hi] x 3] x 3] (m, rows B_r1..B_r3),\n'
+            '  "precision": [9 half-widths, m], "position_bounds": [[lo, hi] x 3], "pose": POSE (estimate),\n'
+            '  "leaves": int}; "proved": exactly one solution in the box for every geometry and length;\n'
+            '  "enclosed": region enclosed, existence not proved',
+            ("lengths",),
+            ("errors", "precision", "consistency", "above_base", "budget_s"),
+            _run_solve_regions,
         ),
     )
 }
