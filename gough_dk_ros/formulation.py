@@ -85,13 +85,15 @@ def _affine_coefficients(pp: np.ndarray, refs: tuple[int, int, int]) -> np.ndarr
 
 
 def _tolerances(robot):
-    """Base, platform and leg-offset tolerances of ``robot`` (zeros when it
-    has none) and its interval platform distances (or None)."""
-    btol = np.asarray(getattr(robot, "base_tolerance", None) if getattr(robot, "base_tolerance", None) is not None else np.zeros((6, 3)), float)
-    ptol = np.asarray(getattr(robot, "platform_tolerance", None) if getattr(robot, "platform_tolerance", None) is not None else np.zeros((6, 3)), float)
-    otol = np.asarray(getattr(robot, "leg_offset_tolerance", None) if getattr(robot, "leg_offset_tolerance", None) is not None else np.zeros(6), float)
-    pdist = getattr(robot, "platform_distances", None)
-    return btol, ptol, otol, (None if pdist is None else np.asarray(pdist, float))
+    """Base, platform and leg-offset tolerances of ``robot`` and its
+    interval platform distances (or None)."""
+    pd = robot.platform_distances
+    return (
+        np.asarray(robot.base_tolerance, float),
+        np.asarray(robot.platform_tolerance, float),
+        np.asarray(robot.leg_offset_tolerance, float),
+        None if pd is None else np.asarray(pd, float),
+    )
 
 
 def _triangle_spread(pdist: np.ndarray, ref_pts: np.ndarray) -> np.ndarray:

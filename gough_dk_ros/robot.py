@@ -17,6 +17,19 @@ whose ``field`` is the offending key: the dataclass field for a
 :class:`Robot` built in code, the YAML key for :func:`Robot.from_dict` and
 :func:`load_robot` (``leg_range`` is spelled ``leg_length_range`` in YAML),
 and ``robot_file`` for file-level problems.
+
+Uncertain geometry (Merlet, same paper, §4.2.4: "bounded errors on the
+location of A_i on the base, on the location of B_i on the end-effector"):
+``base_points``, ``platform_points`` and ``leg_offsets`` are nominal values
+and ``base_tolerance``, ``platform_tolerance``, ``leg_offset_tolerance`` the
+componentwise half-widths of the boxes known to hold the true values.
+
+The 3-2-1 architecture (Grandon, Daney and Papegay, "Combining CP and
+Interval Methods for solving the Direct Kinematic of a Parallel Robot under
+Uncertainties", §2-3): legs 0, 1, 2 meet at the platform point B1, legs 3, 4
+at B2, leg 5 at B3 (their eq. 1), and the platform may be known only through
+interval distances ``|B_i B_j|`` (their eq. 2, :attr:`Robot.platform_distances`).
+The base frame is attached to A1, A2, A3 (their §3).
 """
 
 from __future__ import annotations
@@ -24,21 +37,27 @@ from __future__ import annotations
 import math
 import numbers
 import os
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 from importlib import resources
 from typing import Any, Mapping
 
 import numpy as np
 import yaml
 
+from . import rounding as rd
 from .errors import ModelError
 
 __all__ = [
+    "ARCHITECTURES",
+    "ATTACHMENT_321",
     "COLLINEARITY_RTOL",
     "DUPLICATE_RTOL",
+    "GRANDON_321_READINGS",
     "PLANAR_66_POSE",
     "Robot",
+    "canonical_triangle",
     "default_robot",
+    "grandon_321",
     "load_robot",
     "planar_66_instance",
     "random_planar_robot",
@@ -68,6 +87,43 @@ _AXIS_MIN_NORM = 1e-12
 """Norm below which a base joint axis counts as zero length (unit-free)."""
 
 _DEFAULT_ROBOT_RESOURCE = "data/default_robot.yaml"
+_GRANDON_321_RESOURCE = "data/grandon_321.yaml"
+
+ARCHITECTURES: tuple[str, ...] = ("gough", "3-2-1")
+"""Allowed values of :attr:`Robot.architecture`.
+
+``"gough"``: six legs to six platform points (shared points allowed), planar
+platform (Merlet §4.2.1). ``"3-2-1"``: legs 0, 1, 2 to B1, legs 3, 4 to B2,
+leg 5 to B3, base frame on A1, A2, A3 (Grandon-Daney-Papegay §2-3).
+"""
+
+ATTACHMENT_321: tuple[int, ...] = (0, 0, 0, 1, 1, 2)
+"""Platform point (0 = B1, 1 = B2, 2 = B3) of each leg of a 3-2-1 robot.
+
+Grandon-Daney-Papegay eq. (1): ``(i, j) in {(1,1), (2,1), (3,1), (4,2),
+(5,2), (6,3)}``, counted from 0 here.
+"""
+
+_FIRST_LEG_321 = (0, 3, 5)  # the first leg at B1, B2, B3
+
+# The six base coordinates fixed to 0 by the 3-2-1 frame (Grandon-Daney-Papegay §3).
+_BASE_FRAME_321 = (
+    (0, 0, "x_A1"), (0, 1, "y_A1"), (0, 2, "z_A1"), (1, 1, "y_A2"), (1, 2, "z_A2"), (2, 2, "z_A3"),
+)
+_BASE_FRAME_TEXT = (
+    "the 3-2-1 base frame is A1, A2, A3: A1 at the origin, A2 on the x axis, A3 in the "
+    "xy plane, i.e. x_A1 = y_A1 = z_A1 = y_A2 = z_A2 = z_A3 = 0 exactly, with zero "
+    "base_tolerance (Grandon-Daney-Papegay §3)"
+)
+
+_DISTANCE_KEYS = ("b1b2", "b1b3", "b2b3")  # order of the rows of platform_distances
+
+GRANDON_321_READINGS: tuple[float, ...] = (1.105, 0.905, 1.208, 0.860, 0.806, 0.877)
+"""Leg readings (m) of the :func:`grandon_321` example: the midpoints of the
+measured intervals d11, d21, d31, d42, d52, d63 of Grandon-Daney-Papegay
+Table 1 ([1100, 1110], [900, 910], [1203, 1213], [855, 865], [801, 811],
+[872, 882] mm), read with the robot's ``sensor_error`` of 0.005 m.
+"""
 
 # YAML key -> dataclass field; used to map error fields in both directions.
 _KEY_TO_FIELD = {
@@ -80,9 +136,15 @@ _KEY_TO_FIELD = {
     "planarity_tolerance": "planarity_tolerance",
     "base_joint_axes": "base_joint_axes",
     "base_joint_max_angle": "base_joint_max_angle",
+    "architecture": "architecture",
+    "base_tolerance": "base_tolerance",
+    "platform_tolerance": "platform_tolerance",
+    "leg_offset_tolerance": "leg_offset_tolerance",
+    "platform_distances": "platform_distances",
 }
 _FIELD_TO_KEY = {v: k for k, v in _KEY_TO_FIELD.items()}
-_REQUIRED_KEYS = ("base_points", "platform_points", "leg_length_range", "sensor_error")
+# platform_points is required too, except for a 3-2-1 robot given by platform_distances.
+_REQUIRED_KEYS = ("base_points", "leg_length_range", "sensor_error")
 
 
 # --------------------------------------------------------------------------- #
@@ -252,6 +314,288 @@ def _check_planar(points: np.ndarray, tol: float, name: str) -> None:
         )
 
 
+def _check_architecture(arch: Any) -> str:
+    """``arch`` if it is one of :data:`ARCHITECTURES`."""
+    if not isinstance(arch, str) or arch not in ARCHITECTURES:
+        raise ModelError(
+            "architecture",
+            f"must be one of {', '.join(repr(a) for a in ARCHITECTURES)}, got {_describe(arch)}",
+        )
+    return arch
+
+
+def _half_widths(value: Any, name: str, shape: tuple[int, ...], what: str) -> np.ndarray:
+    """A finite float array of ``shape`` with every entry ``>= 0`` (a tolerance)."""
+    arr = _as_float_array(value, name, shape, what)
+    bad = np.argwhere(arr < 0.0)
+    if bad.size:
+        idx = tuple(int(i) for i in bad[0])
+        raise ModelError(
+            name,
+            f"entry {''.join(f'[{i}]' for i in idx)} is {float(arr[idx])!r} m; "
+            "a tolerance is a half-width and must be >= 0",
+        )
+    return arr
+
+
+def _check_distances(value: Any) -> np.ndarray:
+    """Validate ``platform_distances``: 3 rows ``0 < lo <= hi`` of non-degenerate triangles.
+
+    Every triangle with sides in the three intervals is non-degenerate when, for
+    each side ``c`` and the other two ``a``, ``b``: ``lo_a + lo_b > hi_c``. The sum
+    is rounded down (rounding Lemma 1), so the test is exact-arithmetic sound.
+    """
+    dist = _as_float_array(value, "platform_distances", (3, 2), "3 [lo, hi] pairs (b1b2, b1b3, b2b3)")
+    for key, (lo, hi) in zip(_DISTANCE_KEYS, dist.tolist()):
+        if not 0.0 < lo <= hi:
+            raise ModelError(
+                "platform_distances", f"{key}: [{lo!r}, {hi!r}] m must satisfy 0 < lo <= hi"
+            )
+    for c in range(3):
+        a, b = (k for k in range(3) if k != c)
+        if not float(rd.down(dist[a, 0] + dist[b, 0])) > dist[c, 1]:
+            raise ModelError(
+                "platform_distances",
+                f"degenerate triangle: {_DISTANCE_KEYS[a]} lo + {_DISTANCE_KEYS[b]} lo "
+                f"({dist[a, 0]!r} + {dist[b, 0]!r} m) must exceed {_DISTANCE_KEYS[c]} hi "
+                f"({dist[c, 1]!r} m), so that every triangle with sides in the intervals "
+                "spans a plane",
+            )
+    return dist
+
+
+def canonical_triangle(d12: float, d13: float, d23: float) -> np.ndarray:
+    """The platform points b1, b2, b3 of a triangle with sides ``|b1b2|, |b1b3|, |b2b3|``.
+
+    ``b1 = (0, 0, 0)``, ``b2 = (d12, 0, 0)``, ``b3 = (u, v, 0)`` with
+    ``u = (d12^2 + d13^2 - d23^2) / (2 d12)`` and ``v = +sqrt(d13^2 - u^2)``.
+    This is the platform frame of a 3-2-1 robot given by its distances
+    (Grandon-Daney-Papegay eq. 2). Computed in floating point: the nominal
+    platform, an estimate, not an enclosure.
+
+    Parameters
+    ----------
+    d12, d13, d23 : float
+        Side lengths, metres, > 0.
+
+    Returns
+    -------
+    numpy.ndarray, shape (3, 3)
+        Rows b1, b2, b3.
+
+    Raises
+    ------
+    ModelError
+        ``field == "platform_distances"`` on a non-positive or non-finite side,
+        or sides that do not span a triangle (``v`` would not be > 0).
+    """
+    sides = [_as_finite_scalar(d, "platform_distances") for d in (d12, d13, d23)]
+    if min(sides) <= 0.0:
+        raise ModelError("platform_distances", f"sides {sides!r} m must all be > 0")
+    a, b, c = sides
+    u = (a * a + b * b - c * c) / (2.0 * a)
+    v2 = b * b - u * u
+    if not v2 > 0.0:
+        raise ModelError(
+            "platform_distances",
+            f"sides b1b2 = {a!r}, b1b3 = {b!r}, b2b3 = {c!r} m do not span a triangle",
+        )
+    return np.array([[0.0, 0.0, 0.0], [a, 0.0, 0.0], [u, math.sqrt(v2), 0.0]])
+
+
+def _check_321(base: np.ndarray, base_tol: np.ndarray, plat: np.ndarray, plat_tol: np.ndarray) -> None:
+    """The 3-2-1 attachment pattern and base frame (Grandon-Daney-Papegay eq. 1, §3)."""
+    for arr, name in ((plat, "platform_points"), (plat_tol, "platform_tolerance")):
+        for row, point in enumerate(ATTACHMENT_321):
+            first = _FIRST_LEG_321[point]
+            if not np.array_equal(arr[row], arr[first]):
+                raise ModelError(
+                    name,
+                    "architecture '3-2-1' attaches legs 0, 1, 2 to b1, legs 3, 4 to b2 and "
+                    f"leg 5 to b3, so the rows must be [b1, b1, b1, b2, b2, b3]: row {row} "
+                    f"{arr[row].tolist()} differs from row {first} {arr[first].tolist()} "
+                    f"(b{point + 1})",
+                )
+    for i, j, label in _BASE_FRAME_321:
+        if base[i, j] != 0.0:
+            raise ModelError(
+                "base_points", f"{_BASE_FRAME_TEXT}; {label} (base_points[{i}][{j}]) is {base[i, j]!r}"
+            )
+        if base_tol[i, j] != 0.0:
+            raise ModelError(
+                "base_tolerance",
+                f"{_BASE_FRAME_TEXT}; {label} has half-width {base_tol[i, j]!r} m "
+                f"(base_tolerance[{i}][{j}], or an interval written in base_points)",
+            )
+
+
+# --------------------------------------------------------------------------- #
+# YAML entries: numbers, [lo, hi] and "v ± h", read rigorously
+# --------------------------------------------------------------------------- #
+# Decimal text reaches us rounded to the nearest double, so the written number
+# may lie up to half an ulp from the double we see (rounding Lemma 1: it lies
+# between rd.down and rd.up of it). Every conversion below widens by that.
+_PLUS_MINUS = ("±", "+/-", "+-")
+_ENTRY_FORMS = "a number, an interval [lo, hi] or a string 'v ± h'"
+
+
+def _where(index: tuple[int, ...]) -> str:
+    return "".join(f"[{i}]" for i in index)
+
+
+def _bad_entry(value: Any, name: str, where: str) -> ModelError:
+    hint = _string_hint(value) if isinstance(value, str) else ""
+    return ModelError(name, f"entry {where}: expected {_ENTRY_FORMS}, got {_describe(value)}{hint}")
+
+
+def _read_interval(value: Any, name: str, where: str) -> tuple[float, float] | None:
+    """``(lo, hi)`` of a 2-list ``[lo, hi]`` of finite reals with ``lo <= hi``; None if not a 2-list."""
+    if not (isinstance(value, (list, tuple)) and len(value) == 2 and all(_is_real(v) for v in value)):
+        return None
+    lo, hi = float(value[0]), float(value[1])
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        raise ModelError(name, f"entry {where}: interval [{lo!r}, {hi!r}] must have finite bounds")
+    if lo > hi:
+        raise ModelError(name, f"entry {where}: interval [{lo!r}, {hi!r}] has lo > hi")
+    return lo, hi
+
+
+def _read_plus_minus(value: Any, name: str, where: str) -> tuple[float, float] | None:
+    """``(v, t)`` of a string ``"v ± h"`` (or ``+-``, ``+/-``), ``t`` a sound half-width.
+
+    ``t = up(up(h) + |v| 2**-52)``: ``up(h)`` bounds the written ``h``, and
+    ``|v| 2**-52`` is at least the half-ulp between the written ``v`` and its
+    double (for a subnormal ``v`` the final ``up`` covers it). None if
+    ``value`` is not a string with a ``±``.
+    """
+    if not isinstance(value, str):
+        return None
+    sep = next((s for s in _PLUS_MINUS if s in value), None)
+    if sep is None:
+        return None
+    parts = value.split(sep)
+    try:
+        v, h = (float(p) for p in parts) if len(parts) == 2 else (math.nan, math.nan)
+    except ValueError:
+        v = h = math.nan
+    if not (math.isfinite(v) and math.isfinite(h) and h >= 0.0):
+        raise ModelError(
+            name,
+            f"entry {where}: cannot read {value!r} as 'v ± h' (two finite numbers, h >= 0)",
+        )
+    return v, float(rd.up(rd.up(h) + abs(v) * 2.0**-52))
+
+
+def _read_entry(value: Any, name: str, where: str) -> tuple[Any, float]:
+    """``(nominal, half-width)`` whose box contains the written entry.
+
+    A number stays exact (half-width 0; its type is checked later, with the
+    others). ``[lo, hi]``: ``lo_f = down(lo)``, ``hi_f = up(hi)``,
+    ``m = lo_f / 2 + hi_f / 2``, half-width ``up(max(m - lo_f, hi_f - m))``.
+    """
+    if _is_real(value):
+        return value, 0.0
+    interval = _read_interval(value, name, where)
+    if interval is not None:
+        lo_f, hi_f = float(rd.down(interval[0])), float(rd.up(interval[1]))
+        m = 0.5 * lo_f + 0.5 * hi_f
+        return m, float(rd.up(max(m - lo_f, hi_f - m)))
+    plus_minus = _read_plus_minus(value, name, where)
+    if plus_minus is not None:
+        return plus_minus
+    raise _bad_entry(value, name, where)
+
+
+def _read_distance(value: Any, name: str, where: str) -> list[Any]:
+    """Outward-rounded ``[lo, hi]`` of a distance entry (a number stays exact)."""
+    if _is_real(value):
+        return [value, value]
+    interval = _read_interval(value, name, where)
+    if interval is not None:
+        return [float(rd.down(interval[0])), float(rd.up(interval[1]))]
+    plus_minus = _read_plus_minus(value, name, where)
+    if plus_minus is not None:
+        v, t = plus_minus
+        return [float(rd.down(v - t)), float(rd.up(v + t))]
+    raise _bad_entry(value, name, where)
+
+
+def _split_entries(value: Any, name: str, ndim: int, index: tuple[int, ...] = ()) -> tuple[Any, Any]:
+    """Nested lists of nominals and half-widths of a nested list of entries, ``ndim`` deep.
+
+    A value that is not nested as expected is passed through, so that
+    :func:`_as_float_array` reports its shape.
+    """
+    if isinstance(value, np.ndarray):
+        value = value.tolist()
+    if len(index) == ndim:
+        return _read_entry(value, name, _where(index))
+    if not isinstance(value, (list, tuple)):
+        return value, 0.0
+    pairs = [_split_entries(v, name, ndim, index + (i,)) for i, v in enumerate(value)]
+    return [p[0] for p in pairs], [p[1] for p in pairs]
+
+
+def _yaml_uncertain(
+    value: Any, name: str, tol_value: Any, tol_name: str, shape: tuple[int, ...], what: str
+) -> tuple[np.ndarray, np.ndarray]:
+    """Nominal array and total half-widths of a YAML key and its tolerance key.
+
+    The tolerance key (a number for every entry, or the full shape) is added
+    to the entries' own half-widths, rounded up where both are non-zero.
+    """
+    nominal, own = _split_entries(value, name, len(shape))
+    nom = _as_float_array(nominal, name, shape, what)
+    own_arr = np.array(own, dtype=np.float64)
+    if _is_real(tol_value):
+        x = _as_finite_scalar(tol_value, tol_name)
+        if x < 0.0:
+            raise ModelError(tol_name, f"must be >= 0 m (a half-width), got {x!r}")
+        tol_value = np.full(shape, x)
+    dims = "x".join(map(str, shape))
+    extra = _half_widths(tol_value, tol_name, shape, f"a number or {dims} half-widths")
+    total = own_arr + extra
+    return nom, np.where((own_arr > 0.0) & (extra > 0.0), rd.up(total), total)
+
+
+def _yaml_distances(value: Any) -> list[list[Any]]:
+    """``platform_distances`` from a list of 3 entries or a mapping b1b2, b1b3, b2b3."""
+    name = "platform_distances"
+    if isinstance(value, Mapping):
+        if set(value) != set(_DISTANCE_KEYS):
+            raise ModelError(
+                name,
+                f"a mapping must have exactly the keys {', '.join(_DISTANCE_KEYS)}, "
+                f"got {', '.join(map(str, value))}",
+            )
+        value = [value[k] for k in _DISTANCE_KEYS]
+    if isinstance(value, np.ndarray):
+        value = value.tolist()
+    if not isinstance(value, (list, tuple)) or len(value) != 3:
+        raise ModelError(
+            name,
+            f"expected 3 distances ({', '.join(_DISTANCE_KEYS)}), each {_ENTRY_FORMS}, "
+            f"or a mapping of those keys; got {_describe(value)}",
+        )
+    return [
+        _read_distance(v, name, f"[{i}] ({k})") for i, (k, v) in enumerate(zip(_DISTANCE_KEYS, value))
+    ]
+
+
+def _distance_to_yaml(lo: float, hi: float) -> Any:
+    """The entry that :func:`_read_distance` maps back to exactly ``[lo, hi]``.
+
+    A plain number for ``lo == hi``; otherwise ``[up(lo), down(hi)]``, one ulp
+    inside, which the outward rounding undoes (``down(up(x)) == x``). An
+    interval exactly one ulp wide cannot shrink; it is written ``[hi, hi]``
+    and comes back one ulp wider above (still an enclosure).
+    """
+    if lo == hi:
+        return lo
+    a, b = float(rd.up(lo)), float(rd.down(hi))
+    return [a, b] if a <= b else [hi, hi]
+
+
 # --------------------------------------------------------------------------- #
 # Robot
 # --------------------------------------------------------------------------- #
@@ -259,9 +603,13 @@ def _zeros6() -> np.ndarray:
     return np.zeros(N_LEGS)
 
 
+def _zeros63() -> np.ndarray:
+    return np.zeros((N_LEGS, 3))
+
+
 @dataclass(frozen=True, eq=False)
 class Robot:
-    """A 6-6 Gough-Stewart platform with a planar mobile platform.
+    """A Gough-Stewart platform (planar mobile platform) or a 3-2-1 robot.
 
     Construction validates everything (a Robot built in code is checked exactly
     like one read from YAML), copies the arrays to float64 and makes them
@@ -272,10 +620,13 @@ class Robot:
     ----------
     base_points : numpy.ndarray, shape (6, 3)
         Base joint centres ``A_i`` in the base frame, metres. No two may coincide.
-    platform_points : numpy.ndarray, shape (6, 3)
-        Platform joint centres ``b_i`` in the platform frame, metres. No two may
-        coincide; they must span a triangle (:data:`COLLINEARITY_RTOL`) and lie
-        in a plane within ``planarity_tolerance``.
+    platform_points : numpy.ndarray, shape (6, 3), or None
+        Platform joint centres ``b_i`` in the platform frame, metres. They must
+        span a triangle (:data:`COLLINEARITY_RTOL`) and lie in a plane within
+        ``planarity_tolerance`` (nominal points; the formulation bounds the
+        tolerance separately). For ``"3-2-1"`` the rows are
+        ``[b1, b1, b1, b2, b2, b3]`` (:data:`ATTACHMENT_321`). None only with
+        ``platform_distances``: then built by :func:`canonical_triangle`.
     leg_range : numpy.ndarray, shape (6, 2)
         ``[min, max]`` of the geometric leg length ``|A_i B_i|``
         (= sensor reading + offset), metres, with ``0 < min < max``.
@@ -298,6 +649,26 @@ class Robot:
     base_joint_max_angle : float or None, default None
         Largest angle (radians, in ``(0, pi]``) between a leg and its base
         joint axis.
+    base_tolerance : numpy.ndarray, shape (6, 3), default zeros
+        Half-widths (metres, ``>= 0``): the true ``A_i`` lies in
+        ``[base_points - base_tolerance, base_points + base_tolerance]``
+        componentwise (Merlet §4.2.4, uncertain geometry).
+    platform_tolerance : numpy.ndarray, shape (6, 3), default zeros
+        The same for the platform points ``b_i``; zero with ``platform_distances``.
+    leg_offset_tolerance : numpy.ndarray, shape (6,), default zeros
+        The same for ``leg_offsets``.
+    architecture : str, default ``"gough"``
+        One of :data:`ARCHITECTURES`. ``"3-2-1"`` (Grandon-Daney-Papegay §2-3)
+        requires the attachment pattern above and the base frame
+        ``x_A1 = y_A1 = z_A1 = y_A2 = z_A2 = z_A3 = 0`` exactly, with zero
+        ``base_tolerance`` on those six coordinates.
+    platform_distances : numpy.ndarray or None, shape (3, 2), default None
+        3-2-1 only: ``[lo, hi]`` of ``|b1b2|, |b1b3|, |b2b3|`` (metres), the
+        "distance form" of Grandon-Daney-Papegay eq. (2). ``0 < lo <= hi``, and
+        every triangle with sides in the intervals is non-degenerate
+        (``lo_a + lo_b > hi_c`` for each side ``c``). ``platform_points`` is then
+        the :func:`canonical_triangle` of the midpoints, only an estimate: the
+        distances carry the uncertainty, so ``platform_tolerance`` is zero.
 
     Raises
     ------
@@ -306,7 +677,7 @@ class Robot:
     """
 
     base_points: np.ndarray
-    platform_points: np.ndarray
+    platform_points: np.ndarray  # None accepted with platform_distances; always an array after
     leg_range: np.ndarray
     sensor_error: np.ndarray
     leg_offsets: np.ndarray = field(default_factory=_zeros6)
@@ -314,16 +685,58 @@ class Robot:
     planarity_tolerance: float = 1e-9
     base_joint_axes: np.ndarray | None = None
     base_joint_max_angle: float | None = None
+    base_tolerance: np.ndarray = field(default_factory=_zeros63)
+    platform_tolerance: np.ndarray = field(default_factory=_zeros63)
+    leg_offset_tolerance: np.ndarray = field(default_factory=_zeros6)
+    architecture: str = "gough"
+    platform_distances: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__  # the dataclass is frozen
         if not isinstance(self.name, str) or not self.name:
             raise ModelError("name", f"expected a non-empty string, got {_describe(self.name)}")
 
+        arch = _check_architecture(self.architecture)
         base = _as_float_array(self.base_points, "base_points", (6, 3), "6 points of 3 coordinates")
-        plat = _as_float_array(
-            self.platform_points, "platform_points", (6, 3), "6 points of 3 coordinates"
+        dist: np.ndarray | None = None
+        plat_in = self.platform_points
+        if self.platform_distances is not None:
+            if arch != "3-2-1":
+                raise ModelError(
+                    "platform_distances",
+                    f"only a 3-2-1 robot (architecture '3-2-1') is given by platform distances; "
+                    f"this one is {arch!r}: give platform_points instead",
+                )
+            dist = _check_distances(self.platform_distances)
+            mid = 0.5 * dist[:, 0] + 0.5 * dist[:, 1]
+            canonical = canonical_triangle(*mid.tolist())[list(ATTACHMENT_321)]
+            plat_in = canonical if plat_in is None else plat_in
+        elif plat_in is None:
+            raise ModelError(
+                "platform_points",
+                "is required (only a 3-2-1 robot with platform_distances may omit it)",
+            )
+        plat = _as_float_array(plat_in, "platform_points", (6, 3), "6 points of 3 coordinates")
+        if dist is not None and not np.array_equal(plat, canonical):
+            raise ModelError(
+                "platform_points",
+                "with platform_distances, platform_points must be the canonical triangle of "
+                "the midpoint distances (canonical_triangle), in rows [b1, b1, b1, b2, b2, b3]; "
+                "pass None to have it built",
+            )
+        base_tol = _half_widths(self.base_tolerance, "base_tolerance", (6, 3), "6x3 half-widths")
+        plat_tol = _half_widths(
+            self.platform_tolerance, "platform_tolerance", (6, 3), "6x3 half-widths"
         )
+        offs_tol = _half_widths(
+            self.leg_offset_tolerance, "leg_offset_tolerance", (6,), "6 half-widths"
+        )
+        if dist is not None and np.any(plat_tol != 0.0):
+            raise ModelError(
+                "platform_tolerance",
+                "must be zero with platform_distances: the distances carry the platform's "
+                "uncertainty (Grandon-Daney-Papegay eq. 2)",
+            )
         legs = _as_float_array(self.leg_range, "leg_range", (6, 2), "6 [min, max] pairs")
         err = _as_float_array(self.sensor_error, "sensor_error", (6,), "6 values")
         offs = _as_float_array(self.leg_offsets, "leg_offsets", (6,), "6 values")
@@ -348,6 +761,8 @@ class Robot:
                 "sensor_error", f"leg {i} (counting from 0): {float(err[i])!r} m must be >= 0"
             )
 
+        if arch == "3-2-1":
+            _check_321(base, base_tol, plat, plat_tol)
         _check_no_duplicate_legs(base, plat)
         _check_not_collinear(plat, "platform_points")
         _check_planar(plat, tol, "platform_points")
@@ -388,9 +803,15 @@ class Robot:
         set_(self, "planarity_tolerance", tol)
         set_(self, "base_joint_axes", None if axes is None else _read_only(axes))
         set_(self, "base_joint_max_angle", angle)
+        set_(self, "base_tolerance", _read_only(base_tol))
+        set_(self, "platform_tolerance", _read_only(plat_tol))
+        set_(self, "leg_offset_tolerance", _read_only(offs_tol))
+        set_(self, "platform_distances", None if dist is None else _read_only(dist))
 
     def _key(self) -> tuple[Any, ...]:
         axes = None if self.base_joint_axes is None else tuple(self.base_joint_axes.ravel().tolist())
+        dist = self.platform_distances
+        dist_key = None if dist is None else tuple(dist.ravel().tolist())
         return (
             self.name,
             tuple(self.base_points.ravel().tolist()),
@@ -401,6 +822,11 @@ class Robot:
             self.planarity_tolerance,
             axes,
             self.base_joint_max_angle,
+            tuple(self.base_tolerance.ravel().tolist()),
+            tuple(self.platform_tolerance.ravel().tolist()),
+            tuple(self.leg_offset_tolerance.tolist()),
+            self.architecture,
+            dist_key,
         )
 
     def __reduce__(self) -> tuple[Any, ...]:
@@ -429,7 +855,35 @@ class Robot:
             ``sensor_error`` (a number for every leg, or 6 numbers) are
             required; ``name``, ``leg_offsets`` (6), ``planarity_tolerance``,
             ``base_joint_axes`` (6x3) and ``base_joint_max_angle`` (radians)
-            are optional. Lengths are in metres.
+            are optional. Lengths are in metres (any consistent length unit
+            works, but the solver defaults are tuned for metres).
+
+            Uncertain geometry (Merlet §4.2.4), all optional:
+
+            - every coordinate of ``base_points`` / ``platform_points``, every
+              ``leg_offsets`` entry and every ``platform_distances`` entry is a
+              number (exact), an interval ``[lo, hi]`` (``lo <= hi``; a row
+              ``[[1.000, 1.001], 0.0, 0.0]`` is a point whose x is an
+              interval) or a string ``"v ± h"`` / ``"v +- h"`` (``h >= 0``);
+            - ``base_tolerance`` / ``platform_tolerance``: a number for every
+              coordinate, or 6x3 (3x3 for a 3-2-1 platform); ``leg_offset_tolerance``:
+              a number or 6. These half-widths are added to the entries' own;
+            - ``architecture``: ``"gough"`` (default) or ``"3-2-1"``
+              (Grandon-Daney-Papegay §2-3). A 3-2-1 ``platform_points`` lists
+              the 3 points b1, b2, b3 (expanded to the rows of
+              :data:`ATTACHMENT_321`), or is omitted when
+              ``platform_distances`` is given;
+            - ``platform_distances`` (3-2-1 only): ``|b1b2|, |b1b3|, |b2b3|`` as
+              a list of 3 entries, or a mapping with exactly the keys ``b1b2``,
+              ``b1b3``, ``b2b3`` (Grandon-Daney-Papegay eq. 2).
+
+            The decimal text was rounded to the nearest double by the YAML
+            parser, so the conversion is outward: ``[lo, hi]`` becomes the
+            nominal ``m = down(lo)/2 + up(hi)/2`` and the half-width
+            ``up(max(m - down(lo), up(hi) - m))``; ``"v ± h"`` becomes ``v`` and
+            ``up(up(h) + |v| 2**-52)``; a distance ``[lo, hi]`` becomes
+            ``[down(lo), up(hi)]`` (``down``, ``up``: one ulp, see
+            :mod:`gough_dk_ros.rounding`). A plain number is taken as exact.
         source : str, default ``"<dict>"``
             Where ``data`` came from (a file path); appended to error messages.
 
@@ -456,6 +910,15 @@ class Robot:
         for key in _REQUIRED_KEYS:
             if key not in data:
                 raise ModelError(key, f"required key is missing{where}")
+        try:
+            three = _check_architecture(data.get("architecture", "gough")) == "3-2-1"
+        except ModelError as exc:
+            raise ModelError(exc.field, str(exc)[len(exc.field) + 2:] + where) from None
+        if "platform_points" not in data and not (three and "platform_distances" in data):
+            raise ModelError(
+                "platform_points",
+                f"required key is missing{where} (a 3-2-1 robot may give platform_distances instead)",
+            )
 
         kwargs: dict[str, Any] = {_KEY_TO_FIELD[k]: v for k, v in data.items()}
         legs = kwargs["leg_range"]
@@ -466,6 +929,28 @@ class Robot:
         if _is_real(kwargs["sensor_error"]):
             kwargs["sensor_error"] = [kwargs["sensor_error"]] * N_LEGS
         try:
+            kwargs["base_points"], kwargs["base_tolerance"] = _yaml_uncertain(
+                kwargs["base_points"], "base_points", kwargs.get("base_tolerance", 0.0),
+                "base_tolerance", (6, 3), "6 points of 3 coordinates",
+            )
+            rows = (3, 3) if three else (6, 3)
+            what = "3 points b1, b2, b3 of 3 coordinates (architecture '3-2-1')" if three else (
+                "6 points of 3 coordinates"
+            )
+            plat, plat_tol = _yaml_uncertain(
+                kwargs.get("platform_points", np.zeros(rows)), "platform_points",
+                kwargs.get("platform_tolerance", 0.0), "platform_tolerance", rows, what,
+            )
+            if three:
+                plat, plat_tol = plat[list(ATTACHMENT_321)], plat_tol[list(ATTACHMENT_321)]
+            kwargs["platform_points"] = plat if "platform_points" in kwargs else None
+            kwargs["platform_tolerance"] = plat_tol
+            kwargs["leg_offsets"], kwargs["leg_offset_tolerance"] = _yaml_uncertain(
+                kwargs.get("leg_offsets", np.zeros(N_LEGS)), "leg_offsets",
+                kwargs.get("leg_offset_tolerance", 0.0), "leg_offset_tolerance", (6,), "6 values",
+            )
+            if "platform_distances" in kwargs:
+                kwargs["platform_distances"] = _yaml_distances(kwargs["platform_distances"])
             return cls(**kwargs)
         except ModelError as exc:
             key = _FIELD_TO_KEY.get(exc.field, exc.field)
@@ -489,17 +974,38 @@ def to_dict(robot: Robot) -> dict[str, Any]:
     dict
         Lists of floats and plain scalars, ready for ``yaml.safe_dump``.
         ``leg_length_range`` and ``sensor_error`` are always given per leg;
-        the base joint keys only when the robot has them.
+        the base joint keys only when the robot has them; ``architecture``
+        only when not ``"gough"``; the tolerance keys only when non-zero,
+        next to the nominal coordinates. A 3-2-1 platform is written as its
+        3 points b1, b2, b3, or as ``platform_distances`` (without
+        ``platform_points``) when it has them: each ``[lo, hi]`` one ulp
+        inside, which the outward reading of :meth:`Robot.from_dict` maps
+        back exactly (an interval one ulp wide comes back one ulp wider).
     """
+    three = robot.architecture == "3-2-1"
+    rows = list(_FIRST_LEG_321) if three else slice(None)
     out: dict[str, Any] = {
         "name": robot.name,
         "base_points": robot.base_points.tolist(),
-        "platform_points": robot.platform_points.tolist(),
         "leg_length_range": robot.leg_range.tolist(),
         "sensor_error": robot.sensor_error.tolist(),
         "leg_offsets": robot.leg_offsets.tolist(),
         "planarity_tolerance": robot.planarity_tolerance,
     }
+    if robot.architecture != "gough":
+        out["architecture"] = robot.architecture
+    if robot.platform_distances is None:
+        out["platform_points"] = robot.platform_points[rows].tolist()
+    else:
+        out["platform_distances"] = [
+            _distance_to_yaml(lo, hi) for lo, hi in robot.platform_distances.tolist()
+        ]
+    if np.any(robot.base_tolerance != 0.0):
+        out["base_tolerance"] = robot.base_tolerance.tolist()
+    if np.any(robot.platform_tolerance != 0.0):
+        out["platform_tolerance"] = robot.platform_tolerance[rows].tolist()
+    if np.any(robot.leg_offset_tolerance != 0.0):
+        out["leg_offset_tolerance"] = robot.leg_offset_tolerance.tolist()
     if robot.base_joint_axes is not None:
         out["base_joint_axes"] = robot.base_joint_axes.tolist()
         out["base_joint_max_angle"] = robot.base_joint_max_angle
@@ -603,6 +1109,36 @@ def default_robot() -> Robot:
     """
     resource = resources.files("gough_dk_ros").joinpath(_DEFAULT_ROBOT_RESOURCE)
     return _parse_yaml(resource.read_text(encoding="utf-8"), f"gough_dk_ros/{_DEFAULT_ROBOT_RESOURCE}")
+
+
+def grandon_321(*, as_printed: bool = False) -> Robot:
+    """The 3-2-1 example of Grandon, Daney, Papegay, Table 1
+    (``data/grandon_321.yaml``, metres).
+
+    Base points as intervals 1 mm wide, the platform by its interval
+    distances ``|b1b2|, |b1b3|, |b2b3|`` (eq. 2), sensor error 0.005 m; read
+    it with :data:`GRANDON_321_READINGS`.
+
+    **The reading of Table 1.** As printed (``as_printed=True``) the example
+    has no solution at all: B3's three spheres never meet, for any geometry
+    in the boxes (proved by a complete search; ``test/test_uncertain.py``).
+    With ``delta_13`` and ``delta_23`` swapped (the default) it has 8 real
+    branches, and the sampled hull of the branch with the paper's B1 and B2
+    lies at 85-99 % of Table 2's precision vector in every coordinate: this
+    is the reading that reproduces the paper, so we take it as the intended
+    data (the extracted text of the table is garbled around ``y_A6``).
+
+    Returns
+    -------
+    Robot
+        The validated robot (architecture ``"3-2-1"``).
+    """
+    resource = resources.files("gough_dk_ros").joinpath(_GRANDON_321_RESOURCE)
+    robot = _parse_yaml(resource.read_text(encoding="utf-8"), f"gough_dk_ros/{_GRANDON_321_RESOURCE}")
+    if as_printed:
+        return robot
+    d = np.array(robot.platform_distances)
+    return replace(robot, platform_distances=d[[0, 2, 1]], platform_points=None)
 
 
 # --------------------------------------------------------------------------- #

@@ -6,18 +6,26 @@ import copy
 import math
 import pickle
 import re
+from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
 import yaml
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from gough_dk_ros.errors import ModelError
 from gough_dk_ros.robot import (
+    ARCHITECTURES,
+    ATTACHMENT_321,
+    GRANDON_321_READINGS,
     PLANAR_66_POSE,
     Robot,
+    canonical_triangle,
     default_robot,
+    grandon_321,
     load_robot,
     planar_66_instance,
     random_planar_robot,
@@ -559,3 +567,513 @@ def test_random_planar_robot_without_jitter_is_the_ideal_layout() -> None:
 def test_random_planar_robot_bad_arguments(kwargs: dict[str, Any], field: str) -> None:
     with raises_on(field):
         random_planar_robot(np.random.default_rng(0), **kwargs)
+
+
+# --------------------------------------------------------------------------- #
+# Uncertain geometry (Merlet §4.2.4) and the 3-2-1 robot (Grandon-Daney-Papegay)
+# --------------------------------------------------------------------------- #
+# Table 1 of Grandon-Daney-Papegay, mm, as decimal text: a string is exact, a
+# pair is an interval.
+TABLE_1_BASE_MM: list[list[Any]] = [
+    ["0", "0", "0"],
+    [("1000", "1001"), "0", "0"],
+    [("799", "800"), ("1199", "1200"), "0"],
+    [("1800", "1801"), ("400", "401"), ("199", "200")],
+    [("2099", "2100"), ("900", "901"), ("99", "100")],
+    [("1300", "1301"), ("2199", "2200"), ("200", "201")],
+]
+TABLE_1_DISTANCES_MM = [("1489", "1490"), ("1256", "1257"), ("1799", "1800")]
+TABLE_1_LEGS_MM = [("1100", "1110"), ("900", "910"), ("1203", "1213"),
+                   ("855", "865"), ("801", "811"), ("872", "882")]
+TOLERANCE_OF = {"base_points": "base_tolerance", "platform_points": "platform_tolerance",
+                "leg_offsets": "leg_offset_tolerance"}
+
+
+def mm(text: str) -> Fraction:
+    return Fraction(text) / 1000
+
+
+def encloses(nominal: float, tol: float, lo: Fraction, hi: Fraction) -> bool:
+    """``[nominal - tol, nominal + tol]`` (exact rationals) contains ``[lo, hi]``."""
+    return Fraction(nominal) - Fraction(tol) <= lo and hi <= Fraction(nominal) + Fraction(tol)
+
+
+def valid_321_dict() -> dict[str, Any]:
+    """A valid 3-2-1 robot mapping, platform given as its 3 points."""
+    return {
+        "architecture": "3-2-1",
+        "base_points": [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.8, 1.2, 0.0],
+                        [1.8, 0.4, 0.2], [2.1, 0.9, 0.1], [1.3, 2.2, 0.2]],
+        "platform_points": [[0.0, 0.0, 0.0], [1.49, 0.0, 0.0], [0.19, 1.24, 0.0]],
+        "leg_length_range": [0.5, 1.5],
+        "sensor_error": 0.005,
+    }
+
+
+def valid_321_distances_dict() -> dict[str, Any]:
+    """A valid 3-2-1 robot mapping, platform given by its distances."""
+    d = valid_321_dict()
+    del d["platform_points"]
+    d["platform_distances"] = [[1.489, 1.49], [1.256, 1.257], [1.799, 1.8]]
+    return d
+
+
+def test_new_fields_default_to_no_uncertainty() -> None:
+    r = default_robot()
+    assert ARCHITECTURES == ("gough", "3-2-1")
+    assert r.architecture == "gough" and r.platform_distances is None
+    for name, shape in (("base_tolerance", (6, 3)), ("platform_tolerance", (6, 3)),
+                        ("leg_offset_tolerance", (6,))):
+        arr = getattr(r, name)
+        assert arr.shape == shape and not arr.flags.writeable
+        np.testing.assert_array_equal(arr, 0.0)
+    assert not {"architecture", "base_tolerance", "platform_tolerance", "leg_offset_tolerance",
+                "platform_distances"} & set(to_dict(r))
+
+
+DECIMAL_INTERVALS = [("0.1", "0.3"), ("-0.0931", "-0.0929"), ("1.000", "1.001"), ("0.7", "0.7"),
+                     ("-0.1", "0.2"), ("123.456789", "123.456790"), ("1e-300", "3e-300")]
+
+
+@pytest.mark.parametrize(("lo", "hi"), DECIMAL_INTERVALS)
+@pytest.mark.parametrize(("key", "index"), [("base_points", (3, 1)), ("platform_points", (2, 0)),
+                                            ("leg_offsets", (4,))])
+def test_interval_entry_contains_the_decimal_interval(
+    key: str, index: tuple[int, ...], lo: str, hi: str
+) -> None:
+    d = valid_dict()
+    d["leg_offsets"] = [0.0] * 6
+    _set(d, key, index, [float(lo), float(hi)])
+    r = Robot.from_dict(d)
+    nominal, tol = getattr(r, key)[index], getattr(r, TOLERANCE_OF[key])[index]
+    assert encloses(nominal, tol, Fraction(lo), Fraction(hi))
+    ulp = Fraction(float(np.spacing(max(abs(float(lo)), abs(float(hi))))))
+    assert Fraction(tol) - (Fraction(hi) - Fraction(lo)) / 2 <= 4 * ulp  # and tight
+
+
+@pytest.mark.parametrize("form", ["{v} ± {h}", "{v} +- {h}", "{v}+/-{h}", " {v}±{h} "])
+@pytest.mark.parametrize(("v", "h"), [("0.1", "0.001"), ("-0.0931", "0.0000005"), ("1.0005", "0.0005"),
+                                      ("0.3", "0"), ("7e-310", "0"), ("-2", "1e-3")])
+def test_plus_minus_entry_contains_the_decimal_interval(form: str, v: str, h: str) -> None:
+    d = valid_dict()
+    text = form.format(v=v, h=h)
+    d["base_points"][4][0] = text
+    d["leg_offsets"] = [0.0, text, 0.0, 0.0, 0.0, 0.0]
+    r = Robot.from_dict(d)
+    lo, hi = Fraction(v) - Fraction(h), Fraction(v) + Fraction(h)
+    assert r.base_points[4, 0] == float(v) and r.leg_offsets[1] == float(v)
+    assert encloses(r.base_points[4, 0], r.base_tolerance[4, 0], lo, hi)
+    assert encloses(r.leg_offsets[1], r.leg_offset_tolerance[1], lo, hi)
+    assert r.base_tolerance[4, 0] > 0.0  # even "v ± 0": the decimal v need not be a double
+
+
+_DECIMAL = st.decimals(min_value=-5, max_value=5, places=9, allow_nan=False, allow_infinity=False)
+_WIDTH = st.decimals(min_value=0, max_value=1, places=9, allow_nan=False, allow_infinity=False)
+
+
+@settings(max_examples=150, deadline=None)
+@given(lo=_DECIMAL, width=_WIDTH, v=_DECIMAL, h=_WIDTH, extra=st.sampled_from([0.0, 1e-3, 3.3e-7]))
+def test_yaml_decimal_text_is_enclosed(lo: Any, width: Any, v: Any, h: Any, extra: float) -> None:
+    """Decimal text through the YAML parser, plus a tolerance key: still enclosed."""
+    hi = lo + width
+    d = valid_dict()
+    d["base_points"][3][1] = yaml.safe_load(f"[{lo:f}, {hi:f}]")
+    d["leg_offsets"] = [yaml.safe_load(f"'{v:f} +- {h:f}'")] + [0.0] * 5
+    d["base_tolerance"] = extra
+    d["leg_offset_tolerance"] = extra
+    r = Robot.from_dict(d)
+    e = Fraction(extra)
+    assert encloses(r.base_points[3, 1], r.base_tolerance[3, 1], Fraction(lo) - e, Fraction(hi) + e)
+    assert encloses(r.leg_offsets[0], r.leg_offset_tolerance[0], Fraction(v) - Fraction(h) - e,
+                    Fraction(v) + Fraction(h) + e)
+    assert r.base_tolerance[0, 0] == extra  # a plain coordinate takes the key's half-width as is
+
+
+def test_tolerance_keys_broadcast_and_add() -> None:
+    d = valid_dict()
+    d["base_points"][3][1] = [0.1, 0.3]
+    d["base_tolerance"] = 0.001
+    d["platform_tolerance"] = [[1e-4, 2e-4, 3e-4]] * 6
+    d["leg_offset_tolerance"] = [1e-5] * 6
+    r = Robot.from_dict(d)
+    assert encloses(r.base_points[3, 1], r.base_tolerance[3, 1],
+                    Fraction("0.1") - Fraction(0.001), Fraction("0.3") + Fraction(0.001))
+    mask = np.ones((6, 3), bool)
+    mask[3, 1] = False
+    np.testing.assert_array_equal(r.base_tolerance[mask], 0.001)
+    np.testing.assert_array_equal(r.platform_tolerance, [[1e-4, 2e-4, 3e-4]] * 6)
+    np.testing.assert_array_equal(r.leg_offset_tolerance, 1e-5)
+
+
+@pytest.mark.parametrize(
+    ("entry", "lo", "hi"),
+    [([1.489, 1.49], "1.489", "1.490"), ("1.2565 ± 0.0005", "1.256", "1.257"),
+     ("1.7995 +- 0.0005", "1.799", "1.800"), (1.5, "1.5", "1.5")],
+)
+@pytest.mark.parametrize("as_mapping", [False, True])
+def test_distance_entry_contains_the_decimal_interval(entry: Any, lo: str, hi: str, as_mapping: bool) -> None:
+    d = valid_321_distances_dict()
+    rows: list[Any] = [[1.489, 1.49], [1.256, 1.257], [1.799, 1.8]]
+    rows[0] = entry
+    d["platform_distances"] = dict(zip(("b1b2", "b1b3", "b2b3"), rows)) if as_mapping else rows
+    r = Robot.from_dict(d)
+    assert r.platform_distances is not None
+    got_lo, got_hi = r.platform_distances[0]
+    assert Fraction(got_lo) <= Fraction(lo) and Fraction(hi) <= Fraction(got_hi)
+    assert Fraction(got_hi) - Fraction(got_lo) - (Fraction(hi) - Fraction(lo)) <= Fraction(1, 10**14)
+    if isinstance(entry, float):
+        assert got_lo == got_hi == entry  # a plain number is exact
+
+
+def test_canonical_triangle() -> None:
+    for sides in ((1.4895, 1.2565, 1.7995), (3.0, 4.0, 5.0), (1.0, 1.0, 1.0), (0.2, 0.9, 0.8)):
+        p = canonical_triangle(*sides)
+        assert p.shape == (3, 3)
+        np.testing.assert_array_equal(p[0], 0.0)
+        assert p[1, 1] == p[1, 2] == p[2, 2] == 0.0 and p[2, 1] > 0.0
+        got = [np.linalg.norm(p[1] - p[0]), np.linalg.norm(p[2] - p[0]), np.linalg.norm(p[2] - p[1])]
+        np.testing.assert_allclose(got, sides, rtol=1e-14)
+    np.testing.assert_array_equal(canonical_triangle(3.0, 4.0, 5.0)[2], [0.0, 4.0, 0.0])
+
+
+@pytest.mark.parametrize("sides", [(1.0, 1.0, 2.0), (1.0, 1.0, 3.0), (0.0, 1.0, 1.0), (math.nan, 1.0, 1.0)])
+def test_canonical_triangle_rejects_non_triangles(sides: tuple[float, float, float]) -> None:
+    with raises_on("platform_distances"):
+        canonical_triangle(*sides)
+
+
+def test_321_three_point_form_expands_to_the_attachment_pattern() -> None:
+    d = valid_321_dict()
+    d["platform_points"][2] = [[0.189, 0.191], "1.24 ± 0.001", 0.0]
+    r = Robot.from_dict(d)
+    three = np.array([[0.0, 0.0, 0.0], [1.49, 0.0, 0.0], [0.19, 1.24, 0.0]])
+    np.testing.assert_allclose(r.platform_points, three[list(ATTACHMENT_321)], atol=1e-15)
+    assert r.platform_tolerance[5, 0] > 0.0 and r.platform_tolerance[5, 1] > 0.0
+    np.testing.assert_array_equal(r.platform_tolerance[:5], 0.0)
+    out = to_dict(r)
+    assert out["architecture"] == "3-2-1" and len(out["platform_points"]) == 3
+    assert len(out["platform_tolerance"]) == 3
+
+
+def test_321_distance_form_builds_the_canonical_triangle() -> None:
+    r = Robot.from_dict(valid_321_distances_dict())
+    assert r.platform_distances is not None
+    mid = r.platform_distances.mean(axis=1)
+    np.testing.assert_array_equal(r.platform_points, canonical_triangle(*mid)[list(ATTACHMENT_321)])
+    np.testing.assert_array_equal(r.platform_tolerance, 0.0)
+    in_code = Robot(r.base_points, None, r.leg_range, r.sensor_error,  # type: ignore[arg-type]
+                    architecture="3-2-1", platform_distances=r.platform_distances)
+    assert in_code == r
+    assert "platform_points" not in to_dict(r)
+
+
+def _uncertain_robots() -> list[Robot]:
+    r = default_robot()
+    rng = np.random.default_rng(7)
+    gough = Robot(r.base_points, r.platform_points, r.leg_range, r.sensor_error,
+                  leg_offsets=rng.uniform(-1e-3, 1e-3, 6), base_tolerance=rng.uniform(0, 1e-4, (6, 3)),
+                  platform_tolerance=rng.uniform(0, 1e-4, (6, 3)),
+                  leg_offset_tolerance=rng.uniform(0, 1e-5, 6), name="toleranced")
+    d = valid_321_dict()
+    d["base_points"][4] = [[2.099, 2.1], "0.9005 ± 0.0005", 0.1]
+    d["platform_points"][1] = [[1.489, 1.490], 0.0, 0.0]
+    d["leg_offsets"] = ["0.001 ± 0.0001"] + [0.0] * 5
+    three_points = Robot.from_dict(d)
+    dist = np.array([[1.0, 1.0], [1.2, 1.2], [1.5, 1.5]])  # zero-width distances
+    exact = Robot(three_points.base_points, None, three_points.leg_range,  # type: ignore[arg-type]
+                  three_points.sensor_error, architecture="3-2-1", platform_distances=dist)
+    return [gough, three_points, grandon_321(), exact]
+
+
+@pytest.mark.parametrize("robot", _uncertain_robots(), ids=["gough", "321_points", "321_distances", "321_exact"])
+def test_uncertain_round_trip(robot: Robot, tmp_path: Path) -> None:
+    again = Robot.from_dict(to_dict(robot))
+    assert again == robot and hash(again) == hash(robot)
+    for name in (*ARRAY_FIELDS, "base_tolerance", "platform_tolerance", "leg_offset_tolerance"):
+        np.testing.assert_array_equal(getattr(again, name), getattr(robot, name))
+    path = tmp_path / "robot.yaml"
+    path.write_text(yaml.safe_dump(to_dict(robot)), encoding="utf-8")
+    assert load_robot(path) == robot
+    for other in (pickle.loads(pickle.dumps(robot)), copy.deepcopy(robot)):
+        assert other == robot and not other.base_tolerance.flags.writeable
+
+
+def test_one_ulp_distance_comes_back_as_an_enclosure() -> None:
+    lo = 1.2
+    dist = np.array([[1.0, 1.0], [lo, float(np.nextafter(lo, np.inf))], [1.5, 1.5]])
+    base = Robot.from_dict(valid_321_dict()).base_points
+    r = Robot(base, None, [[0.5, 1.5]] * 6, [0.005] * 6,  # type: ignore[arg-type]
+              architecture="3-2-1", platform_distances=dist)
+    again = Robot.from_dict(to_dict(r))
+    assert again.platform_distances is not None
+    assert again.platform_distances[1, 0] <= dist[1, 0] and dist[1, 1] <= again.platform_distances[1, 1]
+
+
+def test_tolerances_are_part_of_equality() -> None:
+    r = default_robot()
+    tol = np.zeros((6, 3))
+    tol[2, 1] = 1e-6
+    other = Robot(r.base_points, r.platform_points, r.leg_range, r.sensor_error,
+                  r.leg_offsets, r.name, r.planarity_tolerance, r.base_joint_axes,
+                  r.base_joint_max_angle, base_tolerance=tol)
+    assert other != r and hash(other) != hash(r)
+
+
+# --------------------------------------------------------------------------- #
+# The published example: Grandon-Daney-Papegay, Table 1
+# --------------------------------------------------------------------------- #
+def test_grandon_321_is_table_1() -> None:
+    r = grandon_321(as_printed=True)
+    assert r.name == "grandon_321" and r.architecture == "3-2-1"
+    assert ATTACHMENT_321 == (0, 0, 0, 1, 1, 2)
+    p = r.platform_points
+    np.testing.assert_array_equal(p[[0, 1, 2, 3, 4, 5]], p[[0, 0, 0, 3, 3, 5]])
+    assert len({tuple(p[i]) for i in (0, 3, 5)}) == 3
+    for i, row in enumerate(TABLE_1_BASE_MM):
+        for j, entry in enumerate(row):
+            lo, hi = (mm(entry), mm(entry)) if isinstance(entry, str) else (mm(entry[0]), mm(entry[1]))
+            assert encloses(r.base_points[i, j], r.base_tolerance[i, j], lo, hi), (i, j)
+            assert Fraction(r.base_tolerance[i, j]) - (hi - lo) / 2 <= Fraction(1, 10**15)
+            if lo == hi == 0:
+                assert r.base_points[i, j] == 0.0 and r.base_tolerance[i, j] == 0.0
+    assert r.platform_distances is not None
+    for (lo_f, hi_f), (lo, hi) in zip(r.platform_distances.tolist(), TABLE_1_DISTANCES_MM):
+        assert Fraction(lo_f) <= mm(lo) and mm(hi) <= Fraction(hi_f)
+        assert Fraction(hi_f) - Fraction(lo_f) - (mm(hi) - mm(lo)) <= Fraction(1, 10**15)
+    sides = [np.linalg.norm(p[3] - p[0]), np.linalg.norm(p[5] - p[0]), np.linalg.norm(p[5] - p[3])]
+    np.testing.assert_allclose(sides, [1.4895, 1.2565, 1.7995], rtol=1e-14)
+    np.testing.assert_array_equal(r.platform_tolerance, 0.0)
+    np.testing.assert_array_equal(r.leg_offsets, 0.0)
+    np.testing.assert_array_equal(r.leg_offset_tolerance, 0.0)
+    np.testing.assert_array_equal(r.sensor_error, 0.005)
+    np.testing.assert_array_equal(r.leg_range, [[0.5, 1.5]] * 6)
+    assert r.base_joint_axes is None
+
+
+def test_grandon_321_default_reading_swaps_delta_13_and_23() -> None:
+    """The default reading differs from the printed table only there."""
+    printed, used = grandon_321(as_printed=True), grandon_321()
+    np.testing.assert_array_equal(used.platform_distances, printed.platform_distances[[0, 2, 1]])
+    np.testing.assert_array_equal(used.base_points, printed.base_points)
+    np.testing.assert_array_equal(used.base_tolerance, printed.base_tolerance)
+    p = used.platform_points
+    sides = [np.linalg.norm(p[3] - p[0]), np.linalg.norm(p[5] - p[0]), np.linalg.norm(p[5] - p[3])]
+    np.testing.assert_allclose(sides, [1.4895, 1.7995, 1.2565], rtol=1e-14)
+
+
+def test_grandon_321_readings_are_table_1_midpoints() -> None:
+    r = grandon_321()
+    assert len(GRANDON_321_READINGS) == 6
+    for reading, err, (lo, hi) in zip(GRANDON_321_READINGS, r.sensor_error, TABLE_1_LEGS_MM):
+        assert abs(Fraction(reading) - (mm(lo) + mm(hi)) / 2) <= Fraction(1, 10**15)
+        assert abs(Fraction(float(err)) - (mm(hi) - mm(lo)) / 2) <= Fraction(1, 10**15)
+        assert r.leg_range[0, 0] < reading - err and reading + err < r.leg_range[0, 1]
+
+
+# --------------------------------------------------------------------------- #
+# Uncertain geometry and 3-2-1: malformed inputs
+# --------------------------------------------------------------------------- #
+@pytest.mark.parametrize(
+    ("key", "value", "text"),
+    [
+        ("base_tolerance", -1e-3, ">= 0"),
+        ("base_tolerance", [[0.0] * 3] * 5 + [[0.0, -1e-9, 0.0]], ">= 0"),
+        ("base_tolerance", math.nan, "finite"),
+        ("platform_tolerance", [[0.0] * 3] * 5 + [[math.nan, 0.0, 0.0]], "finite"),
+        ("base_tolerance", [[1e-3] * 3] * 5, "shape"),
+        ("platform_tolerance", [1e-3] * 6, "shape"),
+        ("leg_offset_tolerance", [1e-3] * 5, "shape"),
+        ("leg_offset_tolerance", -1e-3, ">= 0"),
+        ("leg_offset_tolerance", [1e-3] * 5 + [math.inf], "finite"),
+        ("base_tolerance", "1e-3", "got str"),
+    ],
+)
+def test_bad_tolerance(key: str, value: Any, text: str) -> None:
+    d = valid_dict()
+    d[key] = value
+    with raises_on(key) as exc:
+        Robot.from_dict(d)
+    assert text in str(exc.value)
+
+
+@pytest.mark.parametrize(
+    ("field", "value"),
+    [("base_tolerance", np.full((6, 3), -1e-6)), ("platform_tolerance", np.full((6, 3), math.nan)),
+     ("leg_offset_tolerance", np.zeros(5)), ("base_tolerance", np.zeros((3, 3)))],
+)
+def test_bad_tolerance_in_code(field: str, value: np.ndarray) -> None:
+    r = default_robot()
+    with raises_on(field):
+        Robot(r.base_points, r.platform_points, r.leg_range, r.sensor_error, **{field: value})
+
+
+@pytest.mark.parametrize(
+    ("value", "text"),
+    [
+        ([0.3, 0.1], "lo > hi"),
+        ([math.nan, 0.1], "finite"),
+        ([0.1, math.inf], "finite"),
+        ("0.1 ± abc", "cannot read"),
+        ("0.1 ± -0.01", "cannot read"),
+        ("± 0.01", "cannot read"),
+        ("0.1 ± 0.01 ± 0.01", "cannot read"),
+        ("nan ± 0.1", "cannot read"),
+        ("0.1 +- inf", "cannot read"),
+        ("0.1", "5.0e-6"),
+        ([0.1, 0.2, 0.3], "expected a number, an interval [lo, hi] or a string 'v ± h'"),
+        ({"lo": 0.1}, "expected a number"),
+        (True, "expected a number"),
+    ],
+)
+def test_bad_entry_names_the_index(value: Any, text: str) -> None:
+    d = valid_dict()
+    d["base_points"][4][1] = value
+    with raises_on("base_points") as exc:
+        Robot.from_dict(d)
+    assert text in str(exc.value) and "entry [4][1]" in str(exc.value)
+
+
+@pytest.mark.parametrize(
+    ("value", "text"),
+    [
+        ([[1.49, 1.489], [1.256, 1.257], [1.799, 1.8]], "lo > hi"),
+        ([[1.0, 1.0], [1.0, 1.0], [2.0, 2.0]], "degenerate triangle"),
+        ([[1.0, 1.0], [1.0, 1.0], [1.5, 2.0]], "degenerate triangle"),  # the midpoints span one
+        ([0.0, 1.0, 1.0], "0 < lo"),
+        ([-1.0, 1.0, 1.0], "0 < lo"),
+        ([1.0, 1.0], "3 distances"),
+        ({"b1b2": 1.0, "b1b3": 1.0, "b23": 1.0}, "exactly the keys"),
+        ([1.0, "1.0 ± x", 1.0], "cannot read"),
+        ([1.0, math.nan, 1.0], "finite"),
+        ([1.0, [1.0], 1.0], "expected a number"),
+    ],
+)
+def test_bad_platform_distances(value: Any, text: str) -> None:
+    d = valid_321_distances_dict()
+    d["platform_distances"] = value
+    with raises_on("platform_distances") as exc:
+        Robot.from_dict(d)
+    assert text in str(exc.value)
+
+
+@pytest.mark.parametrize("arch", ["stewart", "321", 321, None, ["3-2-1"]])
+def test_unknown_architecture(arch: Any) -> None:
+    d = valid_dict()
+    d["architecture"] = arch
+    with raises_on("architecture") as exc:
+        Robot.from_dict(d)
+    assert "'gough', '3-2-1'" in str(exc.value)
+
+
+@pytest.mark.parametrize(
+    ("index", "value", "field", "label"),
+    [
+        ((1, 1), 0.001, "base_points", "y_A2"),
+        ((0, 0), -0.01, "base_points", "x_A1"),
+        ((2, 2), 1e-9, "base_points", "z_A3"),
+        ((2, 2), [0.0, 0.0], "base_tolerance", "z_A3"),  # an interval, however thin
+        ((1, 2), "0 ± 0.001", "base_tolerance", "z_A2"),
+    ],
+)
+def test_321_base_frame_is_enforced(index: tuple[int, int], value: Any, field: str, label: str) -> None:
+    d = valid_321_dict()
+    _set(d, "base_points", index, value)
+    with raises_on(field) as exc:
+        Robot.from_dict(d)
+    message = str(exc.value)
+    assert "the 3-2-1 base frame is A1, A2, A3" in message and label in message
+
+
+def test_321_base_tolerance_key_on_the_frame_is_rejected() -> None:
+    d = valid_321_dict()
+    tol = [[0.0] * 3 for _ in range(6)]
+    tol[2][2] = 1e-4
+    d["base_tolerance"] = tol
+    with raises_on("base_tolerance") as exc:
+        Robot.from_dict(d)
+    assert "z_A3" in str(exc.value)
+    tol[2][2], tol[2][1] = 0.0, 1e-4  # y_A3 is free
+    d["base_tolerance"] = tol
+    assert Robot.from_dict(d).base_tolerance[2, 1] == 1e-4
+
+
+def test_platform_distances_need_a_321_robot() -> None:
+    d = valid_dict()
+    d["platform_distances"] = [[1.0, 1.0], [1.0, 1.0], [1.0, 1.0]]
+    with raises_on("platform_distances") as exc:
+        Robot.from_dict(d)
+    assert "only a 3-2-1 robot" in str(exc.value)
+
+
+@pytest.mark.parametrize("tol", [1e-4, [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 1e-4, 0.0]]])
+def test_platform_tolerance_with_platform_distances(tol: Any) -> None:
+    d = valid_321_distances_dict()
+    d["platform_tolerance"] = tol
+    with raises_on("platform_tolerance") as exc:
+        Robot.from_dict(d)
+    assert "must be zero with platform_distances" in str(exc.value)
+
+
+def test_321_yaml_platform_points_are_three_points() -> None:
+    d = valid_321_dict()
+    d["platform_points"] = to_dict(default_robot())["platform_points"]
+    with raises_on("platform_points") as exc:
+        Robot.from_dict(d)
+    assert "3 points b1, b2, b3" in str(exc.value)
+
+
+@pytest.mark.parametrize(
+    ("rows", "field"),
+    [((0, 0, 1, 1, 1, 2), "platform_points"), ((0, 0, 0, 1, 2, 2), "platform_points"),
+     ((0, 1, 2, 3, 4, 5), "platform_points")],
+)
+def test_321_wrong_attachment_pattern(rows: tuple[int, ...], field: str) -> None:
+    r = Robot.from_dict(valid_321_dict())
+    points = np.vstack([r.platform_points[[0, 3, 5]], [[0.5, 0.5, 0.0]] * 3])
+    with raises_on(field) as exc:
+        Robot(r.base_points, points[list(rows)], r.leg_range, r.sensor_error, architecture="3-2-1")
+    assert "[b1, b1, b1, b2, b2, b3]" in str(exc.value)
+    tol = np.zeros((6, 3))
+    tol[4, 0] = 1e-4  # leg 4 is at b2, like leg 3: their tolerances must agree
+    with raises_on("platform_tolerance"):
+        Robot(r.base_points, r.platform_points, r.leg_range, r.sensor_error,
+              platform_tolerance=tol, architecture="3-2-1")
+
+
+def test_321_collinear_platform() -> None:
+    d = valid_321_dict()
+    d["platform_points"] = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.5, 0.0, 0.0]]
+    with raises_on("platform_points") as exc:
+        Robot.from_dict(d)
+    assert "collinear" in str(exc.value)
+
+
+def test_platform_points_must_match_the_distances() -> None:
+    r = grandon_321()
+    moved = r.platform_points.copy()
+    moved[5, 0] += 1e-6
+    with raises_on("platform_points") as exc:
+        Robot(r.base_points, moved, r.leg_range, r.sensor_error, base_tolerance=r.base_tolerance,
+              architecture="3-2-1", platform_distances=r.platform_distances)
+    assert "canonical triangle" in str(exc.value)
+
+
+def test_platform_points_required_without_distances() -> None:
+    r = default_robot()
+    with raises_on("platform_points"):
+        Robot(r.base_points, None, r.leg_range, r.sensor_error)  # type: ignore[arg-type]
+    d = valid_321_dict()
+    del d["platform_points"]
+    with raises_on("platform_points") as exc:
+        Robot.from_dict(d)
+    assert "missing" in str(exc.value) and "platform_distances" in str(exc.value)
+
+
+def test_readme_yaml_example_is_grandon_321() -> None:
+    """The README's robot-file snippet (STYLE lesson 11) reads as the packaged example."""
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
+    (block,) = re.findall(r"```yaml\n(.*?)```", readme, flags=re.S)
+    d = yaml.safe_load(block)
+    d.update(leg_length_range=[0.5, 1.5], sensor_error=0.005, name="grandon_321",
+             leg_offsets=[0.0] * 6)
+    assert Robot.from_dict(d) == grandon_321()

@@ -281,7 +281,9 @@ def test_singularity_sweep_stops_before_or_at_the_singular_orientation():
     poses = [x for x, o in outcomes if o.pose is not None]
     assert len(poses) > 100  # tracked the first part of the sweep
     last_yaw = math.degrees(2 * math.atan2(poses[-1].truth.orientation[2], poses[-1].truth.orientation[3]))
-    assert 60.0 < last_yaw < 90.0
+    # the enclosures grow near the singularity and the ball grows with them
+    # (tracker: the last enclosure's spread), so the stop comes a little early
+    assert 50.0 < last_yaw < 90.0
 
 
 # --------------------------------------------------------------------------- #

@@ -1,0 +1,200 @@
+"""Uncertain geometry: solution regions (Merlet §4.2.4; Grandon, Daney,
+Papegay §4).
+
+Soundness is checked against point problems: draw a geometry and lengths in
+the boxes, solve that exact problem (closed form for 3-2-1, IK for a Gough
+platform), and the solution must lie in the reported enclosure.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from gough_dk_ros import InputError, RegionStatus, Verdict, default_robot, make_pose
+from gough_dk_ros.contractors import contract, shave
+from gough_dk_ros.interval import Interval
+from gough_dk_ros.kinematics import quat_to_matrix
+from gough_dk_ros.robot import GRANDON_321_READINGS, grandon_321, planar_66_instance, PLANAR_66_POSE
+from gough_dk_ros.search import SearchSettings
+from gough_dk_ros.solver import DKSolver
+from gough_dk_ros.trilateration import solve_321
+
+MM = 1e-3
+
+
+def _draw_321(robot, n, rng):
+    """Random geometries, lengths and distances in the boxes of ``robot``."""
+    bp, bt = np.asarray(robot.base_points), np.asarray(robot.base_tolerance)
+    base = bp + bt * rng.uniform(-1, 1, (n, 6, 3))
+    reads = np.asarray(GRANDON_321_READINGS) + robot.sensor_error * rng.uniform(-1, 1, (n, 6))
+    pd = np.asarray(robot.platform_distances)
+    dists = pd[:, 0] + (pd[:, 1] - pd[:, 0]) * rng.uniform(0, 1, (n, 3))
+    return solve_321(base, reads, dists)
+
+
+def _inside(regions, x, slack=0.0):
+    return np.array([[bool(((g.bpoints.lo.ravel() - slack <= p) & (p <= g.bpoints.hi.ravel() + slack)).all()) for g in regions] for p in x])
+
+
+@pytest.fixture(scope="module")
+def variant_regions():
+    robot = grandon_321()  # delta_13 and delta_23 swapped: the reading that reproduces Table 2
+    return robot, DKSolver(robot).solve_regions(GRANDON_321_READINGS, consistency="3B")
+
+
+def test_table1_as_printed_has_no_solution() -> None:
+    """Certified: no geometry in Table 1's boxes, as printed, admits a
+    solution (a complete search, no region); sampling agrees (B3's spheres
+    never meet)."""
+    robot = grandon_321(as_printed=True)
+    res = DKSolver(robot).solve_regions(GRANDON_321_READINGS, consistency="2B")
+    assert res.complete and res.regions == ()
+    sols = _draw_321(robot, 5000, np.random.default_rng(3))
+    assert not np.isfinite(sols).all(axis=-1).any()
+
+
+def test_variant_regions_enclose_every_sampled_solution(variant_regions) -> None:
+    robot, res = variant_regions
+    assert res.complete
+    sols = _draw_321(robot, 20000, np.random.default_rng(11))
+    pts = sols[np.isfinite(sols).all(axis=-1)]
+    assert len(pts) > 20000  # several branches exist for every draw
+    hits = _inside(res.regions, pts)
+    assert hits.any(axis=1).all(), "a sampled solution lies outside every region"
+    # 8 branches; branches 6 and 7 meet (B3's last sphere intersection is
+    # singular for some geometries), so they share one region: 7 regions,
+    # each branch's samples in exactly one of them
+    branches = [b for b in range(8) if np.isfinite(sols[:, b]).all(axis=-1).any()]
+    assert branches == list(range(8)) and len(res.regions) == 7
+    owner = []
+    for b in branches:
+        x = sols[:, b][np.isfinite(sols[:, b]).all(axis=-1)]
+        owners = np.flatnonzero(_inside(res.regions, x).all(axis=0))
+        assert len(owners) == 1
+        owner.append(int(owners[0]))
+    assert len(set(owner)) == 7 and owner[6] == owner[7]
+
+
+PAPER_3B = np.array([10.3, 9.57, 6.74, 23.5, 32.8, 7.22, 56.6, 24.3, 25.4])  # Table 2, mm
+
+
+def test_variant_selected_solution_matches_paper(variant_regions) -> None:
+    """The selected solution (B1 z > 0, B2 near (2100, 800, 899) mm, B3 near
+    (1500, 1900, 1000) mm): our 3B precision vector is within 5 % of
+    Grandon et al.'s 3B row, and it encloses the sampled hull."""
+    robot, res = variant_regions
+    sel = [g for g in res.regions if g.bpoints.mid()[0, 2] > 0 and g.bpoints.mid()[1, 0] > 2.0 and g.bpoints.mid()[2, 2] > 0.5]
+    assert len(sel) == 1
+    np.testing.assert_allclose(sel[0].precision / MM, PAPER_3B, rtol=0.05)
+    sols = _draw_321(robot, 5000, np.random.default_rng(2))[:, 0]
+    half = (np.nanmax(sols, axis=0) - np.nanmin(sols, axis=0)) / 2
+    assert (sel[0].precision >= half).all()
+
+
+def test_3b_is_inside_2b_and_regions_never_unique_without_proof(variant_regions) -> None:
+    robot, res3 = variant_regions
+    res2 = DKSolver(robot).solve_regions(GRANDON_321_READINGS, consistency="2B")
+    for g in res3.regions:
+        outer = [h for h in res2.regions if bool(g.bpoints.subset(h.bpoints).all())]
+        assert outer, "a 3B region is not inside a 2B region"
+    for g in res3.regions + res2.regions:
+        assert (g.status is RegionStatus.PROVED) == (g.uniqueness is not None)
+
+
+def test_shave_keeps_known_solutions() -> None:
+    """3B never removes a solution: random boxes around the exact solutions
+    of the planar 6-6 instance keep them, and 3B is inside 2B."""
+    robot = planar_66_instance()
+    s = DKSolver(robot)
+    from gough_dk_ros.kinematics import inverse_kinematics
+
+    pose = make_pose(*PLANAR_66_POSE)
+    lengths = inverse_kinematics(robot, pose)
+    rhs = s.form.rhs(lengths, np.zeros(6))
+    x = s.form.pose_to_x(pose)
+    rng = np.random.default_rng(5)
+    lo = x - rng.uniform(1e-4, 5e-2, (30, 9))
+    hi = x + rng.uniform(1e-4, 5e-2, (30, 9))
+    l3, h3 = shave(s.form, rhs, lo, hi)
+    l2, h2 = contract(s.form, rhs, lo, hi)
+    assert ((l3 <= x) & (x <= h3)).all()
+    assert ((l3 >= l2) & (h3 <= h2)).all()
+    assert (h3 - l3).sum() < (h2 - l2).sum()
+
+
+def _gough_with_tolerance(tol):
+    r = default_robot()
+    return dataclasses.replace(r, base_tolerance=np.full((6, 3), tol), platform_tolerance=np.full((6, 3), tol))
+
+
+def _true_lengths(base, plat, pose):
+    rot = quat_to_matrix(np.asarray(pose.orientation))
+    return np.linalg.norm(pose.position + plat @ rot.T - base, axis=1)
+
+
+def test_gough_interval_geometry_certify_is_sound() -> None:
+    """Draw true base and platform points in ±30 µm boxes and a true pose,
+    read the true lengths with ±5 µm noise: when certify says unique, the
+    true pose lies in its enclosure (and it does say unique)."""
+    tol = 3e-5
+    robot = _gough_with_tolerance(tol)
+    s = DKSolver(robot)
+    rng = np.random.default_rng(21)
+    unique = 0
+    for _ in range(40):
+        base = robot.base_points + tol * rng.uniform(-1, 1, (6, 3))
+        plat = robot.platform_points + tol * rng.uniform(-1, 1, (6, 3))
+        q = np.r_[rng.normal(0, 0.02, 3), 1.0]
+        pose = make_pose(np.r_[rng.uniform(-0.01, 0.01, 2), 0.515], q / np.linalg.norm(q))
+        reads = _true_lengths(base, plat, pose) + robot.sensor_error * rng.uniform(-1, 1, 6)
+        res = s.certify(reads, center=pose, linear_radius=5e-3, angular_radius=0.02)
+        if res.status is not Verdict.UNIQUE:
+            continue
+        unique += 1
+        sol = res.solutions[0]
+        x = s.form.pose_to_x(pose)  # the nominal reference points moved by the true pose
+        assert sol.bpoints.contains(x.reshape(3, 3)).all()
+        b = sol.position_bounds
+        assert ((b[:, 0] <= pose.position) & (pose.position <= b[:, 1])).all()
+    assert unique >= 30
+
+
+def test_gough_enclosure_grows_with_tolerance() -> None:
+    pose = make_pose([0.005, 0.0, 0.515], [0, 0, 0, 1])
+    from gough_dk_ros.kinematics import inverse_kinematics
+
+    reads = inverse_kinematics(default_robot(), pose)
+    widths = []
+    for tol in (0.0, 1e-5, 3e-5):
+        res = DKSolver(_gough_with_tolerance(tol)).certify(reads, center=pose, linear_radius=5e-3, angular_radius=0.02)
+        assert res.status is Verdict.UNIQUE
+        widths.append(float(np.max(np.diff(res.solutions[0].position_bounds, axis=1))))
+    assert widths[0] < widths[1] < widths[2]
+
+
+def test_bad_region_options() -> None:
+    s = DKSolver(grandon_321())
+    with pytest.raises(InputError, match="consistency"):
+        s.solve_regions(GRANDON_321_READINGS, consistency="4B")
+    with pytest.raises(InputError, match="precision"):
+        s.solve_regions(GRANDON_321_READINGS, precision=0.0)
+    with pytest.raises(InputError, match="precision"):
+        s.solve_regions(GRANDON_321_READINGS, precision=float("nan"))
+    with pytest.raises(ValueError, match="consistency"):
+        SearchSettings(consistency="3b")
+
+
+def test_settings_pin_defaults() -> None:
+    from gough_dk_ros.contractors import shave as sh
+    import inspect
+
+    assert SearchSettings().consistency == "2B"
+    p = inspect.signature(sh).parameters
+    assert p["min_slice_ratio"].default == 1.0 / 256 and p["restarts"].default == 6 and p["max_rounds"].default == 40
+    assert p["passes"].default == 20 and p["tol"].default == 1e-3
+    from gough_dk_ros.solver import DEFAULT_REGION_PRECISION
+
+    assert DEFAULT_REGION_PRECISION == 0.05
