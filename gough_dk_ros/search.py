@@ -57,10 +57,12 @@ class SearchSettings:
     smear_rounds: 4; bisection uses the smear function (Kearfott; Merlet
         §3.4) except every ``smear_rounds``-th split of a box, which is
         largest-first, so that every variable is eventually split.
-    consistency: "2B" (HC4 only) or "3B" (:func:`~gough_dk_ros.contractors.shave`
-        after HC4). Default 2B: for point problems Krawczyk and the Newton
-        probes do the work and 3B costs about 20 HC4 batches a round; 3B
-        pays under wide uncertain geometry (Grandon et al. Table 2).
+    consistency: "2B" (HC4 and the shared-point equations) or "3B"
+        (:func:`~gough_dk_ros.contractors.shave`, coarse inside the loop,
+        see ``_SHAVE_IN_LOOP``). Default 2B: for point problems Krawczyk and
+        the Newton probes do the work, and 3B makes the planar 6-6
+        ``solve_all`` 4 times slower for 16 times fewer boxes; 3B pays on
+        the hulls of wide solution regions (Grandon et al. Table 2).
     newton_width, newton_ratio: 0.1 m and 8. A box narrower than
         ``newton_width`` runs a batched Newton from its midpoint, and again
         each time it has shrunk ``newton_ratio`` times since. A converged
@@ -326,7 +328,7 @@ def _branch_and_prune(form, rhs, domain, found, filt, settings, deadline) -> Sea
         if found or out.unproved:
             keep = _cut(found + out.unproved, lo, hi)
             lo, hi, depth, tried = lo[keep], hi[keep], depth[keep], tried[keep]
-        lo, hi = _filter(form, rhs, lo, hi, filt, s.consistency, s.hc4_passes)
+        lo, hi = _filter(form, rhs, lo, hi, filt, s.consistency, s.hc4_passes, in_loop=True)
         keep = ~box_empty(lo, hi)
         lo, hi, depth, tried = lo[keep], hi[keep], depth[keep], tried[keep]
         if not len(lo):
@@ -469,9 +471,17 @@ def solution_regions(
         return _solution_regions(form, rhs, domain, filt, float(precision), consistency, settings, deadline)
 
 
-def _filter(form, rhs, lo, hi, filt, consistency, passes):
+_SHAVE_IN_LOOP = dict(restarts=0, min_slice_ratio=1.0 / 16, max_rounds=8)
+"""3B inside the branch-and-prune loop: one pass of coarse slices (1/16 of
+the width, 8 rounds) with the loop's HC4 passes; bisection does the rest.
+On the planar 6-6 instance full 3B per box costs 16 s for 15 boxes, this
+3.5 s for about 300, plain 2B 0.9 s for about 4,800."""
+
+
+def _filter(form, rhs, lo, hi, filt, consistency, passes, in_loop=False):
     if consistency == "3B":
-        return shave(form, rhs, lo, hi, filt)
+        kw = dict(_SHAVE_IN_LOOP, passes=passes) if in_loop else {}
+        return shave(form, rhs, lo, hi, filt, **kw)
     return contract(form, rhs, lo, hi, filt, passes)
 
 

@@ -198,3 +198,49 @@ def test_settings_pin_defaults() -> None:
     from gough_dk_ros.solver import DEFAULT_REGION_PRECISION
 
     assert DEFAULT_REGION_PRECISION == 0.05
+
+
+def test_3b_in_branch_and_prune_finds_the_same_solutions() -> None:
+    """solve_all with 3B filtering: the same 4 certified solutions of the
+    planar 6-6 instance as with 2B, complete, with fewer boxes."""
+    from gough_dk_ros.kinematics import inverse_kinematics
+
+    robot = planar_66_instance()
+    lengths = inverse_kinematics(robot, make_pose(*PLANAR_66_POSE))
+    out2 = DKSolver(robot).solve_all(lengths, above_base=True)
+    out3 = DKSolver(robot, SearchSettings(consistency="3B")).solve_all(lengths, above_base=True)
+    assert out2.complete and out3.complete and len(out2.solutions) == len(out3.solutions) == 4
+    assert out3.boxes < out2.boxes
+    for a, b in zip(out2.solutions, out3.solutions):
+        assert not a.bpoints.intersect(b.bpoints).is_empty().any()
+
+
+def test_cli_solve_regions(tmp_path) -> None:
+    import io
+    import json
+
+    import yaml
+
+    from gough_dk_ros.cli import main
+    from gough_dk_ros.robot import to_dict
+
+    path = tmp_path / "g321.yaml"
+    path.write_text(yaml.safe_dump(to_dict(grandon_321())))
+    lines = [
+        json.dumps({"lengths": list(GRANDON_321_READINGS), "consistency": "2B"}),
+        json.dumps({"lengths": list(GRANDON_321_READINGS), "consistency": "4B"}),
+        json.dumps({"lengths": list(GRANDON_321_READINGS), "precision": -1.0}),
+    ]
+    out = io.StringIO()
+    code = main(["--robot", str(path), "solve-regions"], stdin=io.StringIO("\n".join(lines) + "\n"), stdout=out)
+    ok, bad_c, bad_p = (json.loads(s) for s in out.getvalue().splitlines())
+    assert code == 1
+    assert ok["complete"] and ok["consistency"] == "2B" and len(ok["regions"]) >= 7  # 2B leaves extra fragments
+    assert all(g["status"] == "enclosed" for g in ok["regions"])
+    sols = _draw_321(grandon_321(), 500, np.random.default_rng(4))
+    for p in sols[np.isfinite(sols).all(axis=-1)]:
+        assert any(
+            all(lo <= v <= hi for v, (lo, hi) in zip(p, [iv for row in g["bpoints"] for iv in row]))
+            for g in ok["regions"]
+        )
+    assert "consistency" in bad_c["error"] and "precision" in bad_p["error"]
