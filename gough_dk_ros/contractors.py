@@ -65,6 +65,11 @@ def hc4(form: Formulation, rhs: Interval, lo: np.ndarray, hi: np.ndarray, passes
     stops early once no width shrank by more than ``tol`` of itself in a
     pass (used by :func:`shave`, which wants the fixed point).
     """
+    with np.errstate(all="ignore"):  # 0 * inf and inf - inf are masked explicitly
+        return _hc4(form, rhs, lo, hi, passes, tol)
+
+
+def _hc4(form, rhs, lo, hi, passes, tol):
     c, nz, cpos, csafe, unit, alo, ahi = _hc4_data(form)
     r = form.hc4_rhs(rhs)
     rlo, rhi = r.lo, r.hi
@@ -279,6 +284,11 @@ def shave(
     the others), at most ``restarts = 6`` times, or earlier once no width
     shrank by 1 %; ``max_rounds = 40`` rounds a pass.
     """
+    with np.errstate(all="ignore"):  # empty boxes carry inf bounds
+        return _shave(form, rhs, lo, hi, filt, min_slice_ratio, max_rounds, restarts, passes, tol)
+
+
+def _shave(form, rhs, lo, hi, filt, min_slice_ratio, max_rounds, restarts, passes, tol):
     lo, hi = contract(form, rhs, lo.copy(), hi.copy(), filt, passes, tol)
     n = len(lo)
     if n == 0:

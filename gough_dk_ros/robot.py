@@ -1124,7 +1124,7 @@ def grandon_321(*, as_printed: bool = False) -> Robot:
     in the boxes (proved by a complete search; ``test/test_uncertain.py``).
     With ``delta_13`` and ``delta_23`` swapped (the default) it has 8 real
     branches, and the sampled hull of the branch with the paper's B1 and B2
-    lies at 85-99 % of Table 2's precision vector in every coordinate: this
+    lies at 81-99 % of Table 2's 3B precision vector in every coordinate: this
     is the reading that reproduces the paper, so we take it as the intended
     data (the extracted text of the table is garbled around ``y_A6``).
 

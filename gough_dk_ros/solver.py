@@ -198,7 +198,11 @@ class DKSolver:
         elif out.ambiguous:
             reason = "two certified boxes could not be told apart"
         elif out.unproved:
-            reason = f"{len(out.unproved)} solution region(s) near a singularity: existence not provable over the error box"
+            where = (
+                "over the error and geometry boxes (too wide a region for Kantorovich/Krawczyk, or a singularity)"
+                if self.form.uncertain_geometry else "over the error box (near a singularity)"
+            )
+            reason = f"{len(out.unproved)} solution region(s) whose existence is not provable {where}"
         else:
             reason = f"{len(out.unresolved)} boxes unresolved at the minimum width (near a singularity)"
         return done(Verdict.UNDECIDED, [], reason, proofs, out.boxes, False)

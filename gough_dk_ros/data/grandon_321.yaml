@@ -27,7 +27,7 @@
 # three spheres never meet for any geometry in the boxes (proved by a complete
 # certified search, test/test_uncertain.py). With delta_13 and delta_23
 # swapped it has 8 real branches and reproduces Table 2 (the sampled hull of
-# the selected branch is at 85-99 % of the published precision vector), so
+# the selected branch is at 81-99 % of the published precision vector), so
 # gough_dk_ros.robot.grandon_321() swaps them; grandon_321(as_printed=True)
 # gives this file unchanged.
 
