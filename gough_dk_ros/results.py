@@ -35,6 +35,7 @@ class Proof(enum.Enum):
     BRANCH_AND_PRUNE = "branch_and_prune"  #: HC4 / Krawczyk exclusion of the rest of the ball
     LEG_RANGE = "leg_range"  #: a reading outside the leg's stroke, beyond its error bound
     SOLVE_ALL = "solve_all"  #: a complete search of the whole domain found exactly one solution
+    CONTINUATION = "continuation"  #: regular Jacobian on a region isolated by a complete search, one member certified
 
 
 @dataclass(frozen=True, eq=False)
@@ -167,6 +168,8 @@ class SolutionRegion:
     rotation: (3, 3) interval enclosure of the rotation matrix.
     pose: float pose at the midpoint of ``bpoints`` (an estimate).
     leaves: branch-and-prune boxes merged into this region.
+    proof: for PROVED, ``Proof.KRAWCZYK`` or ``Proof.CONTINUATION``; None
+        otherwise.
     """
 
     status: RegionStatus
@@ -176,6 +179,7 @@ class SolutionRegion:
     rotation: Interval
     pose: Pose
     leaves: int
+    proof: Proof | None = None
 
     @property
     def precision(self) -> np.ndarray:

@@ -20,7 +20,7 @@ A box without a certificate is never reported as a solution.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -32,7 +32,10 @@ from .formulation import Formulation
 from .interval import Interval
 from .results import Certificate, Proof
 
-__all__ = ["SearchSettings", "Found", "SearchOutcome", "branch_and_prune", "Region", "RegionOutcome", "solution_regions"]
+__all__ = [
+    "SearchSettings", "Found", "SearchOutcome", "branch_and_prune", "Region", "RegionOutcome", "solution_regions",
+    "continuation_proof",
+]
 
 
 @dataclass(frozen=True)
@@ -243,12 +246,27 @@ def _newton_probe(form, rhs, target, found, lo, hi, out, iters: int = 6) -> None
             # cut a cube a few times that wide, so the search does not split
             # the unprovable region into ever smaller boxes. Nothing is
             # claimed about the cut boxes: the outcome is incomplete.
+            # Under uncertain geometry the spread is that of F(xp) over the
+            # anchor boxes too, and the cube is kept that tight (inside the
+            # regular cube), so that a continuation proof can use it.
             try:
-                spread = float(np.max(np.abs(np.linalg.inv(form.jacobian(xp))) @ (0.5 * (rhs.hi - rhs.lo))))
+                f_rad = form.g_enclosure(Interval._raw(xp, xp, True)).rad() + 0.5 * (rhs.hi - rhs.lo)
+                spread = float(np.max(np.abs(np.linalg.inv(form.jacobian(xp))) @ f_rad))
             except np.linalg.LinAlgError:
                 spread = 0.0
             r = max(a.uniqueness_radius, 4.0 * spread)
+            if form.uncertain_geometry and 0.0 < _REGION_CUBE * spread < a.uniqueness_radius:
+                r = _REGION_CUBE * spread
             out.unproved.append(Unproved([Interval._raw(xp - r, xp + r)], xp))
+
+
+_REGION_CUBE = 1.5
+"""Under uncertain geometry an unprovable solution region is cut as the cube
+of 1.5 times its linearised spread (``|J^-1| rad F`` at the Newton point,
+over the anchor and right-hand-side boxes), when that stays inside the
+regular cube: tight enough for the continuation proof of
+:meth:`DKSolver.certify`, wide enough to hold the region (on the default
+robot at ±0.1 mm the spread, 2.8 mm, is within 10 % of the sampled one)."""
 
 
 def _krawczyk_batch(form: Formulation, rhs: Interval, lo: np.ndarray, hi: np.ndarray):
@@ -395,6 +413,7 @@ class Region:
     existence: Interval | None
     proved: bool
     leaves: int
+    proof: Proof | None = None
 
 
 @dataclass
@@ -444,7 +463,7 @@ def solution_regions(
     domain: Interval,
     *,
     filt: LinearFilter | None = None,
-    precision: float = 0.01,
+    precision: float = 0.05,
     consistency: str = "3B",
     settings: SearchSettings = SearchSettings(),
     deadline: float = np.inf,
@@ -514,7 +533,7 @@ def _solution_regions(form, rhs, domain, filt, precision, consistency, s, deadli
             ok, klo, khi = _try_krawczyk(form, rhs, lo[idx], hi[idx])
             for j in np.flatnonzero(ok):
                 b = Interval._raw(lo[idx[j]], hi[idx[j]])
-                out.regions.append(Region(b, Interval._raw(klo[j], khi[j]), True, 1))
+                out.regions.append(Region(b, Interval._raw(klo[j], khi[j]), True, 1, Proof.KRAWCZYK))
             done = np.zeros(len(lo), bool)
             done[idx[ok]] = True
             lo, hi, depth, width = lo[~done], hi[~done], depth[~done], width[~done]
@@ -545,5 +564,81 @@ def _solution_regions(form, rhs, domain, filt, precision, consistency, s, deadli
         for j in range(len(hlo)):
             b = Interval._raw(hlo[j], hhi[j])
             e = Interval._raw(klo[j], khi[j]) if proved[j] else None
-            out.regions.append(Region(b, e, bool(proved[j]), sizes[j]))
+            out.regions.append(Region(b, e, bool(proved[j]), sizes[j], Proof.KRAWCZYK if proved[j] else None))
+    if not out.timed_out and (filt is None or filt.size == 0):
+        _prove_by_continuation(form, rhs, out.regions)
     return out
+
+
+def _regular(form: Formulation, box: Interval) -> bool:
+    """Every matrix of the interval Jacobian over ``box`` (every geometry in
+    the anchor boxes) is nonsingular: ``rho(|I - C J(box)|) < 1``, shown by
+    a positive ``v`` with ``|I - C J| v < v`` (Collatz–Wielandt bound of
+    the Perron root; ``|I - C A| <= M`` gives ``rho(I - C A) < 1``, so ``C A``
+    is regular for every ``A`` in ``J(box)``)."""
+    try:
+        c = np.linalg.inv(form.jacobian(box.mid()))
+    except np.linalg.LinAlgError:
+        return False
+    if not np.isfinite(c).all():
+        return False
+    m = (_EYE9 - c @ form.jacobian_enclosure(box)).mag()
+    if not np.isfinite(m).all():
+        return False
+    w, vecs = np.linalg.eig(m)
+    v = np.abs(np.real(vecs[:, int(np.argmax(np.abs(w)))])) + 1e-3  # Perron vector estimate, kept > 0
+    v = v / v.max()
+    mv = rd.upper_bound(rd.mul_up(m, v[None, :]), axis=-1)
+    return bool((mv < v).all())
+
+
+_EYE9 = np.eye(9)
+
+
+def continuation_proof(form: Formulation, rhs: Interval, box: Interval) -> bool:
+    """Conditions 2 and 3 of :func:`_prove_by_continuation` on ``box``: the
+    Jacobian is regular on it for every member of the family, and the
+    member at the midpoints (anchors and ``rhs``) has a certified solution
+    in it. The caller supplies condition 1 (no solution of any member can
+    leave the box: the rest of a connected search domain is excluded)."""
+    if not _regular(form, box):
+        return False
+    a = form.anchor_iv.mid()
+    extra = np.zeros((len(form.hc4_coef) - len(a), 3))
+    point = replace(
+        form, anchor=a, anchor_iv=Interval._raw(a, a), hc4_anchor_iv=Interval._raw(np.vstack([a, extra]), np.vstack([a, extra]))
+    )
+    t = rhs.mid()
+    x, ok = newton(point, t, box.mid())
+    if not ok or not box.contains(x).all():
+        return False
+    an = analyse(point, Interval._raw(t, t), x)
+    return an.existence is not None and bool(an.existence.subset(box).all())
+
+
+def _prove_by_continuation(form: Formulation, rhs: Interval, regions: list[Region]) -> None:
+    """Prove unproved regions by continuation (a certificate that needs no
+    small box, unlike Krawczyk):
+
+    1. the search was complete, so every solution of every member of the
+       family (anchors in their boxes, right-hand sides in ``rhs``) lies in
+       some region box, and the boxes are pairwise disjoint;
+    2. the Jacobian is regular on the region box for every member
+       (:func:`_regular`); for a quadratic system ``F(x) - F(y) =
+       J((x + y) / 2)(x - y)``, so each member has at most one solution in it;
+    3. one member (anchor midpoints, ``rhs`` midpoint) has a solution in it,
+       certified by Kantorovich/Krawczyk.
+
+    By the implicit function theorem (2) the set of members with a solution
+    in the box is open, by compactness closed; solutions cannot jump to
+    another box (1); the family's box is connected, so with (3) every
+    member has exactly one solution in the region box.
+    """
+    boxes = [g.box for g in regions]
+    for i, g in enumerate(regions):
+        if g.proved:
+            continue
+        if any(not bool(g.box.intersect(b).is_empty().any()) for j, b in enumerate(boxes) if j != i):
+            continue  # not isolated
+        if continuation_proof(form, rhs, g.box):
+            g.proved, g.existence, g.proof = True, g.box, Proof.CONTINUATION

@@ -24,7 +24,8 @@ from .interval import Interval
 from .kinematics import Pose, cos_enclosure, make_pose, orientation_bound
 from .results import CertifyResult, Proof, RegionStatus, RegionsResult, SolutionRegion, SolveAllResult, Solution, Verdict
 from .robot import Robot, default_robot
-from .search import Found, SearchSettings, branch_and_prune, found_from_analysis, register, solution_regions
+from .contractors import contract
+from .search import Found, SearchSettings, branch_and_prune, continuation_proof, found_from_analysis, register, solution_regions
 
 __all__ = [
     "DKSolver", "certify", "solve_all", "DEFAULT_CERTIFY_BUDGET_S", "DEFAULT_SOLVE_ALL_BUDGET_S", "DEFAULT_REGION_PRECISION",
@@ -191,6 +192,13 @@ class DKSolver:
             return done(Verdict.UNIQUE, inside, "one certified solution; the rest of the ball is excluded", proofs, out.boxes)
         if complete:
             return done(Verdict.NONE, [], "every box of the ball was excluded", proofs, out.boxes)
+        f = self._by_continuation(rhs, box, out, inside, straddle)
+        if f is not None:
+            return done(
+                Verdict.UNIQUE, [f], "one solution region: regular Jacobian on it for every geometry and length, "
+                "the rest of the ball excluded, one member certified (continuation)",
+                proofs + [Proof.CONTINUATION], out.boxes,
+            )
         if out.timed_out:
             reason = f"time budget of {budget:g} s exhausted ({out.boxes} boxes)"
         elif straddle:
@@ -206,6 +214,25 @@ class DKSolver:
         else:
             reason = f"{len(out.unresolved)} boxes unresolved at the minimum width (near a singularity)"
         return done(Verdict.UNDECIDED, [], reason, proofs, out.boxes, False)
+
+    def _by_continuation(self, rhs: Interval, box: Interval, out, inside, straddle) -> Found | None:
+        """UNIQUE when the search left exactly one unproved cube ``U``
+        strictly inside the ball's box and excluded everything else: no
+        solution of any member can leave ``U`` (the rest of the connected box
+        is empty), so :func:`~gough_dk_ros.search.continuation_proof` (a
+        regular Jacobian on ``U``, one member certified in it) gives exactly
+        one solution in ``U`` for every geometry and length vector. Its
+        enclosure is ``U`` contracted by 2B to its fixed point."""
+        if out.timed_out or out.unresolved or out.ambiguous or straddle or inside or len(out.unproved) != 1:
+            return None
+        (u,) = out.unproved[0].regions
+        if not (bool(u.interior(box).all()) and continuation_proof(self.form, rhs, u)):
+            return None
+        lo, hi = contract(self.form, rhs, u.lo[None], u.hi[None], None, 20, 1e-3)
+        if bool((lo > hi).any()):
+            return None  # cannot happen after a certified member solution; refuse rather than guess
+        e = Interval._raw(lo[0], hi[0])
+        return Found(e, [u], Proof.CONTINUATION, Proof.CONTINUATION, out.unproved[0].x)
 
     # -- solve_all ----------------------------------------------------------
     def filters(self, rhs: Interval, *, above_base: bool, joint_limits: bool) -> LinearFilter:
@@ -364,6 +391,7 @@ class DKSolver:
                     rot,
                     self.form.x_to_pose(box.mid()),
                     reg.leaves,
+                    reg.proof,
                 )
             )
         regions.sort(key=lambda g: tuple(g.bpoints.mid().ravel()))

@@ -36,7 +36,7 @@ import time
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from gough_dk_ros import RegionStatus, Robot, Verdict, default_robot, inverse_kinematics, make_pose
+from gough_dk_ros import Proof, RegionStatus, Robot, Verdict, default_robot, inverse_kinematics, make_pose
 from gough_dk_ros.contractors import shave
 from gough_dk_ros.kinematics import platform_points_in_base
 from gough_dk_ros.robot import GRANDON_321_READINGS, grandon_321
@@ -510,10 +510,15 @@ def doc_regions(doc, runs: dict, inner: dict, cfg: dict, sel_region: dict) -> No
             doc(f"2B region {i} (leaves: {g.leaves}) holds no sampled solution; "
                 + (f"it overlaps 3B regions {meet}." if meet else "no 3B region overlaps it: 3B filtering proved it empty."))
     n_enc = sum(g.status is RegionStatus.ENCLOSED for g in res3.regions)
-    doc(f"Status: {n_enc} of {len(res3.regions)} 3B regions are ENCLOSED (region enclosed, existence not proved). "
-        "The regions span every geometry in the boxes (1 mm on the base points, 10 mm on the lengths, 1 mm on the "
-        "distances), and parametric Krawczyk cannot prove existence over boxes this wide: the Krawczyk image of each region "
-        "box, tens of mm wide, is not inside it. The enclosure itself is sound (section 5).")
+    n_cont = sum(g.proof is Proof.CONTINUATION for g in res3.regions)
+    doc(f"Status: {len(res3.regions) - n_enc} of {len(res3.regions)} 3B regions PROVED ({n_cont} by continuation), "
+        f"{n_enc} ENCLOSED (region enclosed, existence not proved). The regions span every geometry in the boxes (1 mm on "
+        "the base points, 10 mm on the lengths, 1 mm on the distances): parametric Krawczyk cannot prove existence over "
+        "boxes this wide (the Krawczyk image of each region box, tens of mm wide, is not inside it). The continuation "
+        "proof (`search._prove_by_continuation`) needs no small box: the search was complete and the region boxes are "
+        "pairwise disjoint, the Jacobian is regular on the region box for every geometry (Perron root of |I - C J| below 1), "
+        "and one member of the family has a certified solution in it; so every geometry has exactly one solution in it. "
+        "The region where branches 6 and 7 meet holds a singularity and stays ENCLOSED. The enclosures are sound (section 5).")
 
 
 def doc_selected(doc, runs: dict, inner: dict, sel: int, sel_region: dict, step: dict, cfg: dict) -> dict:
@@ -647,9 +652,9 @@ def where_we_stand(runs, inner, ours, step, gough, bench_json, empty) -> list[st
                      f"regions and {inner['per']['2B']['viol']} outside our 2B regions; our 3B half-widths are "
                      f"{100 * (np.min(over) - 1):.1f} to {100 * (np.max(over) - 1):.0f} % above the sampled hulls (section 5).")
     n_proved = sum(g.status is RegionStatus.PROVED for g in res3.regions)
-    stand.append(f"Existence under uncertainty: {n_proved} of {len(res3.regions)} 3B regions PROVED; "
-                 + ("all" if n_proved == 0 else "the others") + " ENCLOSED (parametric Krawczyk cannot prove existence over "
-                 "boxes this wide).")
+    stand.append(f"Existence under uncertainty: {n_proved} of {len(res3.regions)} 3B regions PROVED (exactly one solution "
+                 "for every geometry and length in the boxes, by continuation), "
+                 + ("none" if n_proved == len(res3.regions) else "the others") + " ENCLOSED; the paper certifies no existence.")
     for tol in (5e-5, 1e-4):
         t, pr = gough[tol]["track"], gough[tol]["poses"]
         why = sorted({r.reason for r in pr if r.status is not Verdict.UNIQUE})

@@ -94,6 +94,23 @@ def test_variant_selected_solution_matches_paper(variant_regions) -> None:
     assert (sel[0].precision >= half).all()
 
 
+def test_proved_regions_hold_exactly_one_solution_of_every_sampled_geometry(variant_regions) -> None:
+    """The continuation certificate says: each PROVED region holds exactly
+    one solution for every geometry in the boxes. Check it on samples: per
+    drawn geometry, exactly one of its (up to 8) solutions in each proved
+    region. The region where branches 6 and 7 meet stays ENCLOSED."""
+    robot, res = variant_regions
+    proved = [g for g in res.regions if g.status is RegionStatus.PROVED]
+    assert len(proved) == 6 and all(g.proof is not None for g in proved)
+    sols = _draw_321(robot, 3000, np.random.default_rng(8))  # (n, 8, 9)
+    for g in proved:
+        lo, hi = g.bpoints.lo.ravel(), g.bpoints.hi.ravel()
+        inside = ((lo <= sols) & (sols <= hi)).all(axis=-1)  # NaN rows are False
+        np.testing.assert_array_equal(inside.sum(axis=1), 1)
+    merged = [g for g in res.regions if g.status is RegionStatus.ENCLOSED]
+    assert len(merged) == 1
+
+
 def test_3b_is_inside_2b_and_regions_never_unique_without_proof(variant_regions) -> None:
     robot, res3 = variant_regions
     res2 = DKSolver(robot).solve_regions(GRANDON_321_READINGS, consistency="2B")
@@ -236,7 +253,7 @@ def test_cli_solve_regions(tmp_path) -> None:
     ok, bad_c, bad_p = (json.loads(s) for s in out.getvalue().splitlines())
     assert code == 1
     assert ok["complete"] and ok["consistency"] == "2B" and len(ok["regions"]) >= 7  # 2B leaves extra fragments
-    assert all(g["status"] == "enclosed" for g in ok["regions"])
+    assert {g["status"] for g in ok["regions"]} <= {"enclosed", "proved"}
     sols = _draw_321(grandon_321(), 500, np.random.default_rng(4))
     for p in sols[np.isfinite(sols).all(axis=-1)]:
         assert any(
@@ -244,3 +261,33 @@ def test_cli_solve_regions(tmp_path) -> None:
             for g in ok["regions"]
         )
     assert "consistency" in bad_c["error"] and "precision" in bad_p["error"]
+
+
+def test_gough_continuation_certify_is_sound() -> None:
+    """±0.1 mm on every point: Krawczyk cannot prove existence over a region
+    this wide, the continuation proof does (a regular Jacobian on the
+    region's cube, the rest of the ball excluded, one member certified).
+    The true pose of drawn geometries lies in the enclosure."""
+    from gough_dk_ros import Proof
+
+    tol = 1e-4
+    robot = _gough_with_tolerance(tol)
+    s = DKSolver(robot)
+    rng = np.random.default_rng(33)
+    unique = 0
+    for _ in range(12):
+        base = robot.base_points + tol * rng.uniform(-1, 1, (6, 3))
+        plat = robot.platform_points + tol * rng.uniform(-1, 1, (6, 3))
+        q = np.r_[rng.normal(0, 0.01, 3), 1.0]
+        pose = make_pose(np.r_[rng.uniform(-0.01, 0.01, 2), 0.515], q / np.linalg.norm(q))
+        reads = _true_lengths(base, plat, pose) + robot.sensor_error * rng.uniform(-1, 1, 6)
+        res = s.certify(reads, center=pose, linear_radius=5e-3, angular_radius=0.02)
+        if res.status is not Verdict.UNIQUE:
+            continue
+        unique += 1
+        assert Proof.CONTINUATION in res.proofs
+        sol = res.solutions[0]
+        assert sol.bpoints.contains(s.form.pose_to_x(pose).reshape(3, 3)).all()
+        b = sol.position_bounds
+        assert ((b[:, 0] <= pose.position) & (pose.position <= b[:, 1])).all()
+    assert unique >= 8
