@@ -152,31 +152,37 @@ def _true_lengths(base, plat, pose):
     return np.linalg.norm(pose.position + plat @ rot.T - base, axis=1)
 
 
-def test_gough_interval_geometry_certify_is_sound() -> None:
-    """Draw true base and platform points in ±30 µm boxes and a true pose,
-    read the true lengths with ±5 µm noise: when certify says unique, the
-    true pose lies in its enclosure (and it does say unique)."""
-    tol = 3e-5
+def _certify_drawn(tol, n, seed, tilt):
+    """Draw ``n`` true geometries in ±``tol`` boxes and true poses, read the
+    true lengths with ±5 µm noise and certify with the nominal-plus-tolerance
+    robot; assert the truth is in every unique enclosure. Returns the unique
+    results."""
     robot = _gough_with_tolerance(tol)
     s = DKSolver(robot)
-    rng = np.random.default_rng(21)
-    unique = 0
-    for _ in range(40):
+    rng = np.random.default_rng(seed)
+    unique = []
+    for _ in range(n):
         base = robot.base_points + tol * rng.uniform(-1, 1, (6, 3))
         plat = robot.platform_points + tol * rng.uniform(-1, 1, (6, 3))
-        q = np.r_[rng.normal(0, 0.02, 3), 1.0]
+        q = np.r_[rng.normal(0, tilt, 3), 1.0]
         pose = make_pose(np.r_[rng.uniform(-0.01, 0.01, 2), 0.515], q / np.linalg.norm(q))
         reads = _true_lengths(base, plat, pose) + robot.sensor_error * rng.uniform(-1, 1, 6)
         res = s.certify(reads, center=pose, linear_radius=5e-3, angular_radius=0.02)
         if res.status is not Verdict.UNIQUE:
             continue
-        unique += 1
+        unique.append(res)
         sol = res.solutions[0]
         x = s.form.pose_to_x(pose)  # the nominal reference points moved by the true pose
         assert sol.bpoints.contains(x.reshape(3, 3)).all()
         b = sol.position_bounds
         assert ((b[:, 0] <= pose.position) & (pose.position <= b[:, 1])).all()
-    assert unique >= 30
+    return unique
+
+
+def test_gough_interval_geometry_certify_is_sound() -> None:
+    """±30 µm on every point: when certify says unique, the true pose lies
+    in its enclosure (and it does say unique)."""
+    assert len(_certify_drawn(3e-5, 40, 21, 0.02)) >= 30
 
 
 def test_gough_enclosure_grows_with_tolerance() -> None:
@@ -270,24 +276,5 @@ def test_gough_continuation_certify_is_sound() -> None:
     The true pose of drawn geometries lies in the enclosure."""
     from gough_dk_ros import Proof
 
-    tol = 1e-4
-    robot = _gough_with_tolerance(tol)
-    s = DKSolver(robot)
-    rng = np.random.default_rng(33)
-    unique = 0
-    for _ in range(12):
-        base = robot.base_points + tol * rng.uniform(-1, 1, (6, 3))
-        plat = robot.platform_points + tol * rng.uniform(-1, 1, (6, 3))
-        q = np.r_[rng.normal(0, 0.01, 3), 1.0]
-        pose = make_pose(np.r_[rng.uniform(-0.01, 0.01, 2), 0.515], q / np.linalg.norm(q))
-        reads = _true_lengths(base, plat, pose) + robot.sensor_error * rng.uniform(-1, 1, 6)
-        res = s.certify(reads, center=pose, linear_radius=5e-3, angular_radius=0.02)
-        if res.status is not Verdict.UNIQUE:
-            continue
-        unique += 1
-        assert Proof.CONTINUATION in res.proofs
-        sol = res.solutions[0]
-        assert sol.bpoints.contains(s.form.pose_to_x(pose).reshape(3, 3)).all()
-        b = sol.position_bounds
-        assert ((b[:, 0] <= pose.position) & (pose.position <= b[:, 1])).all()
-    assert unique >= 8
+    unique = _certify_drawn(1e-4, 12, 33, 0.01)
+    assert len(unique) >= 8 and all(Proof.CONTINUATION in r.proofs for r in unique)
