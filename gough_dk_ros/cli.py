@@ -244,9 +244,7 @@ def _run_solve_regions(solver: DKSolver, req: Mapping[str, Any]) -> dict[str, An
     lengths = _vector(req["lengths"], "lengths", 6)
     errors = _optional(req, "errors", _vector, 6, minimum=0.0)
     precision = _optional(req, "precision", _number, positive=True)
-    consistency = req.get("consistency", "3B")
-    if consistency not in ("2B", "3B"):
-        raise InputError(f'consistency: expected "2B" or "3B", got {_describe(consistency)}')
+    consistency = req.get("consistency", "3B")  # checked by solve_regions (InputError)
     above = _optional(req, "above_base", _boolean)
     budget = _optional(req, "budget_s", _number, positive=True)
     res = solver.solve_regions(

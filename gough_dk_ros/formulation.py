@@ -193,6 +193,15 @@ class Formulation:
         Hessian of each equation is ``2 c c^T ⊗ I_3``.
     quad: (9, 3, 3) interval ``2 c_ek c_el``: ``J(x + d) - J(x)`` has entry
         ``(e, 3k + c) = sum_l quad[e, k, l] d_(l, c)``.
+    anchor_iv, hc4_anchor_iv: the anchors as boxes (base tolerances).
+    offset_tol: (6,) leg-offset tolerances, added to the leg errors.
+    ref_spread: (3,) bound of ``|b_k - b_k^nom|`` for a 3-2-1 platform given
+        by interval distances (0 otherwise).
+    distance_form: the platform is given by interval distances.
+    shared_pairs: legs that share a platform point; when there are any,
+        2B adds :meth:`shared_rows` (left off for distinct points, so that
+        the per-sample certify path of a Gough platform is unchanged; not
+        measured there).
     """
 
     robot: object
@@ -297,9 +306,13 @@ class Formulation:
     @property
     def uncertain_geometry(self) -> bool:
         """True when some base, platform or offset tolerance is non-zero
-        (solutions are then regions, Merlet §4.2.4)."""
-        btol, ptol, otol, pdist = _tolerances(self.robot)
-        return bool(btol.any() or ptol.any() or otol.any() or (pdist is not None and (pdist[:, 1] > pdist[:, 0]).any()))
+        (solutions are then regions, Merlet §4.2.4). Cached."""
+        u = self.__dict__.get("_uncertain")
+        if u is None:
+            btol, ptol, otol, pdist = _tolerances(self.robot)
+            u = bool(btol.any() or ptol.any() or otol.any() or (pdist is not None and (pdist[:, 1] > pdist[:, 0]).any()))
+            self.__dict__["_uncertain"] = u
+        return u
 
     def shared_rows(self, rhs: Interval):
         """Differences of two equations on the same reference point

@@ -18,7 +18,7 @@ import numpy as np
 
 from . import rounding as rd
 from .errors import InputError
-from .interval import Interval, matvec
+from .interval import Interval
 
 __all__ = [
     "Pose",

@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import rounding as rd
 from .interval import Interval
 from .kinematics import Pose
 
@@ -185,7 +186,7 @@ class SolutionRegion:
     def precision(self) -> np.ndarray:
         """(9,) half-widths of the B-point coordinates (Grandon et al.'s
         "precision vector")."""
-        return rd_half_width(self.bpoints)
+        return rd.up(0.5 * rd.up(self.bpoints.hi - self.bpoints.lo)).ravel()  # rounded up
 
 
 @dataclass(frozen=True, eq=False)
@@ -208,10 +209,3 @@ class RegionsResult:
     time_s: float
     boxes: int
     reason: str = ""
-
-
-def rd_half_width(box: Interval) -> np.ndarray:
-    """Half-widths of a box, rounded up (an upper bound of the exact ones)."""
-    from . import rounding as rd
-
-    return rd.up(0.5 * rd.up(box.hi - box.lo)).ravel()

@@ -26,7 +26,7 @@ import numpy as np
 
 from . import rounding as rd
 from .bisection import bisect
-from .contractors import LinearFilter, box_empty, contract, hc4, linear_contract, shave
+from .contractors import LinearFilter, box_empty, contract, shave
 from .existence import analyse, krawczyk, newton, tighten
 from .formulation import Formulation
 from .interval import Interval
@@ -34,8 +34,26 @@ from .results import Certificate, Proof
 
 __all__ = [
     "SearchSettings", "Found", "SearchOutcome", "branch_and_prune", "Region", "RegionOutcome", "solution_regions",
-    "continuation_proof",
+    "continuation_proof", "check_consistency", "CONSISTENCIES", "DEFAULT_REGION_PRECISION",
 ]
+
+CONSISTENCIES = ("2B", "3B")
+"""The filtering levels: HC4 with the shared-point equations, or 3B on top."""
+
+DEFAULT_REGION_PRECISION = 0.05
+"""Default ``precision`` (m) of :func:`solution_regions` (and of
+:meth:`~gough_dk_ros.solver.DKSolver.solve_regions`): leaves of 5 cm separate
+solutions farther apart than that; closer ones merge into one region that is
+then not PROVED (never silently). Grandon et al. used 10 mm on a robot twice
+as large; at 10 mm the example needs several times more boxes for the same
+hulls (splitting "does not enhance the sharpness", §5)."""
+
+
+def check_consistency(value, error: type[Exception] = ValueError) -> str:
+    """``value`` if it is one of :data:`CONSISTENCIES`, else raise ``error``."""
+    if value not in CONSISTENCIES:
+        raise error(f"consistency must be '2B' or '3B', got {value!r}")
+    return value
 
 
 @dataclass(frozen=True)
@@ -87,8 +105,7 @@ class SearchSettings:
     consistency: str = "2B"
 
     def __post_init__(self):
-        if self.consistency not in ("2B", "3B"):
-            raise ValueError(f"consistency must be '2B' or '3B', got {self.consistency!r}")
+        check_consistency(self.consistency)
 
 
 @dataclass
@@ -403,17 +420,21 @@ def _branch_and_prune(form, rhs, domain, found, filt, settings, deadline) -> Sea
 class Region:
     """A box enclosing part or all of a solution region (Merlet §4.2.4).
 
-    ``proved``: ``K(box)`` lies in the interior of ``box``, so for every
-    geometry and length vector in the boxes exactly one solution lies in
-    ``box``, and it lies in ``existence``. Otherwise the box only encloses
+    ``proof`` set (``KRAWCZYK``: ``K(box)`` in the interior of ``box``;
+    ``CONTINUATION``: :func:`_prove_by_continuation`): for every geometry
+    and length vector in the boxes exactly one solution lies in ``box``, and
+    it lies in ``existence``. ``proof`` None: the box only encloses
     solutions (if any): "region enclosed, existence not proved".
     """
 
     box: Interval
     existence: Interval | None
-    proved: bool
     leaves: int
     proof: Proof | None = None
+
+    @property
+    def proved(self) -> bool:
+        return self.proof is not None
 
 
 @dataclass
@@ -425,14 +446,6 @@ class RegionOutcome:
     @property
     def complete(self) -> bool:
         return not self.timed_out
-
-
-def _try_krawczyk(form: Formulation, rhs: Interval, lo: np.ndarray, hi: np.ndarray):
-    """Parametric Krawczyk on boxes (N, 9): mask of boxes with ``K(X)``
-    inside ``X`` and the contracted ``X ∩ K(X)``. ``J`` and ``F`` enclose
-    every geometry in the boxes, so the proof holds for each of them."""
-    klo, khi, unique, _ = _krawczyk_batch(form, rhs, lo, hi)
-    return unique, klo, khi
 
 
 def _components(lo: np.ndarray, hi: np.ndarray) -> list[np.ndarray]:
@@ -463,7 +476,7 @@ def solution_regions(
     domain: Interval,
     *,
     filt: LinearFilter | None = None,
-    precision: float = 0.05,
+    precision: float = DEFAULT_REGION_PRECISION,
     consistency: str = "3B",
     settings: SearchSettings = SearchSettings(),
     deadline: float = np.inf,
@@ -479,13 +492,13 @@ def solution_regions(
     "3B"`` the hulls get 3B (:func:`shave`). Unproved leaves are merged into
     the hulls of their connected components ("convex hull of the connected
     boxes", §4.1); each hull is filtered again with ``consistency`` and
-    gets one more Krawczyk attempt. No box is dropped
+    gets one more Krawczyk attempt (parametric: ``J`` and ``F`` enclose every
+    geometry in the boxes), then :func:`_prove_by_continuation`. No box is dropped
     unless a contractor proved it empty, so the regions enclose every
     solution of every geometry in the boxes; on timeout the remaining boxes
     become unproved regions and the outcome is incomplete.
     """
-    if consistency not in ("2B", "3B"):
-        raise ValueError(f"consistency must be '2B' or '3B', got {consistency!r}")
+    check_consistency(consistency)
     with np.errstate(all="ignore"):
         return _solution_regions(form, rhs, domain, filt, float(precision), consistency, settings, deadline)
 
@@ -530,10 +543,10 @@ def _solution_regions(form, rhs, domain, filt, precision, consistency, s, deadli
         small = width <= s.krawczyk_width
         if small.any():
             idx = np.flatnonzero(small)
-            ok, klo, khi = _try_krawczyk(form, rhs, lo[idx], hi[idx])
+            klo, khi, ok, _ = _krawczyk_batch(form, rhs, lo[idx], hi[idx])
             for j in np.flatnonzero(ok):
                 b = Interval._raw(lo[idx[j]], hi[idx[j]])
-                out.regions.append(Region(b, Interval._raw(klo[j], khi[j]), True, 1, Proof.KRAWCZYK))
+                out.regions.append(Region(b, Interval._raw(klo[j], khi[j]), 1, Proof.KRAWCZYK))
             done = np.zeros(len(lo), bool)
             done[idx[ok]] = True
             lo, hi, depth, width = lo[~done], hi[~done], depth[~done], width[~done]
@@ -560,11 +573,11 @@ def _solution_regions(form, rhs, domain, filt, precision, consistency, s, deadli
             hlo, hhi = _filter(form, rhs, hlo, hhi, filt, consistency, s.hc4_passes)
             keep = ~box_empty(hlo, hhi)
             hlo, hhi, sizes = hlo[keep], hhi[keep], [n for n, k in zip(sizes, keep) if k]
-            proved, klo, khi = _try_krawczyk(form, rhs, hlo, hhi)
+            klo, khi, proved, _ = _krawczyk_batch(form, rhs, hlo, hhi)
         for j in range(len(hlo)):
             b = Interval._raw(hlo[j], hhi[j])
             e = Interval._raw(klo[j], khi[j]) if proved[j] else None
-            out.regions.append(Region(b, e, bool(proved[j]), sizes[j], Proof.KRAWCZYK if proved[j] else None))
+            out.regions.append(Region(b, e, sizes[j], Proof.KRAWCZYK if proved[j] else None))
     if not out.timed_out and (filt is None or filt.size == 0):
         _prove_by_continuation(form, rhs, out.regions)
     return out
@@ -641,4 +654,4 @@ def _prove_by_continuation(form: Formulation, rhs: Interval, regions: list[Regio
         if any(not bool(g.box.intersect(b).is_empty().any()) for j, b in enumerate(boxes) if j != i):
             continue  # not isolated
         if continuation_proof(form, rhs, g.box):
-            g.proved, g.existence, g.proof = True, g.box, Proof.CONTINUATION
+            g.existence, g.proof = g.box, Proof.CONTINUATION

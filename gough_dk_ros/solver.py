@@ -11,7 +11,6 @@ from __future__ import annotations
 import functools
 import math
 import time
-from dataclasses import replace
 
 import numpy as np
 
@@ -25,7 +24,10 @@ from .kinematics import Pose, cos_enclosure, make_pose, orientation_bound
 from .results import CertifyResult, Proof, RegionStatus, RegionsResult, SolutionRegion, SolveAllResult, Solution, Verdict
 from .robot import Robot, default_robot
 from .contractors import contract
-from .search import Found, SearchSettings, branch_and_prune, continuation_proof, found_from_analysis, register, solution_regions
+from .search import (
+    DEFAULT_REGION_PRECISION, Found, SearchSettings, branch_and_prune, check_consistency, continuation_proof,
+    found_from_analysis, solution_regions,
+)
 
 __all__ = [
     "DKSolver", "certify", "solve_all", "DEFAULT_CERTIFY_BUDGET_S", "DEFAULT_SOLVE_ALL_BUDGET_S", "DEFAULT_REGION_PRECISION",
@@ -38,14 +40,6 @@ pass their own; a real-time caller should pass its sample period."""
 DEFAULT_SOLVE_ALL_BUDGET_S = 60.0
 """Default for :func:`solve_all`: start-up and relocalisation are not
 real-time, and the reference instance needs about a second."""
-
-
-DEFAULT_REGION_PRECISION = 0.05
-"""Default ``precision`` (m) of :meth:`DKSolver.solve_regions`: leaves of
-5 cm separate solutions farther apart than that; closer ones merge into one
-region that is then not PROVED (never silently). Grandon et al. used 10 mm
-on a robot twice as large; at 10 mm the example needs several times more
-boxes for the same hulls (splitting "does not enhance the sharpness", §5)."""
 
 
 def _quiet(method):
@@ -366,8 +360,7 @@ class DKSolver:
             raise InputError("budget_s must be a finite positive number of seconds")
         if not (isinstance(precision, (int, float, np.floating)) and math.isfinite(precision) and precision > 0):
             raise InputError(f"precision must be a finite number > 0, got {precision!r}")
-        if consistency not in ("2B", "3B"):
-            raise InputError(f"consistency must be '2B' or '3B', got {consistency!r}")
+        check_consistency(consistency, InputError)
         rhs, r, e = self._rhs(lengths, errors)
         why = self.out_of_range(r, e)
         if why:

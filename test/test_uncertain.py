@@ -15,7 +15,6 @@ import pytest
 
 from gough_dk_ros import InputError, RegionStatus, Verdict, default_robot, make_pose
 from gough_dk_ros.contractors import contract, shave
-from gough_dk_ros.interval import Interval
 from gough_dk_ros.kinematics import quat_to_matrix
 from gough_dk_ros.robot import GRANDON_321_READINGS, grandon_321, planar_66_instance, PLANAR_66_POSE
 from gough_dk_ros.search import SearchSettings
