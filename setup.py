@@ -1,18 +1,27 @@
-"""setuptools shim for colcon (ament_python); pip reads pyproject.toml.
+"""setuptools shim for colcon (ament_python); pip reads pyproject.toml too.
 
 The metadata, packages and console scripts (``gough-dk``, ``dk_node``,
-``sim_legs``) come from ``pyproject.toml``. This file adds what a ROS install
-needs beside the Python package (ROS_NOTES, "ros2 run compatibility"): the
-ament index marker (how ``ros2 run`` and ``ament_index_python`` find the
-package), ``package.xml`` and the parameter files, under
-``share/gough_dk_ros``; ``setup.cfg`` puts the console scripts in
-``lib/gough_dk_ros``.
+``sim_legs``) come from ``pyproject.toml``. This file adds:
+
+- the compiled kernel, ``gough_dk_ros._kernel`` (C99, ``gough_dk_ros/csrc``),
+  built by pip and by colcon alike. Its flags are part of the proof: no
+  fused multiply-add contraction and no value-changing optimisation
+  (``csrc/rounding.h``), and no ``-march``, so one build runs on every CPU of
+  the architecture. It is optional: without a C compiler the install still
+  succeeds and the package runs its numpy reference (and says so);
+- what a ROS install needs beside the Python package, for ``ros2 run``: the
+  ament index marker (how ``ros2 run`` and ``ament_index_python`` find the
+  package), ``package.xml`` and the parameter files, under
+  ``share/gough_dk_ros``; ``setup.cfg`` puts the console scripts in
+  ``lib/gough_dk_ros``.
 """
 
 from glob import glob
 
-from setuptools import setup
+from setuptools import Extension, setup
 from setuptools.dist import Distribution
+
+KERNEL_FLAGS = ["-std=c99", "-O2", "-ffp-contract=off", "-fno-fast-math", "-fno-unsafe-math-optimizations"]
 
 PACKAGE = "gough_dk_ros"
 
@@ -34,6 +43,15 @@ class _Distribution(Distribution):
 
 setup(
     distclass=_Distribution,
+    ext_modules=[
+        Extension(
+            f"{PACKAGE}._kernel",
+            sources=[f"{PACKAGE}/csrc/module.c", f"{PACKAGE}/csrc/fastpath.c"],
+            depends=sorted(glob(f"{PACKAGE}/csrc/*.h")),
+            extra_compile_args=KERNEL_FLAGS,
+            optional=True,
+        )
+    ],
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),

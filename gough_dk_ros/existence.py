@@ -29,7 +29,7 @@ from .formulation import Formulation
 from .interval import Interval, matvec
 from .results import Proof
 
-__all__ = ["tighten", "newton", "Analysis", "analyse", "kantorovich", "inflation_radius", "krawczyk"]
+__all__ = ["tighten", "newton", "NEWTON_STALL", "Analysis", "analyse", "kantorovich", "inflation_radius", "krawczyk"]
 
 _EYE = np.eye(9)
 
@@ -37,13 +37,20 @@ _EYE = np.eye(9)
 def newton(form: Formulation, target: np.ndarray, x0: np.ndarray, *, max_iter: int = 12, tol: float = 1e-14):
     """Plain Newton on ``g(x) = target`` (float; gives estimates only).
 
-    Returns ``(x, converged)``; converged means the last step was below
-    ``tol`` times the size of ``x``. Default ``max_iter = 12``: from a good
-    start Newton needs 2–4 steps, more means it is wandering.
+    Returns ``(x, converged)``. Converged means the last step was below
+    ``tol`` times the size of ``x``, or below :data:`NEWTON_STALL` times it
+    and no smaller than half the step before: the iteration has reached the
+    float noise of ``g`` (about the condition number times the round-off),
+    which near a singularity can exceed ``tol``. Either way ``x`` is only
+    where the existence tests look; they prove or refuse on their own.
+    Default ``max_iter = 12``: from a good start Newton needs 2–4 steps, more
+    means it is wandering.
     """
     x = np.array(x0, dtype=float)
-    lim = tol * (1.0 + np.abs(x).max())
+    scale = 1.0 + np.abs(x).max()
+    lim, stall = tol * scale, NEWTON_STALL * scale
     solve = np.linalg.solve
+    prev = np.inf
     for _ in range(max_iter):
         p = form.offsets(x)
         jac = (form._twocoef * p[:, None, :]).reshape(9, 9)
@@ -55,9 +62,15 @@ def newton(form: Formulation, target: np.ndarray, x0: np.ndarray, *, max_iter: i
         step = np.abs(dx).max()
         if not step < np.inf:
             return x, False
-        if step <= lim:
+        if step <= lim or (step <= stall and step > 0.5 * prev):
             return x, True
+        prev = step
     return x, False
+
+
+NEWTON_STALL = 1e-9
+"""Relative step below which a Newton iteration that no longer halves its
+step has stalled at the float noise (see :func:`newton`)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -170,8 +183,7 @@ def analyse(form: Formulation, rhs: Interval, x: np.ndarray, *, krawczyk_steps: 
     if not np.isfinite(c).all():
         return Analysis(x, None, None, 0.0, None)
     p = form.offsets_enclosure(Interval._raw(x, x, True))  # P at x, shared by J and F
-    jx = Interval._raw(form._twocoef, form._twocoef, True) * p[:, None, :]
-    m0 = c @ jx.reshape(9, 9)
+    m0 = c @ form.jacobian_of_offsets(p)
     cf = matvec(c, p.sqr().sum(axis=-1) - rhs)
     r0_mag = (_EYE - m0).mag()
 

@@ -55,6 +55,7 @@ prove one solution and the uniqueness operators at most one: a solution
 from __future__ import annotations
 
 import itertools
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -371,6 +372,14 @@ class Formulation:
         return j.reshape(p.shape[:-2] + (9, 9))
 
     @property
+    def ref_norms(self) -> np.ndarray:
+        """(3,) upper bounds of ``|b_rk|`` (cached)."""
+        bn = self.__dict__.get("_ref_norms")
+        if bn is None:
+            bn = self.__dict__.setdefault("_ref_norms", Interval(self.ref_points).norm(axis=1).hi)
+        return bn
+
+    @property
     def quad_midrad(self) -> tuple[np.ndarray, np.ndarray]:
         """Cached midpoint-radius form of ``quad`` as a (9, 9) matrix."""
         mr = self.__dict__.get("_quad_mr")
@@ -401,9 +410,22 @@ class Formulation:
 
     def jacobian_enclosure(self, box: Interval) -> Interval:
         """Interval Jacobian over a box (or at a point box)."""
-        p = self.offsets_enclosure(box)  # (..., 9, 3)
+        return self.jacobian_of_offsets(self.offsets_enclosure(box))
+
+    def jacobian_of_offsets(self, p: Interval) -> Interval:
+        """``J[e, 3k + c] = 2 c_ek P_ec`` from an enclosure of ``P``
+        (..., 9, 3) -> (..., 9, 9). Each entry is one product (Lemma 1), and
+        exactly 0 where ``c_ek = 0`` (a product with an exact zero factor is
+        exact), which keeps the bounds of structural zeros out of the
+        subnormal range."""
         j = Interval._raw(self._twocoef, self._twocoef, True) * p[..., :, None, :]
+        zero = self._zero_coef
+        j = Interval._raw(np.where(zero, 0.0, j.lo), np.where(zero, 0.0, j.hi), j.ne)
         return j.reshape(p.shape[:-2] + (9, 9))
+
+    @property
+    def _zero_coef(self) -> np.ndarray:
+        return self.__dict__.setdefault("_zero_coef_cache", self.coef[:, :, None] == 0.0)
 
     def rhs(self, readings: np.ndarray, errors: np.ndarray) -> Interval:
         """Right-hand sides for sensor ``readings`` with half-widths
@@ -439,11 +461,8 @@ class Formulation:
 
         rot = rotation_enclosure(pose.orientation)
         centre = self.ref_points @ rot.T + pose.position  # rows b_k^T R^T
-        bn = self.__dict__.get("_ref_norms")
-        if bn is None:
-            bn = self.__dict__.setdefault("_ref_norms", Interval(self.ref_points).norm(axis=1).hi)
         # ref_spread: a 3-2-1 platform's true triangle differs from the nominal
-        h = rd.up(rd.up(lin + rd.mul_up(ang, bn)) + self.ref_spread)  # (3,)
+        h = rd.up(rd.up(lin + rd.mul_up(ang, self.ref_norms)) + self.ref_spread)  # (3,)
         box = Interval._raw(rd.down(centre.lo - h[:, None]), rd.up(centre.hi + h[:, None]))
         return box.reshape(9)
 
@@ -498,15 +517,19 @@ class Formulation:
 
 def check_lengths(readings, errors) -> tuple[np.ndarray, np.ndarray]:
     """Validate sensor readings and half-widths (6 finite values, errors
-    >= 0); raises :class:`InputError`."""
-    r = np.asarray(readings, dtype=float)
-    e = np.asarray(errors, dtype=float)
+    >= 0); returns them as float arrays; raises :class:`InputError`."""
+    try:
+        r = np.asarray(readings, dtype=float)
+        e = np.asarray(errors, dtype=float)
+    except (TypeError, ValueError, OverflowError) as exc:
+        raise InputError(f"lengths and errors must be numbers ({exc})") from None
     if r.shape != (6,):
         raise InputError(f"lengths must have 6 values, got shape {r.shape}")
     if e.shape != (6,):
         raise InputError(f"errors must have 6 values, got shape {e.shape}")
-    if not np.isfinite(r).all():
+    rl, el = r.tolist(), e.tolist()
+    if not all(map(math.isfinite, rl)):
         raise InputError("lengths must be finite (NaN or inf received)")
-    if not np.isfinite(e).all() or (e < 0).any():
+    if not (all(map(math.isfinite, el)) and min(el) >= 0):
         raise InputError("errors must be finite and >= 0")
     return r, e

@@ -47,22 +47,29 @@ class Pose(NamedTuple):
 
 
 def make_pose(position: Sequence[float], orientation: Sequence[float] = (0.0, 0.0, 0.0, 1.0)) -> Pose:
-    """Validate and normalise a pose; raises :class:`InputError`."""
-    p = np.asarray(position, dtype=float)
-    q = np.asarray(orientation, dtype=float)
+    """Validate and normalise a pose (``w >= 0``); raises :class:`InputError`.
+
+    The quaternion's norm is taken with ``math.hypot``, which neither
+    overflows nor underflows, so any finite non-zero quaternion is accepted
+    (its norm must be at least 1e-6)."""
+    try:
+        p = np.asarray(position, dtype=float)
+        q = np.asarray(orientation, dtype=float)
+    except (TypeError, ValueError, OverflowError) as exc:
+        raise InputError(f"pose components must be numbers ({exc})") from None
     if p.shape != (3,):
         raise InputError(f"position must have 3 components, got shape {p.shape}")
     if q.shape != (4,):
         raise InputError(f"orientation must be a quaternion (x, y, z, w), got shape {q.shape}")
-    if not (np.isfinite(p).all() and np.isfinite(q).all()):
+    pl, ql = p.tolist(), q.tolist()
+    if not all(map(math.isfinite, pl + ql)):
         raise InputError("pose components must be finite")
-    n = float(np.linalg.norm(q))
+    n = math.hypot(*ql)
     if n < 1e-6:
-        raise InputError("orientation quaternion has (near) zero norm")
-    q = q / n
-    if q[3] < 0:
-        q = -q
-    return Pose(p, q)
+        raise InputError(f"orientation quaternion has (near) zero norm ({n:g})")
+    if ql[3] < 0:
+        n = -n
+    return Pose(np.array(pl), np.array([v / n for v in ql]))
 
 
 def quat_to_matrix(q: Sequence[float]) -> np.ndarray:

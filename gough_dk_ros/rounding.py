@@ -5,7 +5,7 @@ this module (STYLE lesson 4). The FPU stays in its default mode,
 round-to-nearest-even, because ROS executors may run callbacks on several
 threads; we never change it.
 
-Two lemmas carry every enclosure.
+Three lemmas carry every enclosure.
 
 **Lemma 1 (one correctly rounded operation).** For ``op`` in ``+ - * / sqrt``
 numpy returns ``fl(z)``, the IEEE-754 binary64 result of the exact real ``z``
@@ -65,6 +65,7 @@ __all__ = [
     "sum_bounds",
     "matmul_bounds",
     "upper_bound",
+    "RAD_FLOOR",
 ]
 
 U = 2.0**-53  # unit round-off of binary64
@@ -169,20 +170,27 @@ def sum_bounds(lo_terms, hi_terms, axis=-1):
 
 _ETA = 2.0**-1074
 
+RAD_FLOOR = 2.0**-600
+"""Smallest radius :func:`matmul_bounds` works with. A point interval's
+radius is ``up(0)``, a subnormal, and arithmetic on subnormals is about 15
+times slower on common CPUs; a larger radius only widens the bounds, and
+2**-600 is far below any bound the package reports."""
+
 
 def matmul_bounds(a, y_mid, y_rad):
     """Bounds of ``a @ y`` for every ``y`` with ``|y - y_mid| <= y_rad``
     (``a`` a float matrix; numpy matmul broadcasting). Lemma 3.
 
     Returns ``(lo, hi)``. The exact range of each entry is
-    ``(a y_mid)_i ± (|a| y_rad)_i``; the bounds add the BLAS error.
+    ``(a y_mid)_i ± (|a| y_rad)_i``; the bounds add the BLAS error. Radii
+    below :data:`RAD_FLOOR` are raised to it (a wider ``y``, so still sound).
     """
     a = np.asarray(a, dtype=float)
     n = a.shape[-1]
     aa = np.abs(a)
     z = np.matmul(a, y_mid)
     t1 = np.matmul(aa, np.abs(y_mid))
-    t2 = np.matmul(aa, y_rad)
+    t2 = np.matmul(aa, np.maximum(y_rad, RAD_FLOOR))
     # r >= t2 + (t1 + t2) (3n + 6) u + (6n + 6) eta, the bound of Lemma 3,
     # with one outward step: the three inner operations act on non-negative
     # numbers, so their rounding (relative u each, eta for the product's

@@ -14,19 +14,20 @@ import time
 
 import numpy as np
 
+from . import kernel
 from . import rounding as rd
 from .contractors import LinearFilter
 from .errors import InputError
-from .existence import analyse, newton
+from .fastpath import Decision, certify_fast_path, leg_out_of_range, solution_of
 from .formulation import Formulation, check_lengths
 from .interval import Interval
-from .kinematics import Pose, cos_enclosure, make_pose, orientation_bound
+from .kinematics import Pose, cos_enclosure, make_pose
 from .results import CertifyResult, Proof, RegionStatus, RegionsResult, SolutionRegion, SolveAllResult, Solution, Verdict
 from .robot import Robot, default_robot
 from .contractors import contract
 from .search import (
     DEFAULT_REGION_PRECISION, Found, SearchSettings, branch_and_prune, check_consistency, continuation_proof,
-    found_from_analysis, solution_regions,
+    solution_regions,
 )
 
 __all__ = [
@@ -61,9 +62,14 @@ class DKSolver:
     ----------
     robot: the model; default the embedded robot.
     settings: branch-and-prune settings (:class:`SearchSettings`).
+    compiled: run certify's fast path in the compiled kernel
+        (:mod:`gough_dk_ros.kernel`). None (default): when it is built and
+        not disabled by ``GOUGH_DK_KERNEL=0``; False: the numpy reference;
+        True: the kernel, or :class:`RuntimeError` when it is not built.
     """
 
-    def __init__(self, robot: Robot | None = None, settings: SearchSettings = SearchSettings()):
+    def __init__(self, robot: Robot | None = None, settings: SearchSettings = SearchSettings(), *,
+                 compiled: bool | None = None):
         self.robot = robot if robot is not None else default_robot()
         self.form = Formulation.build(self.robot)
         self.settings = settings
@@ -72,9 +78,22 @@ class DKSolver:
         # geometry keeps shrinking for a few more (default robot, ±50 µm:
         # 2.3 mm after one step, 1.6 mm after four).
         self._krawczyk_steps = 4 if self.form.uncertain_geometry else 1
+        self._compiled = None
+        if compiled is None:
+            self._compiled = kernel.compiled_fast_path(self.form, self._krawczyk_steps)
+        elif compiled:
+            if kernel._kernel is None:
+                raise RuntimeError(kernel.status())
+            self._compiled = kernel.CompiledFastPath(self.form, self._krawczyk_steps)
+
+    @property
+    def compiled(self) -> bool:
+        """True when certify's fast path runs in the compiled kernel."""
+        return self._compiled is not None
 
     # -- inputs -----------------------------------------------------------
-    def _rhs(self, lengths, errors) -> tuple[Interval, np.ndarray, np.ndarray]:
+    def _readings(self, lengths, errors) -> tuple[np.ndarray, np.ndarray]:
+        """Validated readings and half-widths (default: the robot's)."""
         errs = self.robot.sensor_error if errors is None else errors
         r, e = check_lengths(lengths, errs)
         geo = r + self.robot.leg_offsets
@@ -83,32 +102,25 @@ class DKSolver:
             raise InputError(
                 f"leg {i}: reading {float(r[i]):g} m gives a non-positive length with offset {float(self.robot.leg_offsets[i]):g} m"
             )
+        return r, e
+
+    def _rhs(self, lengths, errors) -> tuple[Interval, np.ndarray, np.ndarray]:
+        r, e = self._readings(lengths, errors)
         return self.form.rhs(r, e), r, e
 
     def out_of_range(self, readings: np.ndarray, errors: np.ndarray) -> str | None:
         """The reason why some leg's length (reading + offset) lies outside
         its stroke by more than its error half-width, or None. Such a
-        reading has no pose of this robot: certify answers "none"."""
-        geo = np.asarray(readings, float) + self.robot.leg_offsets
-        e = np.asarray(errors, float)
-        lr = self.robot.leg_range
-        bad = (geo + e < lr[:, 0]) | (geo - e > lr[:, 1])
-        if bad.any():
-            i = int(np.flatnonzero(bad)[0])
-            return f"leg {i} length {geo[i]:.6f} m ± {e[i]:.2g} m is outside its range [{lr[i, 0]}, {lr[i, 1]}] m"
-        return None
-
-    # -- results ----------------------------------------------------------
-    def _solution(self, f: Found) -> Solution:
-        e = f.existence
-        x = f.x if e.contains(f.x).all() else e.mid()
-        pose = self.form.x_to_pose(x)
-        pos, rot = self.form.pose_enclosure(e)
-        bounds = np.column_stack([pos.lo, pos.hi])
-        return Solution(pose, e.reshape(3, 3), bounds, orientation_bound(pose.orientation, rot), f.certificate())
+        reading has no pose of this robot: certify answers "none"
+        (:func:`~gough_dk_ros.fastpath.leg_out_of_range`)."""
+        r, e = np.asarray(readings, float), np.asarray(errors, float)
+        i = leg_out_of_range(self.robot, r, e)
+        if i < 0:
+            return None
+        geo, lr = r[i] + self.robot.leg_offsets[i], self.robot.leg_range[i]
+        return f"leg {i} length {geo:.6f} m ± {e[i]:.2g} m is outside its range [{lr[0]}, {lr[1]}] m"
 
     # -- certify ------------------------------------------------------------
-    @_quiet
     def certify(
         self,
         lengths,
@@ -142,34 +154,39 @@ class DKSolver:
         if angular_radius > math.pi:
             raise InputError("angular_radius must be at most pi rad")
         center = make_pose(center.position, center.orientation)
-        rhs, r, e = self._rhs(lengths, errors)
+        r, e = self._readings(lengths, errors)
+        if self._compiled is not None:
+            fp = self._compiled(r, e, center, float(linear_radius), float(angular_radius))
+        else:
+            with np.errstate(all="ignore"):  # the interval layer handles inf and 0 * inf
+                fp = certify_fast_path(self.form, r, e, center, float(linear_radius), float(angular_radius), self._krawczyk_steps)
 
         def done(status, found, reason, proofs, boxes=0, complete=True):
-            sols = tuple(self._solution(f) for f in found)
+            sols = tuple(solution_of(self.form, f) for f in found)
             return CertifyResult(status, sols, reason, tuple(proofs), time.perf_counter() - t0, boxes, complete)
 
-        why = self.out_of_range(r, e)
-        if why:
-            return done(Verdict.NONE, [], why, [Proof.LEG_RANGE])
-        box = self.form.x_box_of_pose(center, float(linear_radius), float(angular_radius))
-        x, ok = newton(self.form, rhs.mid(), self.form.pose_to_x(center))
+        if fp.decision is Decision.LEG_RANGE:
+            return done(Verdict.NONE, [], self.out_of_range(r, e), [Proof.LEG_RANGE])
+        rhs, box, f = fp.rhs, fp.box, fp.found
         proofs: list[Proof] = []
         pre: list[Found] = []
-        if ok:
-            a = analyse(self.form, rhs, x, krawczyk_steps=self._krawczyk_steps)
-            f = found_from_analysis(a)
-            if f is not None:
-                proofs += [a.existence_proof, a.uniqueness_proof, Proof.KRAWCZYK]
-                pre.append(f)
-                if f.regions and box.subset(f.regions[0]).all():
-                    inside = f.existence.subset(box).all()
-                    if inside:
-                        return done(Verdict.UNIQUE, [f], "one solution, and its uniqueness region covers the ball", proofs)
-                    if f.existence.intersect(box).is_empty().any():
-                        return done(Verdict.NONE, [], "the only solution near the ball lies outside it", proofs)
-                    return done(
-                        Verdict.UNDECIDED, [], "the solution lies on the boundary of the ball", proofs, complete=False
-                    )
+        if f is not None:
+            proofs += [f.existence_proof, f.uniqueness_proof, Proof.KRAWCZYK]
+            pre.append(f)
+        if fp.decision is Decision.UNIQUE:
+            return CertifyResult(
+                Verdict.UNIQUE, (fp.solution,), "one solution, and its uniqueness region covers the ball",
+                tuple(proofs), time.perf_counter() - t0, 0, True,
+            )
+        if fp.decision is Decision.OUTSIDE:
+            return done(Verdict.NONE, [], "the only solution near the ball lies outside it", proofs)
+        if fp.decision is Decision.BOUNDARY:
+            return done(Verdict.UNDECIDED, [], "the solution lies on the boundary of the ball", proofs, complete=False)
+        with np.errstate(all="ignore"):
+            return self._search(t0, budget, rhs, box, pre, proofs, done)
+
+    def _search(self, t0, budget, rhs, box, pre, proofs, done) -> CertifyResult:
+        """certify's branch-and-prune over the ball, when the fast path did not decide."""
         deadline = t0 + budget
         out = branch_and_prune(self.form, rhs, box, found=pre, settings=self.settings, deadline=deadline)
         proofs.append(Proof.BRANCH_AND_PRUNE)
@@ -316,7 +333,7 @@ class DKSolver:
                 continue
             else:
                 straddle += 1
-        sols = sorted((self._solution(f) for f in kept), key=lambda s: tuple(-s.pose.position[::-1]))
+        sols = sorted((solution_of(self.form, f) for f in kept), key=lambda s: tuple(-s.pose.position[::-1]))
         complete = out.complete and straddle == 0
         if complete:
             reason = "all boxes resolved"

@@ -1,0 +1,809 @@
+/*
+ * The small-ball path of certify, compiled: the twin of
+ * gough_dk_ros/fastpath.py. Each function below mirrors the Python function
+ * of the same name (module in brackets) step by step, and every bound cites
+ * the lemma of rounding.h that makes it an enclosure. The float parts
+ * (Newton, the approximate inverse C, the pose estimate) only choose where
+ * to look: no proof depends on their accuracy.
+ *
+ * Sums may run in another order than numpy's; Lemmas 2 and 3 hold for any
+ * order, so both versions are sound and agree to a few ulps.
+ */
+#include "fastpath.h"
+
+#include "interval.h"
+
+#define N 9 /* unknowns and equations (Merlet §4.2.1, eq. 3-5) */
+#define PI_DOUBLE 0x1.921fb54442d18p+1 /* math.pi: the double nearest pi */
+
+/* -------------------------------------------------------------------------
+ * Float linear algebra (estimates only; numpy.linalg's role)
+ * ---------------------------------------------------------------------- */
+
+/* Solve a x = b in place by Gaussian elimination with partial pivoting;
+ * returns 0 when a pivot is exactly zero (numpy raises LinAlgError). */
+static int solve9(double a[N * N], double b[N])
+{
+    for (int c = 0; c < N; c++) {
+        int p = c;
+        double best = fabs(a[c * N + c]);
+        for (int r = c + 1; r < N; r++)
+            if (fabs(a[r * N + c]) > best) {
+                best = fabs(a[r * N + c]);
+                p = r;
+            }
+        if (!(best > 0.0))
+            return 0;
+        if (p != c) {
+            for (int j = 0; j < N; j++) {
+                double t = a[c * N + j];
+                a[c * N + j] = a[p * N + j];
+                a[p * N + j] = t;
+            }
+            double t = b[c];
+            b[c] = b[p];
+            b[p] = t;
+        }
+        for (int r = c + 1; r < N; r++) {
+            double f = a[r * N + c] / a[c * N + c];
+            if (f == 0.0)
+                continue;
+            for (int j = c; j < N; j++)
+                a[r * N + j] -= f * a[c * N + j];
+            b[r] -= f * b[c];
+        }
+    }
+    for (int r = N - 1; r >= 0; r--) {
+        double s = b[r];
+        for (int j = r + 1; j < N; j++)
+            s -= a[r * N + j] * b[j];
+        b[r] = s / a[r * N + r];
+    }
+    return 1;
+}
+
+/* c = a^-1 by Gauss-Jordan with partial pivoting; 0 when singular. */
+static int inv9(const double a_in[N * N], double c[N * N])
+{
+    double a[N * N];
+    memcpy(a, a_in, sizeof a);
+    for (int i = 0; i < N * N; i++)
+        c[i] = (i % (N + 1)) == 0 ? 1.0 : 0.0;
+    for (int col = 0; col < N; col++) {
+        int p = col;
+        double best = fabs(a[col * N + col]);
+        for (int r = col + 1; r < N; r++)
+            if (fabs(a[r * N + col]) > best) {
+                best = fabs(a[r * N + col]);
+                p = r;
+            }
+        if (!(best > 0.0))
+            return 0;
+        if (p != col)
+            for (int j = 0; j < N; j++) {
+                double t = a[col * N + j];
+                a[col * N + j] = a[p * N + j];
+                a[p * N + j] = t;
+                t = c[col * N + j];
+                c[col * N + j] = c[p * N + j];
+                c[p * N + j] = t;
+            }
+        double d = a[col * N + col];
+        for (int j = 0; j < N; j++) {
+            a[col * N + j] /= d;
+            c[col * N + j] /= d;
+        }
+        for (int r = 0; r < N; r++) {
+            if (r == col)
+                continue;
+            double f = a[r * N + col];
+            if (f == 0.0)
+                continue;
+            for (int j = 0; j < N; j++) {
+                a[r * N + j] -= f * a[col * N + j];
+                c[r * N + j] -= f * c[col * N + j];
+            }
+        }
+    }
+    for (int i = 0; i < N * N; i++)
+        if (!isfinite(c[i]))
+            return 0;
+    return 1;
+}
+
+/* -------------------------------------------------------------------------
+ * Float evaluation (Formulation.offsets, .jacobian, existence.newton)
+ * ---------------------------------------------------------------------- */
+
+/* [Formulation.offsets] P_e = sum_k c_ek B_rk - a_e, (9, 3). */
+static void offsets(const KernelConstants *k, const double x[N], double p[27])
+{
+    for (int e = 0; e < N; e++)
+        for (int c = 0; c < 3; c++) {
+            double s = 0.0;
+            for (int r = 0; r < 3; r++)
+                s += k->coef[e * 3 + r] * x[r * 3 + c];
+            p[e * 3 + c] = s - k->anchor[e * 3 + c];
+        }
+}
+
+/* [Formulation.jacobian] J[e, 3k + c] = 2 c_ek P_ec. */
+static void jacobian(const KernelConstants *k, const double p[27], double j[N * N])
+{
+    for (int e = 0; e < N; e++)
+        for (int r = 0; r < 3; r++)
+            for (int c = 0; c < 3; c++)
+                j[e * N + 3 * r + c] = 2.0 * k->coef[e * 3 + r] * p[e * 3 + c];
+}
+
+/* [existence.newton] (NEWTON_STALL: existence.NEWTON_STALL) */
+#define NEWTON_STALL 1e-9
+int newton(const KernelConstants *k, const double target[N], double x[N], int max_iter, double tol)
+{
+    double amax = 0.0;
+    for (int i = 0; i < N; i++)
+        amax = rd_max(amax, fabs(x[i]));
+    const double scale = 1.0 + amax, lim = tol * scale, stall = NEWTON_STALL * scale;
+    double p[27], j[N * N], dx[N], prev = RD_INF;
+    for (int it = 0; it < max_iter; it++) {
+        offsets(k, x, p);
+        jacobian(k, p, j);
+        for (int e = 0; e < N; e++)
+            dx[e] = (p[e * 3] * p[e * 3] + p[e * 3 + 1] * p[e * 3 + 1] + p[e * 3 + 2] * p[e * 3 + 2]) - target[e];
+        if (!solve9(j, dx))
+            return 0;
+        double step = 0.0;
+        for (int i = 0; i < N; i++) {
+            x[i] -= dx[i];
+            step = fabs(dx[i]) > step || dx[i] != dx[i] ? fabs(dx[i]) : step;
+        }
+        if (!(step < RD_INF))
+            return 0;
+        if (step <= lim || (step <= stall && step > 0.5 * prev))
+            return 1;
+        prev = step;
+    }
+    return 0;
+}
+
+/* -------------------------------------------------------------------------
+ * Rigorous enclosures
+ * ---------------------------------------------------------------------- */
+
+/* [interval.matmul] a point matrix a (m x n) times an interval matrix
+ * [ylo, yhi] (n x p): midpoint-radius form, Lemma 3. Returns 0 when a radius
+ * or an entry of a is not finite (the numpy version then takes its exact
+ * path; the kernel hands the case back). */
+static int matmul_point(const double *a, const double *ylo, const double *yhi, int m, int n, int p, double *lo,
+                        double *hi)
+{
+    double ym[N * N], yr[N * N];
+    for (int i = 0; i < n * p; i++) {
+        iv_midrad(ylo[i], yhi[i], &ym[i], &yr[i]);
+        if (!isfinite(yr[i]))
+            return 0;
+    }
+    for (int i = 0; i < m * n; i++)
+        if (!isfinite(a[i]))
+            return 0;
+    rd_matmul_bounds(a, ym, yr, m, n, p, lo, hi);
+    return 1;
+}
+
+/* [interval.matmul, general path] [alo, ahi] (m x n) times [blo, bhi]
+ * (n x p), both interval matrices: each product by Lemma 1, each sum by
+ * Lemma 2. bt: 1 when b is given transposed (p x n). */
+static void matmul_general(const double *alo, const double *ahi, const double *blo, const double *bhi, int m, int n,
+                           int p, int bt, double *lo, double *hi)
+{
+    double tl[N], th[N];
+    for (int i = 0; i < m; i++)
+        for (int j = 0; j < p; j++) {
+            for (int r = 0; r < n; r++) {
+                int bi = bt ? j * n + r : r * p + j;
+                iv_mul(alo[i * n + r], ahi[i * n + r], blo[bi], bhi[bi], &tl[r], &th[r]);
+            }
+            rd_sum_bounds(tl, th, n, 1, &lo[i * p + j], &hi[i * p + j]);
+        }
+}
+
+/* [Formulation.rhs] legs [rho_lo, rho_hi]^2 widened by the residual and the
+ * offset tolerance, then the distances. Returns the first leg beyond
+ * rho_cap, or -1. */
+static int rhs(const KernelConstants *k, const double r[6], const double e[6], double lo[N], double hi[N])
+{
+    for (int i = 0; i < 6; i++) {
+        double er = rd_up(e[i] + k->offset_tol[i]);                                            /* Lemma 1 */
+        double l = rd_down(rd_down(rd_down(r[i] + k->leg_offsets[i]) - er) - k->residual[i]); /* Lemma 1 */
+        double h = rd_up(rd_up(rd_up(r[i] + k->leg_offsets[i]) + er) + k->residual[i]);       /* Lemma 1 */
+        if (h > k->rho_cap[i])
+            return i;
+        iv_sqr(l > 0.0 ? l : 0.0, h, &lo[i], &hi[i]);
+    }
+    for (int q = 0; q < 3; q++) {
+        lo[6 + q] = k->dist2_lo[q];
+        hi[6 + q] = k->dist2_hi[q];
+    }
+    return -1;
+}
+
+/* [fastpath.leg_out_of_range] outward-rounded lengths (Lemma 1) against the
+ * stroke; the first leg out of range, or -1. */
+static int leg_out_of_range(const KernelConstants *k, const double r[6], const double e[6])
+{
+    for (int i = 0; i < 6; i++) {
+        double g_hi = rd_up(r[i] + k->leg_offsets[i]), g_lo = rd_down(r[i] + k->leg_offsets[i]);
+        if (rd_up(g_hi + e[i]) < k->leg_min[i] || rd_down(g_lo - e[i]) > k->leg_max[i])
+            return i;
+    }
+    return -1;
+}
+
+/* [kinematics.rotation_enclosure] R(q / |q|) exactly: R |q|^2 = M vec(q q^T);
+ * the 16 products by Lemma 1, |q|^2 by Lemma 2, the integer combination by
+ * Lemma 3, the division by the positive |q|^2 endpoint-wise (Lemma 1). */
+static void rotation_enclosure(const KernelConstants *k, const double q[4], double rlo[9], double rhi[9])
+{
+    double lo[16], hi[16], m[16], r[16], nlo[9], nhi[9], n2lo, n2hi;
+    for (int a = 0; a < 4; a++)
+        for (int b = 0; b < 4; b++) {
+            double p = q[a] * q[b];
+            lo[a * 4 + b] = rd_down(p);
+            hi[a * 4 + b] = rd_up(p);
+        }
+    rd_sum_bounds(lo, hi, 4, 5, &n2lo, &n2hi); /* the diagonal: squares */
+    for (int i = 0; i < 16; i++) {
+        m[i] = 0.5 * lo[i] + 0.5 * hi[i];
+        r[i] = rd_max(rd_up(hi[i] - m[i]), rd_up(m[i] - lo[i]));
+    }
+    rd_matmul_bounds(k->rot_rows, m, r, 9, 16, 1, nlo, nhi);
+    for (int i = 0; i < 9; i++) {
+        rlo[i] = rd_min(rd_div_down(nlo[i], n2lo), rd_div_down(nlo[i], n2hi));
+        rhi[i] = rd_max(rd_div_up(nhi[i], n2lo), rd_div_up(nhi[i], n2hi));
+    }
+}
+
+/* [Formulation.x_box_of_pose] the box of reference points of every pose
+ * within lin m and ang rad of (position, q): a rotation by at most ang moves
+ * R b by at most ang |b|. Returns 0 on a non-finite intermediate. */
+static int x_box_of_pose(const KernelConstants *k, const double pos[3], const double q[4], double lin, double ang,
+                         double blo[N], double bhi[N])
+{
+    double rlo[9], rhi[9], tlo[9], thi[9], clo[9], chi[9];
+    rotation_enclosure(k, q, rlo, rhi);
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++) {
+            tlo[i * 3 + j] = rlo[j * 3 + i];
+            thi[i * 3 + j] = rhi[j * 3 + i];
+        }
+    if (!matmul_point(k->ref_points, tlo, thi, 3, 3, 3, clo, chi)) /* rows b_k^T R^T, Lemma 3 */
+        return 0;
+    for (int r = 0; r < 3; r++) {
+        double h = rd_up(rd_up(lin + rd_mul_up(ang, k->ref_norms[r])) + k->ref_spread[r]); /* Lemma 1 */
+        for (int c = 0; c < 3; c++) {
+            double l, u;
+            iv_add(clo[r * 3 + c], chi[r * 3 + c], pos[c], pos[c], &l, &u);
+            blo[r * 3 + c] = rd_down(l - h);
+            bhi[r * 3 + c] = rd_up(u + h);
+        }
+    }
+    return 1;
+}
+
+/* [Formulation.offsets_enclosure] P_e over a box: one point-times-interval
+ * product in midpoint-radius form (Lemma 3), minus the anchor boxes
+ * (Lemma 1). */
+static void offsets_enclosure(const KernelConstants *k, const double blo[N], const double bhi[N], double plo[27],
+                              double phi[27])
+{
+    double m[N], r[N];
+    for (int i = 0; i < N; i++)
+        iv_midrad(blo[i], bhi[i], &m[i], &r[i]);
+    rd_matmul_bounds(k->coef, m, r, 9, 3, 3, plo, phi);
+    for (int i = 0; i < 27; i++) {
+        plo[i] = rd_down(plo[i] - k->anchor_hi[i]);
+        phi[i] = rd_up(phi[i] - k->anchor_lo[i]);
+    }
+}
+
+/* [Formulation.jacobian_of_offsets] J = 2 c_ek P_ec from P's enclosure:
+ * one product each (Lemma 1), exactly 0 where c_ek = 0. */
+static void jacobian_enclosure(const KernelConstants *k, const double plo[27], const double phi[27], double jlo[N * N],
+                               double jhi[N * N])
+{
+    for (int e = 0; e < N; e++)
+        for (int r = 0; r < 3; r++) {
+            double t = 2.0 * k->coef[e * 3 + r];
+            for (int c = 0; c < 3; c++) {
+                int i = e * N + 3 * r + c;
+                if (t == 0.0)
+                    jlo[i] = jhi[i] = 0.0;
+                else
+                    iv_mul(t, t, plo[e * 3 + c], phi[e * 3 + c], &jlo[i], &jhi[i]);
+            }
+        }
+}
+
+/* C (g(x) - rhs) at a point x, the shared step of existence.analyse (cf)
+ * and existence.krawczyk (cf=None): g by Lemmas 1 and 2, the product by
+ * Lemma 3. Returns 0 on a non-finite intermediate. */
+static int c_times_f(const KernelConstants *k, const double rlo[N], const double rhi[N], const double x[N],
+                     const double c[N * N], double plo[27], double phi[27], double cflo[N], double cfhi[N])
+{
+    double slo[27], shi[27], flo[N], fhi[N];
+    offsets_enclosure(k, x, x, plo, phi);
+    for (int i = 0; i < 27; i++)
+        iv_sqr(plo[i], phi[i], &slo[i], &shi[i]);
+    for (int e = 0; e < N; e++) {
+        rd_sum_bounds(&slo[e * 3], &shi[e * 3], 3, 1, &flo[e], &fhi[e]);
+        iv_sub(flo[e], fhi[e], rlo[e], rhi[e], &flo[e], &fhi[e]);
+    }
+    return matmul_point(c, flo, fhi, 9, 9, 1, cflo, cfhi);
+}
+
+/* [existence.krawczyk] K(X) = m - C F(m) + (I - C J(X))(X - m): every
+ * solution in X lies in K(X) (Neumaier 1990, Thm. 5.1.8). Lemma 3 for C J,
+ * Lemma 2 for the spread, Lemma 1 for the rest. */
+static int krawczyk(const KernelConstants *k, const double blo[N], const double bhi[N], const double mid[N],
+                    const double c[N * N], const double cflo[N], const double cfhi[N], double klo[N], double khi[N])
+{
+    double plo[27], phi[27], jlo[N * N], jhi[N * N], cjlo[N * N], cjhi[N * N], rmag[N * N], w[N], t[N];
+    offsets_enclosure(k, blo, bhi, plo, phi);
+    jacobian_enclosure(k, plo, phi, jlo, jhi);
+    if (!matmul_point(c, jlo, jhi, 9, 9, 9, cjlo, cjhi))
+        return 0;
+    for (int i = 0; i < N * N; i++) {
+        double d = (i % (N + 1)) == 0 ? 1.0 : 0.0, l, h;
+        iv_sub(d, d, cjlo[i], cjhi[i], &l, &h);
+        rmag[i] = iv_mag(l, h);
+    }
+    for (int j = 0; j < N; j++)
+        w[j] = rd_max(rd_up(bhi[j] - mid[j]), rd_up(mid[j] - blo[j]));
+    for (int i = 0; i < N; i++) {
+        for (int j = 0; j < N; j++)
+            t[j] = rd_mul_up(rmag[i * N + j], w[j]);
+        double spread = rd_upper_bound(t, N, 1);
+        klo[i] = rd_down(rd_down(mid[i] - cfhi[i]) - spread);
+        khi[i] = rd_up(rd_up(mid[i] - cflo[i]) + spread);
+    }
+    return 1;
+}
+
+static double norm_inf_upper(const double *mag)
+{
+    double m = 0.0;
+    for (int i = 0; i < N; i++)
+        m = rd_max(m, rd_upper_bound(&mag[i * N], N, 1));
+    return m;
+}
+
+/* [existence.kantorovich] Merlet §3.3 with A0 from the Neumann series
+ * (||J^-1|| <= ||C|| / (1 - ||I - C J||)), B0 over the whole error box, and
+ * L the structure constant (§4.2.2). Returns 1 with (t_star, t_uniq). */
+static int kantorovich(const KernelConstants *k, const double c[N * N], const double r0_mag[N * N],
+                       const double cflo[N], const double cfhi[N], double *t_star, double *t_uniq)
+{
+    double delta = norm_inf_upper(r0_mag), ac[N * N], cfm = 0.0;
+    if (!(delta < 1.0))
+        return 0;
+    for (int i = 0; i < N * N; i++)
+        ac[i] = fabs(c[i]);
+    for (int i = 0; i < N; i++)
+        cfm = rd_max(cfm, iv_mag(cflo[i], cfhi[i]));
+    double one_m = rd_down(1.0 - delta);                  /* Lemma 1, as every step below */
+    double a0 = rd_up(norm_inf_upper(ac) / one_m);
+    double b0 = rd_up(cfm / one_m);
+    double h = rd_up(rd_up(a0 * b0) * k->lipschitz[0]);
+    if (!(h <= 0.5))
+        return 0;
+    double sq = rd_sqrt_down(rd_down(1.0 - 2.0 * h));
+    *t_star = rd_up(2.0 * b0 / rd_down(1.0 + sq));
+    *t_uniq = rd_down(rd_down(1.0 + sq) / rd_up(a0 * k->lipschitz[0]));
+    return 1;
+}
+
+/* [existence.inflation_radius] Merlet §4.2.2, eq. 6-7: the largest eps with
+ * C J(x0 +- eps) strictly diagonally dominant, rounded down; 0 if none. */
+static double inflation_radius(const KernelConstants *k, const double c[N * N], const double m0lo[N * N],
+                               const double m0hi[N * N])
+{
+    double lo[N * N], hi[N * N], cq[N * N], zeta[3], t[N], eps = RD_INF;
+    rd_matmul_bounds(c, k->quad_mid, k->quad_rad, 9, 9, 9, lo, hi); /* Lemma 3 */
+    for (int i = 0; i < N * N; i++)
+        cq[i] = iv_mag(lo[i], hi[i]);
+    for (int i = 0; i < N; i++) {
+        for (int r = 0; r < 3; r++)
+            zeta[r] = rd_upper_bound(&cq[i * N + 3 * r], 3, 1); /* zeta_ij of eq. 6, Lemma 2 */
+        double row = rd_mul_up(3.0, rd_upper_bound(zeta, 3, 1));
+        for (int j = 0; j < N; j++)
+            t[j] = j == i ? 0.0 : iv_mag(m0lo[i * N + j], m0hi[i * N + j]);
+        double off = rd_upper_bound(t, N, 1);
+        double num = rd_down(iv_mig(m0lo[i * N + i], m0hi[i * N + i]) - off);
+        if (!(num > 0.0))
+            return 0.0;
+        eps = rd_min(eps, rd_div_down(num, row));
+    }
+    return eps;
+}
+
+static int interior(const double alo[N], const double ahi[N], const double blo[N], const double bhi[N])
+{
+    for (int i = 0; i < N; i++)
+        if (!(blo[i] < alo[i] && ahi[i] < bhi[i]))
+            return 0;
+    return 1;
+}
+
+static int subset(const double alo[N], const double ahi[N], const double blo[N], const double bhi[N])
+{
+    for (int i = 0; i < N; i++)
+        if (!(blo[i] <= alo[i] && ahi[i] <= bhi[i]))
+            return 0;
+    return 1;
+}
+
+/* a <- a ∩ b; returns 0 if some element became empty. */
+static int intersect(double alo[N], double ahi[N], const double blo[N], const double bhi[N])
+{
+    int ok = 1;
+    for (int i = 0; i < N; i++) {
+        alo[i] = rd_max(alo[i], blo[i]);
+        ahi[i] = rd_min(ahi[i], bhi[i]);
+        ok &= alo[i] <= ahi[i];
+    }
+    return ok;
+}
+
+typedef struct {
+    int existence;               /* an existence box was proved */
+    double elo[N], ehi[N];       /* ... and here it is */
+    int existence_proof, uniqueness_proof;
+    double uniqueness_radius;
+} Analysis;
+
+/* [existence.analyse] Kantorovich, inflation, then Krawczyk with epsilon
+ * inflation when Kantorovich failed, then krawczyk_steps Krawczyk steps on
+ * the existence box (existence.tighten for the steps after the first).
+ * Returns 0 on an intermediate the kernel does not handle. */
+static int analyse(const KernelConstants *k, const double rlo[N], const double rhi[N], const double x[N],
+                   int krawczyk_steps, Analysis *a)
+{
+    double jx[N * N], c[N * N], p[27], plo[27], phi[27], jlo[N * N], jhi[N * N], m0lo[N * N], m0hi[N * N];
+    double cflo[N], cfhi[N], r0[N * N], klo[N], khi[N];
+    a->existence = 0;
+    a->existence_proof = a->uniqueness_proof = PROOF_NONE;
+    a->uniqueness_radius = 0.0;
+    offsets(k, x, p);
+    jacobian(k, p, jx);
+    if (!inv9(jx, c))
+        return 1; /* no approximate inverse: nothing proved */
+    if (!c_times_f(k, rlo, rhi, x, c, plo, phi, cflo, cfhi)) /* P at x, shared by J and F */
+        return 0;
+    jacobian_enclosure(k, plo, phi, jlo, jhi);
+    if (!matmul_point(c, jlo, jhi, 9, 9, 9, m0lo, m0hi)) /* C J(x), Lemma 3 */
+        return 0;
+    for (int i = 0; i < N * N; i++) {
+        double d = (i % (N + 1)) == 0 ? 1.0 : 0.0, l, h;
+        iv_sub(d, d, m0lo[i], m0hi[i], &l, &h);
+        r0[i] = iv_mag(l, h);
+    }
+    double t_star, t_uniq;
+    if (kantorovich(k, c, r0, cflo, cfhi, &t_star, &t_uniq)) {
+        for (int i = 0; i < N; i++) {
+            a->elo[i] = rd_down(x[i] - t_star);
+            a->ehi[i] = rd_up(x[i] + t_star);
+        }
+        a->existence = 1;
+        a->existence_proof = a->uniqueness_proof = PROOF_KANTOROVICH;
+        a->uniqueness_radius = t_uniq;
+    }
+    double eps = inflation_radius(k, c, m0lo, m0hi);
+    if (eps > a->uniqueness_radius) {
+        a->uniqueness_radius = eps;
+        a->uniqueness_proof = PROOF_INFLATION;
+    }
+    if (!a->existence) {
+        /* Krawczyk with epsilon-inflation (Rump): a few growing cubes. */
+        double cfm = 0.0, ax = 0.0, blo[N], bhi[N];
+        for (int i = 0; i < N; i++) {
+            cfm = rd_max(cfm, iv_mag(cflo[i], cfhi[i]));
+            ax = rd_max(ax, fabs(x[i]));
+        }
+        double w = rd_up(2.0 * cfm + 1e-15 * (1.0 + ax));
+        for (int t = 0; t < 4; t++) {
+            for (int i = 0; i < N; i++) {
+                blo[i] = rd_down(x[i] - w);
+                bhi[i] = rd_up(x[i] + w);
+            }
+            if (!krawczyk(k, blo, bhi, x, c, cflo, cfhi, klo, khi))
+                return 0;
+            if (interior(klo, khi, blo, bhi)) {
+                memcpy(a->elo, klo, sizeof klo);
+                memcpy(a->ehi, khi, sizeof khi);
+                a->existence = 1;
+                a->existence_proof = PROOF_KRAWCZYK;
+                if (w > a->uniqueness_radius) { /* the cube x +- w holds exactly one solution */
+                    a->uniqueness_radius = w;
+                    a->uniqueness_proof = PROOF_KRAWCZYK;
+                }
+                break;
+            }
+            w = rd_up(4.0 * w);
+        }
+    }
+    if (a->existence && krawczyk_steps > 0) {
+        /* First step about x itself, reusing C F(x). */
+        if (!krawczyk(k, a->elo, a->ehi, x, c, cflo, cfhi, klo, khi) || !intersect(a->elo, a->ehi, klo, khi))
+            return 0;
+        for (int s = 1; s < krawczyk_steps; s++) { /* existence.tighten with this C */
+            double m[N];
+            for (int i = 0; i < N; i++)
+                m[i] = iv_mid(a->elo[i], a->ehi[i]);
+            if (!c_times_f(k, rlo, rhi, m, c, plo, phi, cflo, cfhi) ||
+                !krawczyk(k, a->elo, a->ehi, m, c, cflo, cfhi, klo, khi) || !intersect(a->elo, a->ehi, klo, khi))
+                return 0;
+        }
+    }
+    return 1;
+}
+
+/* -------------------------------------------------------------------------
+ * The result's enclosures
+ * ---------------------------------------------------------------------- */
+
+static void cross(const double *alo, const double *ahi, const double *blo, const double *bhi, double *lo, double *hi)
+{
+    static const int I[3] = {1, 2, 0}, J[3] = {2, 0, 1};
+    for (int c = 0; c < 3; c++) {
+        double l1, h1, l2, h2;
+        iv_mul(alo[I[c]], ahi[I[c]], blo[J[c]], bhi[J[c]], &l1, &h1);
+        iv_mul(alo[J[c]], ahi[J[c]], blo[I[c]], bhi[I[c]], &l2, &h2);
+        iv_sub(l1, h1, l2, h2, &lo[c], &hi[c]);
+    }
+}
+
+/* [Interval.norm] then a division by it: u / |u| (returns 0 if |u| holds 0). */
+static int unit_vector(const double *lo, const double *hi, double *olo, double *ohi)
+{
+    double slo[3], shi[3], nlo, nhi;
+    for (int c = 0; c < 3; c++)
+        iv_sqr(lo[c], hi[c], &slo[c], &shi[c]);
+    rd_sum_bounds(slo, shi, 3, 1, &nlo, &nhi);
+    nlo = rd_sqrt_down(nlo > 0.0 ? nlo : 0.0);
+    nhi = rd_sqrt_up(nhi);
+    for (int c = 0; c < 3; c++)
+        if (!iv_div(lo[c], hi[c], nlo, nhi, &olo[c], &ohi[c]))
+            return 0;
+    return 1;
+}
+
+/* [kinematics.frame_from_points, intervals] columns e1, e2, e3 enclosing the
+ * frame of every point triple in the boxes. Returns 0 on a division by an
+ * interval holding 0. */
+static int frame_from_points(const double *blo, const double *bhi, double flo[9], double fhi[9])
+{
+    double ulo[3], uhi[3], vlo[3], vhi[3], nlo[3], nhi[3], e1lo[3], e1hi[3], e2lo[3], e2hi[3], e3lo[3], e3hi[3];
+    for (int c = 0; c < 3; c++) {
+        iv_sub(blo[3 + c], bhi[3 + c], blo[c], bhi[c], &ulo[c], &uhi[c]);
+        iv_sub(blo[6 + c], bhi[6 + c], blo[c], bhi[c], &vlo[c], &vhi[c]);
+    }
+    if (!unit_vector(ulo, uhi, e1lo, e1hi))
+        return 0;
+    cross(ulo, uhi, vlo, vhi, nlo, nhi);
+    if (!unit_vector(nlo, nhi, e3lo, e3hi))
+        return 0;
+    cross(e3lo, e3hi, e1lo, e1hi, e2lo, e2hi);
+    for (int r = 0; r < 3; r++) {
+        flo[r * 3] = e1lo[r], fhi[r * 3] = e1hi[r];
+        flo[r * 3 + 1] = e2lo[r], fhi[r * 3 + 1] = e2hi[r];
+        flo[r * 3 + 2] = e3lo[r], fhi[r * 3 + 2] = e3hi[r];
+    }
+    return 1;
+}
+
+/* [Formulation.pose_enclosure] position (3) and rotation (3, 3) of every
+ * pose whose reference points lie in [elo, ehi]: the linear form of
+ * formulation._pose_coefficients, products by Lemma 1, sums by Lemma 2.
+ * Returns 0 when an intermediate is empty or a division holds 0. */
+static int pose_enclosure(const KernelConstants *k, const double elo[N], const double ehi[N], double plo[3],
+                          double phi[3], double rlo[9], double rhi[9])
+{
+    if (k->distance_form[0] != 0.0) {
+        /* 3-2-1 by distances: the platform frame is that of B1, B2, B3. */
+        memcpy(plo, elo, 3 * sizeof(double));
+        memcpy(phi, ehi, 3 * sizeof(double));
+        return frame_from_points(elo, ehi, rlo, rhi);
+    }
+    double rowlo[9], rowhi[9], glo[9], ghi[9], g1lo[3], g1hi[3], g2lo[3], g2hi[3], g3lo[3], g3hi[3];
+    matmul_general(k->pose_lin_lo, k->pose_lin_hi, elo, ehi, 3, 3, 3, 0, rowlo, rowhi);
+    double m1 = iv_mag(k->pose_eta_lo[0], k->pose_eta_hi[0]), m2 = iv_mag(k->pose_eta_lo[1], k->pose_eta_hi[1]);
+    for (int c = 0; c < 3; c++) { /* g_m = rows_m + [-1, 1] |eta_m| */
+        iv_add(rowlo[c], rowhi[c], rd_down(-m1), rd_up(m1), &g1lo[c], &g1hi[c]);
+        iv_add(rowlo[3 + c], rowhi[3 + c], rd_down(-m2), rd_up(m2), &g2lo[c], &g2hi[c]);
+    }
+    cross(g1lo, g1hi, g2lo, g2hi, g3lo, g3hi);
+    for (int c = 0; c < 3; c++) { /* g_3 ∩ [-1, 1]: a unit vector */
+        g3lo[c] = rd_max(g3lo[c], -1.0);
+        g3hi[c] = rd_min(g3hi[c], 1.0);
+        if (!(g3lo[c] <= g3hi[c]))
+            return 0;
+    }
+    for (int r = 0; r < 3; r++) { /* columns g_1, g_2, g_3 */
+        glo[r * 3] = g1lo[r], ghi[r * 3] = g1hi[r];
+        glo[r * 3 + 1] = g2lo[r], ghi[r * 3 + 1] = g2hi[r];
+        glo[r * 3 + 2] = g3lo[r], ghi[r * 3 + 2] = g3hi[r];
+    }
+    matmul_general(glo, ghi, k->frame_lo, k->frame_hi, 3, 3, 3, 1, rlo, rhi); /* R = G F^T */
+    for (int c = 0; c < 3; c++) { /* p = sum_k beta_k B_k + kappa g_3 */
+        double l, h;
+        iv_mul(k->pose_kappa_lo[0], k->pose_kappa_hi[0], g3lo[c], g3hi[c], &l, &h);
+        iv_add(rowlo[6 + c], rowhi[6 + c], l, h, &plo[c], &phi[c]);
+    }
+    return 1;
+}
+
+/* [kinematics.quat_to_matrix] */
+static void quat_to_matrix(const double q_in[4], double r[9])
+{
+    double n = sqrt(q_in[0] * q_in[0] + q_in[1] * q_in[1] + q_in[2] * q_in[2] + q_in[3] * q_in[3]);
+    double x = q_in[0] / n, y = q_in[1] / n, z = q_in[2] / n, w = q_in[3] / n;
+    r[0] = 1 - 2 * (y * y + z * z), r[1] = 2 * (x * y - z * w), r[2] = 2 * (x * z + y * w);
+    r[3] = 2 * (x * y + z * w), r[4] = 1 - 2 * (x * x + z * z), r[5] = 2 * (y * z - x * w);
+    r[6] = 2 * (x * z - y * w), r[7] = 2 * (y * z + x * w), r[8] = 1 - 2 * (x * x + y * y);
+}
+
+/* [kinematics.matrix_to_quat] Shepperd's method, w >= 0. */
+static void matrix_to_quat(const double r[9], double q[4])
+{
+    double t = r[0] + r[4] + r[8], d[4] = {t, r[0], r[4], r[8]}, s;
+    int k = 0;
+    for (int i = 1; i < 4; i++)
+        if (d[i] > d[k])
+            k = i;
+    if (k == 0) {
+        s = sqrt(1.0 + t) * 2;
+        q[0] = (r[7] - r[5]) / s, q[1] = (r[2] - r[6]) / s, q[2] = (r[3] - r[1]) / s, q[3] = 0.25 * s;
+    } else if (k == 1) {
+        s = sqrt(1.0 + r[0] - r[4] - r[8]) * 2;
+        q[0] = 0.25 * s, q[1] = (r[1] + r[3]) / s, q[2] = (r[2] + r[6]) / s, q[3] = (r[7] - r[5]) / s;
+    } else if (k == 2) {
+        s = sqrt(1.0 + r[4] - r[0] - r[8]) * 2;
+        q[0] = (r[1] + r[3]) / s, q[1] = 0.25 * s, q[2] = (r[5] + r[7]) / s, q[3] = (r[2] - r[6]) / s;
+    } else {
+        s = sqrt(1.0 + r[8] - r[0] - r[4]) * 2;
+        q[0] = (r[2] + r[6]) / s, q[1] = (r[5] + r[7]) / s, q[2] = 0.25 * s, q[3] = (r[3] - r[1]) / s;
+    }
+    double n = sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+    double sg = q[3] / n < 0 ? -1.0 : 1.0;
+    for (int i = 0; i < 4; i++)
+        q[i] = sg * (q[i] / n);
+}
+
+static double norm3(const double v[3]) { return sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]); }
+
+/* [Formulation.x_to_pose] float pose of B-points (an estimate). */
+static void x_to_pose(const KernelConstants *k, const double x[N], double p[3], double q[4])
+{
+    double u[3], v[3], n[3], e1[3], e2[3], e3[3], f[9], r[9], rq[9];
+    for (int c = 0; c < 3; c++) {
+        u[c] = x[3 + c] - x[c];
+        v[c] = x[6 + c] - x[c];
+    }
+    double nu = norm3(u);
+    for (int c = 0; c < 3; c++)
+        e1[c] = u[c] / nu;
+    n[0] = u[1] * v[2] - u[2] * v[1], n[1] = u[2] * v[0] - u[0] * v[2], n[2] = u[0] * v[1] - u[1] * v[0];
+    double nn = norm3(n);
+    for (int c = 0; c < 3; c++)
+        e3[c] = n[c] / nn;
+    e2[0] = e3[1] * e1[2] - e3[2] * e1[1], e2[1] = e3[2] * e1[0] - e3[0] * e1[2], e2[2] = e3[0] * e1[1] - e3[1] * e1[0];
+    for (int i = 0; i < 3; i++)
+        f[i * 3] = e1[i], f[i * 3 + 1] = e2[i], f[i * 3 + 2] = e3[i];
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++)
+            r[i * 3 + j] = f[i * 3] * k->frame_float[j * 3] + f[i * 3 + 1] * k->frame_float[j * 3 + 1] +
+                           f[i * 3 + 2] * k->frame_float[j * 3 + 2];
+    matrix_to_quat(r, q);
+    quat_to_matrix(q, rq);
+    for (int c = 0; c < 3; c++)
+        p[c] = x[c] - (rq[c * 3] * k->ref_points[0] + rq[c * 3 + 1] * k->ref_points[1] + rq[c * 3 + 2] * k->ref_points[2]);
+}
+
+/* [kinematics.orientation_bound] angle between R(q) and every rotation in
+ * [rlo, rhi]: ||R1 - R2||_F = 2 sqrt(2) sin(theta/2) and asin(s) <= s /
+ * sqrt(1 - s^2); each step rounded up (Lemmas 1 and 2). */
+static double orientation_bound(const KernelConstants *k, const double q[4], const double rlo[9], const double rhi[9])
+{
+    double qlo[9], qhi[9], t[9];
+    rotation_enclosure(k, q, qlo, qhi);
+    for (int i = 0; i < 9; i++) {
+        double l, h;
+        iv_sub(qlo[i], qhi[i], rlo[i], rhi[i], &l, &h);
+        double m = iv_mag(l, h);
+        t[i] = rd_mul_up(m, m);
+    }
+    double s2 = rd_up(rd_upper_bound(t, 9, 1) / 8.0);
+    if (!(s2 < 0.25))
+        return PI_DOUBLE;
+    double b = rd_up(2.0 * rd_up(sqrt(s2)) / rd_down(sqrt(rd_down(1.0 - s2))));
+    return rd_min(b, PI_DOUBLE);
+}
+
+/* -------------------------------------------------------------------------
+ * [fastpath.certify_fast_path]
+ * ---------------------------------------------------------------------- */
+
+/* [Formulation.pose_to_x] */
+static void pose_to_x(const KernelConstants *k, const double pos[3], const double q[4], double x[N])
+{
+    double r[9];
+    quat_to_matrix(q, r);
+    for (int b = 0; b < 3; b++)
+        for (int c = 0; c < 3; c++)
+            x[b * 3 + c] = pos[c] + (k->ref_points[b * 3] * r[c * 3] + k->ref_points[b * 3 + 1] * r[c * 3 + 1] +
+                                     k->ref_points[b * 3 + 2] * r[c * 3 + 2]);
+}
+
+int certify_fast_path(const KernelConstants *k, const KernelInputs *in, KernelOutputs *out)
+{
+    double *rlo = out->rhs_lo, *rhi = out->rhs_hi, target[N];
+    memset(out, 0, sizeof *out);
+    int leg = rhs(k, in->readings, in->errors, rlo, rhi);
+    if (leg >= 0) {
+        out->leg[0] = leg;
+        return KERNEL_RHO_CAP;
+    }
+    leg = leg_out_of_range(k, in->readings, in->errors);
+    if (leg >= 0) {
+        out->leg[0] = leg;
+        return KERNEL_LEG_RANGE;
+    }
+    if (!x_box_of_pose(k, in->position, in->orientation, in->linear_radius[0], in->angular_radius[0], out->box_lo,
+                       out->box_hi))
+        return KERNEL_FALLBACK;
+    for (int i = 0; i < N; i++)
+        target[i] = iv_mid(rlo[i], rhi[i]);
+    pose_to_x(k, in->position, in->orientation, out->x);
+    if (!newton(k, target, out->x, 12, 1e-14))
+        return KERNEL_SEARCH;
+    Analysis a;
+    if (!analyse(k, rlo, rhi, out->x, (int)k->krawczyk_steps[0], &a))
+        return KERNEL_FALLBACK;
+    /* [search.found_from_analysis] */
+    if (!a.existence || a.uniqueness_proof == PROOF_NONE)
+        return KERNEL_SEARCH;
+    out->found[0] = 1;
+    out->existence_proof[0] = a.existence_proof;
+    out->uniqueness_proof[0] = a.uniqueness_proof;
+    out->uniqueness_radius[0] = a.uniqueness_radius;
+    memcpy(out->existence_lo, a.elo, sizeof a.elo);
+    memcpy(out->existence_hi, a.ehi, sizeof a.ehi);
+    for (int i = 0; i < N; i++) { /* inside the proved cube */
+        out->cube_lo[i] = rd_up(out->x[i] - a.uniqueness_radius);
+        out->cube_hi[i] = rd_down(out->x[i] + a.uniqueness_radius);
+    }
+    if (!subset(a.elo, a.ehi, out->cube_lo, out->cube_hi))
+        return KERNEL_SEARCH; /* the existence box is not known to lie in the uniqueness cube */
+    out->has_cube[0] = 1;
+    /* the uniqueness-region test */
+    if (!subset(out->box_lo, out->box_hi, out->cube_lo, out->cube_hi))
+        return KERNEL_SEARCH;
+    if (!subset(a.elo, a.ehi, out->box_lo, out->box_hi)) {
+        double ilo[N], ihi[N];
+        memcpy(ilo, a.elo, sizeof ilo);
+        memcpy(ihi, a.ehi, sizeof ihi);
+        return intersect(ilo, ihi, out->box_lo, out->box_hi) ? KERNEL_BOUNDARY : KERNEL_OUTSIDE;
+    }
+    /* [fastpath.solution_of] */
+    double xs[N], rot_lo[9], rot_hi[9];
+    int in_e = 1;
+    for (int i = 0; i < N; i++)
+        in_e &= a.elo[i] <= out->x[i] && out->x[i] <= a.ehi[i];
+    for (int i = 0; i < N; i++)
+        xs[i] = in_e ? out->x[i] : iv_mid(a.elo[i], a.ehi[i]);
+    x_to_pose(k, xs, out->pose_position, out->pose_orientation);
+    if (!pose_enclosure(k, a.elo, a.ehi, out->position_lo, out->position_hi, rot_lo, rot_hi))
+        return KERNEL_FALLBACK;
+    out->orientation_bound[0] = orientation_bound(k, out->pose_orientation, rot_lo, rot_hi);
+    return KERNEL_UNIQUE;
+}

@@ -1,0 +1,167 @@
+/*
+ * gough_dk_ros._kernel: the Python binding of fastpath.c. Arguments are
+ * C-contiguous float64 buffers (numpy arrays) of at least the layout's size;
+ * the binding checks that, calls one C function and returns an int. Nothing
+ * is allocated per call. gough_dk_ros/kernel.py is the only caller.
+ */
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+#include <stddef.h>
+
+#include "fastpath.h"
+#include "rounding.h"
+
+static int get_doubles(PyObject *obj, Py_buffer *view, Py_ssize_t count, int writable, const char *what)
+{
+    int flags = PyBUF_C_CONTIGUOUS | PyBUF_FORMAT | (writable ? PyBUF_WRITABLE : 0);
+    if (PyObject_GetBuffer(obj, view, flags) < 0)
+        return 0;
+    const char *f = view->format ? view->format : "B";
+    if (f[0] == '<' || f[0] == '=' || f[0] == '@')
+        f++;
+    if (view->itemsize != sizeof(double) || strcmp(f, "d") != 0 || view->len < count * (Py_ssize_t)sizeof(double)) {
+        PyErr_Format(PyExc_ValueError, "%s: expected at least %zd float64 values in a C-contiguous buffer", what, count);
+        PyBuffer_Release(view);
+        return 0;
+    }
+    return 1;
+}
+
+#define COUNT(type) ((Py_ssize_t)(sizeof(type) / sizeof(double)))
+
+static PyObject *py_certify_fast_path(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    Py_buffer k, in, out;
+    if (nargs != 3) {
+        PyErr_SetString(PyExc_TypeError, "certify_fast_path(constants, inputs, outputs)");
+        return NULL;
+    }
+    if (!get_doubles(args[0], &k, COUNT(KernelConstants), 0, "constants"))
+        return NULL;
+    if (!get_doubles(args[1], &in, COUNT(KernelInputs), 0, "inputs")) {
+        PyBuffer_Release(&k);
+        return NULL;
+    }
+    if (!get_doubles(args[2], &out, COUNT(KernelOutputs), 1, "outputs")) {
+        PyBuffer_Release(&k);
+        PyBuffer_Release(&in);
+        return NULL;
+    }
+    int d = certify_fast_path((const KernelConstants *)k.buf, (const KernelInputs *)in.buf, (KernelOutputs *)out.buf);
+    PyBuffer_Release(&k);
+    PyBuffer_Release(&in);
+    PyBuffer_Release(&out);
+    return PyLong_FromLong(d);
+}
+
+static PyObject *py_newton(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    Py_buffer k, t, x;
+    if (nargs != 3) {
+        PyErr_SetString(PyExc_TypeError, "newton(constants, target, x)");
+        return NULL;
+    }
+    if (!get_doubles(args[0], &k, COUNT(KernelConstants), 0, "constants"))
+        return NULL;
+    if (!get_doubles(args[1], &t, 9, 0, "target")) {
+        PyBuffer_Release(&k);
+        return NULL;
+    }
+    if (!get_doubles(args[2], &x, 9, 1, "x")) {
+        PyBuffer_Release(&k);
+        PyBuffer_Release(&t);
+        return NULL;
+    }
+    int ok = newton((const KernelConstants *)k.buf, (const double *)t.buf, (double *)x.buf, 12, 1e-14);
+    PyBuffer_Release(&k);
+    PyBuffer_Release(&t);
+    PyBuffer_Release(&x);
+    return PyBool_FromLong(ok);
+}
+
+/* The outward steps on every element of a buffer, for the test of the
+ * bit-pattern nextafter against numpy's. */
+static PyObject *py_outward(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    Py_buffer x, up, down;
+    if (nargs != 3) {
+        PyErr_SetString(PyExc_TypeError, "outward(x, up, down)");
+        return NULL;
+    }
+    if (!get_doubles(args[0], &x, 0, 0, "x"))
+        return NULL;
+    Py_ssize_t n = x.len / (Py_ssize_t)sizeof(double);
+    if (!get_doubles(args[1], &up, n, 1, "up")) {
+        PyBuffer_Release(&x);
+        return NULL;
+    }
+    if (!get_doubles(args[2], &down, n, 1, "down")) {
+        PyBuffer_Release(&x);
+        PyBuffer_Release(&up);
+        return NULL;
+    }
+    const double *xs = x.buf;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        ((double *)up.buf)[i] = rd_up(xs[i]);
+        ((double *)down.buf)[i] = rd_down(xs[i]);
+    }
+    PyBuffer_Release(&x);
+    PyBuffer_Release(&up);
+    PyBuffer_Release(&down);
+    Py_RETURN_NONE;
+}
+
+static int add_entry(PyObject *list, const char *name, size_t offset, int n)
+{
+    PyObject *t = Py_BuildValue("(snn)", name, (Py_ssize_t)(offset / sizeof(double)), (Py_ssize_t)n);
+    if (!t)
+        return 0;
+    int r = PyList_Append(list, t);
+    Py_DECREF(t);
+    return r == 0;
+}
+
+static PyObject *py_layout(PyObject *self, PyObject *unused)
+{
+    PyObject *c = PyList_New(0), *i = PyList_New(0), *o = PyList_New(0);
+    int ok = c && i && o;
+#define ADD_C(name, n) ok = ok && add_entry(c, #name, offsetof(KernelConstants, name), n);
+#define ADD_I(name, n) ok = ok && add_entry(i, #name, offsetof(KernelInputs, name), n);
+#define ADD_O(name, n) ok = ok && add_entry(o, #name, offsetof(KernelOutputs, name), n);
+    KERNEL_CONSTANTS(ADD_C)
+    KERNEL_INPUTS(ADD_I)
+    KERNEL_OUTPUTS(ADD_O)
+#undef ADD_C
+#undef ADD_I
+#undef ADD_O
+    PyObject *d = ok ? Py_BuildValue("{sOsOsO}", "constants", c, "inputs", i, "outputs", o) : NULL;
+    Py_XDECREF(c);
+    Py_XDECREF(i);
+    Py_XDECREF(o);
+    return d;
+}
+
+static PyMethodDef methods[] = {
+    {"certify_fast_path", (PyCFunction)(void (*)(void))py_certify_fast_path, METH_FASTCALL,
+     "certify_fast_path(constants, inputs, outputs) -> decision code (fastpath.h)"},
+    {"newton", (PyCFunction)(void (*)(void))py_newton, METH_FASTCALL,
+     "newton(constants, target, x) -> converged; x is updated in place"},
+    {"outward", (PyCFunction)(void (*)(void))py_outward, METH_FASTCALL,
+     "outward(x, up, down): the kernel's outward steps of every element"},
+    {"layout", py_layout, METH_NOARGS, "{'constants'|'inputs'|'outputs': [(name, offset, count), ...]}"},
+    {NULL, NULL, 0, NULL},
+};
+
+static struct PyModuleDef module = {
+    PyModuleDef_HEAD_INIT, "_kernel", "The compiled fast path of certify (see gough_dk_ros/kernel.py).", -1, methods,
+};
+
+PyMODINIT_FUNC PyInit__kernel(void)
+{
+    PyObject *m = PyModule_Create(&module);
+    if (m && PyModule_AddStringConstant(m, "COMPILER", __VERSION__) < 0) {
+        Py_DECREF(m);
+        return NULL;
+    }
+    return m;
+}

@@ -1,0 +1,188 @@
+"""Binding of the compiled fast path (``gough_dk_ros._kernel``).
+
+The kernel is the C99 twin of :func:`gough_dk_ros.fastpath.certify_fast_path`
+(sources in ``gough_dk_ros/csrc/``), built at install by ``setup.py`` with
+``-O2 -ffp-contract=off -fno-fast-math`` and no ``-march``: the build flags
+are part of the proof (no fused multiply-add, no reassociation; see
+``csrc/rounding.h``). One call per sample takes three flat float64 arrays:
+the robot's constants (packed once, by the names of the kernel's own
+:func:`layout`), the sample's inputs, and the outputs.
+
+When the extension is missing (no compiler at install time), the package
+runs the numpy reference instead and says so once: a :class:`RuntimeWarning`
+and :func:`status`, which the node reports in ``/diagnostics``. Setting the
+environment variable ``GOUGH_DK_KERNEL=0`` selects the numpy reference on
+purpose (the test suite runs once each way).
+"""
+
+from __future__ import annotations
+
+import os
+import warnings
+
+import numpy as np
+
+from .fastpath import Decision, FastPath, certify_fast_path
+from .formulation import Formulation
+from .interval import Interval
+from .kinematics import _ROT_ROWS, Pose
+from .results import Certificate, Proof, Solution
+from .search import Found
+
+try:
+    from . import _kernel
+except ImportError as exc:  # not built: the numpy reference runs
+    _kernel = None
+    _IMPORT_ERROR: ImportError | None = exc
+else:
+    _IMPORT_ERROR = None
+
+__all__ = ["ENV_VAR", "available", "status", "CompiledFastPath", "compiled_fast_path"]
+
+ENV_VAR = "GOUGH_DK_KERNEL"
+"""``GOUGH_DK_KERNEL=0`` (or ``off``, ``no``, ``false``) selects the numpy
+reference even when the kernel is built."""
+
+_RHO_CAP, _FALLBACK = 5, 6  # the kernel's own decisions (csrc/fastpath.h)
+_PROOFS = {1.0: Proof.KANTOROVICH, 2.0: Proof.KRAWCZYK, 3.0: Proof.INFLATION}
+
+
+def _disabled() -> bool:
+    return os.environ.get(ENV_VAR, "").strip().lower() in ("0", "off", "no", "false")
+
+
+def available() -> bool:
+    """True when certify runs the compiled kernel."""
+    return _kernel is not None and not _disabled()
+
+
+def status() -> str:
+    """Which fast path runs, and why: for logs and ``/diagnostics``."""
+    if _kernel is None:
+        return f"numpy reference (the compiled kernel is not built: {_IMPORT_ERROR})"
+    if _disabled():
+        return f"numpy reference ({ENV_VAR}={os.environ[ENV_VAR]})"
+    return f"compiled kernel ({_kernel.COMPILER})"
+
+
+_warned = False
+
+
+def _warn_missing() -> None:
+    global _warned
+    if not _warned:
+        _warned = True
+        warnings.warn(
+            f"gough_dk_ros: {status()}; certify is about 20 times slower. Reinstall with a C compiler "
+            "(gcc) available to build it.",
+            RuntimeWarning,
+            stacklevel=3,
+        )
+
+
+def _slices(entries) -> dict[str, slice]:
+    return {name: slice(off, off + n) for name, off, n in entries}
+
+
+if _kernel is not None:
+    _LAYOUT = _kernel.layout()
+    _C = _slices(_LAYOUT["constants"])
+    _O = _slices(_LAYOUT["outputs"])
+    _N_CONST = max(s.stop for s in _C.values())
+    _N_OUT = max(s.stop for s in _O.values())
+    # __call__ concatenates the inputs in this order, and reads the outputs here
+    assert [e[0] for e in _LAYOUT["inputs"]] == ["readings", "errors", "position", "orientation", "linear_radius", "angular_radius"]
+    _RHS_LO, _RHS_HI, _BOX_LO, _BOX_HI = _O["rhs_lo"], _O["rhs_hi"], _O["box_lo"], _O["box_hi"]
+    _EX_LO, _EX_HI, _CUBE_LO, _CUBE_HI, _X = _O["existence_lo"], _O["existence_hi"], _O["cube_lo"], _O["cube_hi"], _O["x"]
+    _POSE_P, _POSE_Q = _O["pose_position"], _O["pose_orientation"]
+    _LEG, _FOUND, _HAS_CUBE = _O["leg"].start, _O["found"].start, _O["has_cube"].start
+    _EX_PROOF, _U_PROOF, _ORIENTATION = _O["existence_proof"].start, _O["uniqueness_proof"].start, _O["orientation_bound"].start
+    assert _O["position_hi"].start == _O["position_lo"].stop
+    _BOUNDS = slice(_O["position_lo"].start, _O["position_hi"].stop)
+
+
+def pack_constants(form: Formulation, krawczyk_steps: int) -> np.ndarray:
+    """The kernel's constants of one formulation, by the layout's names."""
+    robot = form.robot
+    qm, qr = form.quad_midrad
+    lin, eta, kappa = form.pose_coef
+    values = {
+        "coef": form.coef, "anchor": form.anchor, "anchor_lo": form.anchor_iv.lo, "anchor_hi": form.anchor_iv.hi,
+        "quad_mid": qm, "quad_rad": qr, "lipschitz": form.lipschitz, "residual": form.residual,
+        "offset_tol": form.offset_tol, "leg_offsets": robot.leg_offsets, "rho_cap": form.rho_cap,
+        "dist2_lo": form.dist2.lo, "dist2_hi": form.dist2.hi,
+        "leg_min": robot.leg_range[:, 0], "leg_max": robot.leg_range[:, 1],
+        "ref_points": form.ref_points, "ref_norms": form.ref_norms, "ref_spread": form.ref_spread,
+        "rot_rows": _ROT_ROWS, "frame_lo": form.platform_frame.lo, "frame_hi": form.platform_frame.hi,
+        "frame_float": form.platform_frame_float, "pose_lin_lo": lin.lo, "pose_lin_hi": lin.hi,
+        "pose_eta_lo": eta.lo, "pose_eta_hi": eta.hi, "pose_kappa_lo": kappa.lo, "pose_kappa_hi": kappa.hi,
+        "distance_form": float(form.distance_form), "krawczyk_steps": float(krawczyk_steps),
+    }
+    if set(values) != set(_C):
+        raise RuntimeError(f"kernel layout mismatch: {sorted(set(values) ^ set(_C))}")
+    packed = np.zeros(_N_CONST)
+    for name, s in _C.items():
+        v = np.asarray(values[name], dtype=float).ravel()
+        if v.size != s.stop - s.start:
+            raise RuntimeError(f"kernel layout mismatch: {name} has {v.size} values, the kernel expects {s.stop - s.start}")
+        packed[s] = v
+    packed.setflags(write=False)
+    return packed
+
+
+class CompiledFastPath:
+    """:func:`~gough_dk_ros.fastpath.certify_fast_path` of one formulation,
+    compiled: call it with the same arguments (but the formulation and the
+    Krawczyk steps, fixed here)."""
+
+    def __init__(self, form: Formulation, krawczyk_steps: int):
+        self.form = form
+        self.krawczyk_steps = krawczyk_steps
+        self.constants = pack_constants(form, krawczyk_steps)
+
+    def __call__(self, readings: np.ndarray, errors: np.ndarray, center: Pose, linear_radius: float,
+                 angular_radius: float) -> FastPath:
+        inp = np.concatenate((readings, errors, center.position, center.orientation, (linear_radius, angular_radius)))
+        out = np.empty(_N_OUT)
+        d = _kernel.certify_fast_path(self.constants, inp, out)
+        if d == _RHO_CAP:
+            self.form.rhs(readings, errors)  # raises the InputError that names the leg
+            d = _FALLBACK
+        if d == _FALLBACK:
+            with np.errstate(all="ignore"):
+                return certify_fast_path(
+                    self.form, readings, errors, center, linear_radius, angular_radius, self.krawczyk_steps
+                )
+        rhs = Interval._raw(out[_RHS_LO], out[_RHS_HI], True)
+        if d == Decision.LEG_RANGE:
+            return FastPath(Decision.LEG_RANGE, rhs, None, None, None, int(out[_LEG]))
+        box = Interval._raw(out[_BOX_LO], out[_BOX_HI], True)
+        if not out[_FOUND]:
+            return FastPath(Decision(d), rhs, box, None)
+        e = Interval._raw(out[_EX_LO], out[_EX_HI], True)
+        cube = Interval._raw(out[_CUBE_LO], out[_CUBE_HI])
+        f = Found(e, [cube] if out[_HAS_CUBE] else [], _PROOFS[out[_EX_PROOF]], _PROOFS[out[_U_PROOF]], out[_X])
+        if d != Decision.UNIQUE:
+            return FastPath(Decision(d), rhs, box, f)
+        pose = Pose(out[_POSE_P], out[_POSE_Q])
+        bounds = out[_BOUNDS].reshape(2, 3).T  # rows [lo, hi]
+        cert = Certificate(e, cube, f.existence_proof, f.uniqueness_proof)
+        sol = Solution(pose, e.reshape(3, 3), bounds, float(out[_ORIENTATION]), cert)
+        return FastPath(Decision.UNIQUE, rhs, box, f, sol)
+
+    def newton(self, target: np.ndarray, x0: np.ndarray) -> tuple[np.ndarray, bool]:
+        """:func:`~gough_dk_ros.existence.newton`, compiled (12 iterations,
+        tolerance 1e-14): the benchmark's plain-Newton baseline."""
+        x = np.array(x0, dtype=float)
+        return x, _kernel.newton(self.constants, np.ascontiguousarray(target, dtype=float), x)
+
+
+def compiled_fast_path(form: Formulation, krawczyk_steps: int) -> CompiledFastPath | None:
+    """The compiled fast path of ``form``, or None (with a one-time warning
+    when the kernel is not built) when the numpy reference must run."""
+    if _kernel is None:
+        _warn_missing()
+        return None
+    if _disabled():
+        return None
+    return CompiledFastPath(form, krawczyk_steps)

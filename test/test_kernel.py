@@ -1,0 +1,282 @@
+"""The compiled kernel against its numpy reference, and the built binary.
+
+- the built extension holds no fused multiply-add (the rounding lemmas
+  assume one rounding per operation) and exports what the binding needs;
+- its bit-pattern outward step equals ``numpy.nextafter`` on every edge case;
+- on thousands of random cases (robots exact and uncertain, Gough and 3-2-1,
+  balls small and large, centres near and far, readings in and out of the
+  stroke) the compiled fast path decides as the numpy one does, with the
+  same proofs, and the enclosures agree to the float noise of the Newton
+  estimate (the two solve the same float Newton in another order);
+- ``certify`` gives the same verdicts through both paths;
+- a missing extension warns once and the package runs the numpy path.
+
+Soundness itself is tested by the whole suite, which ``scripts/test`` runs
+once with the kernel and once with ``GOUGH_DK_KERNEL=0``.
+"""
+
+from __future__ import annotations
+
+import collections
+import dataclasses
+import platform
+import re
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from gough_dk_ros import InputError, Verdict, default_robot, inverse_kinematics, kernel, make_pose
+from gough_dk_ros.existence import newton
+from gough_dk_ros.fastpath import Decision, certify_fast_path
+from gough_dk_ros.robot import (
+    GRANDON_321_READINGS, PLANAR_66_POSE, Robot, canonical_triangle, grandon_321, planar_66_instance,
+    random_planar_robot,
+)
+from gough_dk_ros.solver import DKSolver
+from gough_dk_ros.trilateration import solve_321
+
+built = pytest.mark.skipif(kernel._kernel is None, reason="the compiled kernel is not built")
+
+TOL = 2.0**-40
+"""Largest difference (m, or unitless for rotations) between the compiled
+and the numpy enclosures: about 1e-12, the float noise of the Newton
+estimate near a singularity (condition number times round-off); the bounds
+themselves are each rounded outward."""
+
+
+# -- the binary ---------------------------------------------------------------------
+
+
+def test_the_kernel_is_built() -> None:
+    """The README install builds it; CI must not silently run without it."""
+    assert kernel._kernel is not None, kernel.status()
+
+
+@built
+def test_built_extension_has_no_fused_multiply_add() -> None:
+    objdump = shutil.which("objdump")
+    if objdump is None:
+        pytest.skip("objdump is not installed")
+    so = kernel._kernel.__file__
+    asm = subprocess.run([objdump, "-d", so], capture_output=True, text=True, check=True).stdout
+    # the disassembly is real: the kernel's functions and its float arithmetic are there
+    assert "<certify_fast_path>:" in asm and "<newton>:" in asm
+    if platform.machine() in ("x86_64", "AMD64", "i686"):
+        assert re.search(r"\bmulsd\b", asm) and re.search(r"\baddsd\b", asm)
+    fma = re.findall(r"\bv?f(?:n)?m(?:add|sub)\w*", asm)
+    assert not fma, f"{len(fma)} fused multiply-add instructions in {so}: {sorted(set(fma))}"
+
+
+@built
+def test_outward_steps_equal_nextafter_bit_for_bit() -> None:
+    tiny, big = 5e-324, np.finfo(float).max
+    edge = [0.0, -0.0, tiny, -tiny, 2 * tiny, -2 * tiny, 2.0**-1022, -(2.0**-1022), np.nextafter(2.0**-1022, 0),
+            1.0, -1.0, np.nextafter(1.0, 0), big, -big, np.inf, -np.inf, 1e-300, -1e300, 0.1, -0.1]
+    x = np.concatenate([edge, np.random.default_rng(0).standard_normal(2000) * 10.0 ** np.random.default_rng(1).uniform(-320, 300, 2000)])
+    up, down = np.empty_like(x), np.empty_like(x)
+    kernel._kernel.outward(x, up, down)
+    with np.errstate(over="ignore"):
+        assert (up.view(np.int64) == np.nextafter(x, np.inf).view(np.int64)).all()
+        assert (down.view(np.int64) == np.nextafter(x, -np.inf).view(np.int64)).all()
+
+
+@built
+def test_layout_is_filled_by_name() -> None:
+    s = DKSolver(default_robot(), compiled=True)
+    names = [e[0] for e in kernel._LAYOUT["constants"]]
+    assert len(names) == len(set(names)) and s._compiled.constants.size == kernel._N_CONST
+
+
+@built
+def test_bad_buffers_are_refused() -> None:
+    s = DKSolver(default_robot(), compiled=True)
+    with pytest.raises(ValueError, match="outputs"):
+        kernel._kernel.certify_fast_path(s._compiled.constants, np.zeros(21), np.zeros(3))
+    with pytest.raises(ValueError, match="inputs"):
+        kernel._kernel.certify_fast_path(s._compiled.constants, np.zeros(21, np.float32), np.zeros(400))
+    with pytest.raises(TypeError):
+        kernel._kernel.certify_fast_path(s._compiled.constants, np.zeros(21))
+
+
+# -- random cases ---------------------------------------------------------------------
+
+
+def _robots(rng):
+    """(robot, home pose) pairs: exact and uncertain, Gough and 3-2-1."""
+    d = default_robot()
+    out = [(d, make_pose([0, 0, 0.512414])), (planar_66_instance(), make_pose(*PLANAR_66_POSE))]
+    out += [(random_planar_robot(rng), make_pose([0, 0, 0.65])) for _ in range(3)]
+    tol = np.full((6, 3), 3e-5)
+    out.append((dataclasses.replace(d, base_tolerance=tol, platform_tolerance=tol, name="uncertain"), make_pose([0.005, 0, 0.515])))
+    base = [[0, 0, 0], [0.9841, 0, 0], [0.4036, 1.1498, 0], [1.7279, 1.2767, 0.0284], [1.5687, 1.2051, 0.1097], [0.8738, 0.4086, 0.1524]]
+    tri = canonical_triangle(1.1017852420638357, 1.2608187346756694, 1.174983375089277)
+    r321 = Robot(architecture="3-2-1", base_points=base, platform_points=tri[[0, 0, 0, 1, 1, 2]],
+                 leg_range=[[0.05, 4.0]] * 6, sensor_error=[1e-5] * 6, name="321_points")
+    out.append((r321, make_pose([0.5, 0.5, 1.0])))
+    g = grandon_321()
+    pd = np.asarray(g.platform_distances).mean(axis=1)
+    x0 = solve_321(np.asarray(g.base_points)[None], np.asarray(GRANDON_321_READINGS)[None], pd[None])[0, 0].ravel()
+    out.append((g, DKSolver(g, compiled=False).form.x_to_pose(x0)))
+    return out
+
+
+def _draw(rng, robot, home):
+    """A random sample: truth near home, readings in the error box (some
+    with zero errors, some with a leg far out of range), a ball around a
+    centre near (sometimes outside) the truth."""
+    rot = Rotation.from_quat(home.orientation)
+    truth = make_pose(home.position + rng.uniform(-0.03, 0.03, 3),
+                      (Rotation.from_rotvec(rng.uniform(-0.1, 0.1, 3)) * rot).as_quat())
+    errs = robot.sensor_error * rng.choice([0.0, 0.5, 1.0, 3.0])
+    reads = inverse_kinematics(robot, truth) + errs * rng.uniform(-1, 1, 6)
+    if rng.random() < 0.03:
+        reads[rng.integers(6)] += rng.choice([-0.2, 0.5, 5.0])
+    lin, ang = 10 ** rng.uniform(-4, -1.5), 10 ** rng.uniform(-4, -1.3)
+    off = rng.uniform(-1, 1, 3) * lin * (3.0 if rng.random() < 0.2 else 0.5)
+    turn = Rotation.from_rotvec(rng.uniform(-1, 1, 3) * ang * 0.3)
+    center = make_pose(truth.position + off, (turn * Rotation.from_quat(truth.orientation)).as_quat())
+    return truth, reads, errs, center, lin, ang
+
+
+def _close(a, b, what) -> None:
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    assert a.shape == b.shape, what
+    d = np.abs(a - b)
+    assert (d <= TOL).all() or np.array_equal(a, b), f"{what}: differ by {d.max():.3g}"
+
+
+def _same_interval(a, b, what) -> None:
+    _close(a.lo, b.lo, what + " lo")
+    _close(a.hi, b.hi, what + " hi")
+
+
+@built
+def test_compiled_fast_path_matches_the_numpy_reference_on_random_cases() -> None:
+    rng = np.random.default_rng(20261216)
+    pairs = [(r, DKSolver(r, compiled=True), home) for r, home in _robots(rng)]
+    seen = collections.Counter()
+    for _ in range(3000):
+        robot, s, home = pairs[rng.integers(len(pairs))]
+        _, reads, errs, center, lin, ang = _draw(rng, robot, home)
+        try:
+            r, e = s._readings(reads, errs)
+        except InputError:
+            seen["refused"] += 1
+            continue
+        try:
+            ref = certify_fast_path(s.form, r, e, center, lin, ang, s._krawczyk_steps)
+        except InputError as exc:
+            with pytest.raises(InputError, match=re.escape(str(exc))):
+                s._compiled(r, e, center, lin, ang)
+            seen["beyond the model"] += 1
+            continue
+        got = s._compiled(r, e, center, lin, ang)
+        seen[got.decision.name] += 1
+        assert got.decision is ref.decision and got.leg == ref.leg
+        _same_interval(got.rhs, ref.rhs, "rhs")
+        if ref.box is not None:
+            _same_interval(got.box, ref.box, "box")
+        assert (got.found is None) == (ref.found is None)
+        if ref.found is not None:
+            g, f = got.found, ref.found
+            assert (g.existence_proof, g.uniqueness_proof) == (f.existence_proof, f.uniqueness_proof)
+            _close(g.x, f.x, "Newton estimate")
+            _same_interval(g.existence, f.existence, "existence")
+            assert len(g.regions) == len(f.regions)
+            for gr, fr in zip(g.regions, f.regions):
+                _same_interval(gr, fr, "uniqueness cube")
+        if ref.solution is not None:
+            g, f = got.solution, ref.solution
+            _close(g.position_bounds, f.position_bounds, "position bounds")
+            _close(g.orientation_bound, f.orientation_bound, "orientation bound")
+            _close(g.pose.position, f.pose.position, "pose")
+            _close(g.pose.orientation, f.pose.orientation, "orientation")
+            assert g.certificate.existence_proof is f.certificate.existence_proof
+    # every branch of the fast path was exercised
+    for d in Decision:
+        assert seen[d.name] >= 5, seen
+    assert seen["beyond the model"] >= 1, seen
+
+
+@built
+def test_certify_verdicts_agree_through_both_paths() -> None:
+    rng = np.random.default_rng(7)
+    # Grandon's example is left to the fast-path test: its regions are
+    # centimetres wide, so every certify searches for seconds.
+    robots = [(r, home) for r, home in _robots(rng) if r.name != "grandon_321"]
+    verdicts = collections.Counter()
+    for robot, home in robots:
+        comp, ref = DKSolver(robot, compiled=True), DKSolver(robot, compiled=False)
+        for _ in range(25):
+            truth, reads, errs, center, lin, ang = _draw(rng, robot, home)
+            try:
+                b = ref.certify(reads, errs, center=center, linear_radius=lin, angular_radius=ang, budget_s=30)
+            except InputError as exc:
+                with pytest.raises(InputError, match=re.escape(str(exc))):
+                    comp.certify(reads, errs, center=center, linear_radius=lin, angular_radius=ang, budget_s=30)
+                continue
+            a = comp.certify(reads, errs, center=center, linear_radius=lin, angular_radius=ang, budget_s=30)
+            verdicts[a.status] += 1
+            assert a.status is b.status and a.proofs == b.proofs and a.complete == b.complete, (a.reason, b.reason)
+            assert len(a.solutions) == len(b.solutions)
+            for sa, sb in zip(a.solutions, b.solutions):
+                _close(sa.position_bounds, sb.position_bounds, "position bounds")
+    assert verdicts[Verdict.UNIQUE] > 50 and verdicts[Verdict.NONE] > 5, verdicts
+
+
+@built
+def test_compiled_newton_matches_numpy_newton() -> None:
+    rng = np.random.default_rng(3)
+    s = DKSolver(planar_66_instance(), compiled=True)
+    truth = make_pose(*PLANAR_66_POSE)
+    target = s.form.rhs(inverse_kinematics(s.robot, truth), np.zeros(6)).mid()
+    converged = 0
+    for _ in range(500):
+        x0 = s.form.pose_to_x(truth) + rng.uniform(-0.05, 0.05, 9)
+        xc, okc = s._compiled.newton(target, x0)
+        xn, okn = newton(s.form, target, x0)
+        assert okc == okn
+        if okc:
+            converged += 1
+            _close(xc, xn, "Newton")
+    assert converged > 400
+
+
+# -- the fallback -------------------------------------------------------------------
+
+
+def test_missing_extension_warns_once_and_runs_numpy() -> None:
+    code = """
+import sys, warnings
+sys.modules["gough_dk_ros._kernel"] = None  # as if it had not been built
+from gough_dk_ros import default_robot, inverse_kinematics, make_pose, kernel
+from gough_dk_ros.solver import DKSolver
+with warnings.catch_warnings(record=True) as w:
+    warnings.simplefilter("always")
+    a, b = DKSolver(), DKSolver()
+assert not a.compiled and not b.compiled
+assert len([x for x in w if "compiled kernel is not built" in str(x.message)]) == 1, [str(x.message) for x in w]
+assert kernel.status().startswith("numpy reference"), kernel.status()
+pose = make_pose([0, 0, 0.52])
+res = a.certify(inverse_kinematics(a.robot, pose), center=pose, linear_radius=1e-3, angular_radius=1e-3)
+assert res.status.value == "unique"
+print("ok")
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0 and out.stdout.strip() == "ok", out.stderr
+
+
+def test_environment_variable_selects_the_numpy_reference(monkeypatch) -> None:
+    monkeypatch.setenv(kernel.ENV_VAR, "0")
+    assert not DKSolver().compiled and "GOUGH_DK_KERNEL=0" in kernel.status()
+    monkeypatch.setenv(kernel.ENV_VAR, "1")
+    assert DKSolver().compiled == (kernel._kernel is not None)
+
+
+@built
+def test_compiled_true_is_honoured() -> None:
+    assert DKSolver(compiled=True).compiled and not DKSolver(compiled=False).compiled
