@@ -31,3 +31,5 @@ gough_dk:
     above_base: true
     joint_limits: true
     diagnostics_period_s: 0.5      # s
+    publish_pose_with_bounds: true # the certified bounds, as covariance
+    publish_marker: true           # RViz cube of the position bounds

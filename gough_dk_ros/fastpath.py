@@ -77,11 +77,12 @@ def leg_out_of_range(robot, readings: np.ndarray, errors: np.ndarray) -> int:
     by more than its half-width, or -1. Rounded outward (Lemma 1), so that a
     leg reported is out of range for the exact reals too: such a reading
     has no pose of this robot."""
-    geo_hi = rd.up(readings + robot.leg_offsets)
-    geo_lo = rd.down(readings + robot.leg_offsets)
-    lr = robot.leg_range
-    bad = (rd.up(geo_hi + errors) < lr[:, 0]) | (rd.down(geo_lo - errors) > lr[:, 1])
-    return int(np.argmax(bad)) if bad.any() else -1
+    up, down = rd.up1, rd.down1
+    legs = zip(readings.tolist(), errors.tolist(), robot.leg_offsets.tolist(), robot.leg_range.tolist())
+    for i, (r, e, off, (lo, hi)) in enumerate(legs):
+        if up(up(r + off) + e) < lo or down(down(r + off) - e) > hi:
+            return i
+    return -1
 
 
 def solution_of(form: Formulation, f: Found) -> Solution:

@@ -49,6 +49,8 @@ the undefined ``inf - inf`` of an unbounded sum becomes the widest bound.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 __all__ = [
@@ -56,6 +58,8 @@ __all__ = [
     "check_fpu",
     "down",
     "up",
+    "down1",
+    "up1",
     "mul_down",
     "mul_up",
     "div_down",
@@ -82,6 +86,16 @@ def down(x):
 def up(x):
     """Smallest double strictly above ``x`` (Lemma 1)."""
     return np.nextafter(x, _POS_INF)
+
+
+def up1(x: float) -> float:
+    """:func:`up` of one Python float (no array overhead)."""
+    return math.nextafter(x, math.inf)
+
+
+def down1(x: float) -> float:
+    """:func:`down` of one Python float."""
+    return math.nextafter(x, -math.inf)
 
 
 def check_fpu() -> None:

@@ -75,6 +75,7 @@ from typing import Mapping
 import numpy as np
 
 from .errors import InputError
+from .fastpath import leg_out_of_range
 from .kinematics import Pose, make_pose
 from .results import CertifyResult, Proof, SolveAllResult, Verdict
 from .solver import DKSolver
@@ -401,12 +402,13 @@ class Tracker:
                 raise _Rejected(StopReason.INVALID_INPUT, f"{name} are not numbers")
             if a.shape != (N_LEGS,):
                 raise _Rejected(StopReason.INVALID_INPUT, f"{name}: expected {N_LEGS} values, got shape {a.shape}")
-            bad = np.flatnonzero(~np.isfinite(a))
-            if bad.size:
-                i = int(bad[0])
+            values = a.tolist()
+            if not all(map(math.isfinite, values)):
+                i = next(i for i, v in enumerate(values) if not math.isfinite(v))
                 raise _Rejected(StopReason.INVALID_INPUT, f"{name}: leg {i} is {a[i]!r} (NaN or infinite)")
-        if (e < 0).any():
-            i = int(np.flatnonzero(e < 0)[0])
+        el = e.tolist()
+        if min(el) < 0:
+            i = next(i for i, v in enumerate(el) if v < 0)
             raise _Rejected(StopReason.INVALID_INPUT, f"errors: leg {i} half-width {e[i]!r} m is negative")
         stamp = m.stamp_ns
         if isinstance(stamp, (bool, np.bool_)) or not isinstance(stamp, numbers.Integral):
@@ -414,9 +416,10 @@ class Tracker:
         stamp = int(stamp)
         if stamp <= 0:
             raise _Rejected(StopReason.INVALID_INPUT, f"stamp {stamp} ns is not positive (header.stamp not set?)")
-        geo = r + self.solver.robot.leg_offsets
-        if (geo <= 0).any():
-            i = int(np.flatnonzero(geo <= 0)[0])
+        offsets = self.solver.robot.leg_offsets
+        nonpositive = [i for i, (v, o) in enumerate(zip(r.tolist(), offsets.tolist())) if not v + o > 0]
+        if nonpositive:
+            i = nonpositive[0]
             raise _Rejected(
                 StopReason.INVALID_INPUT,
                 f"leg {i}: reading {r[i]!r} m gives a non-positive length with offset {self.solver.robot.leg_offsets[i]!r} m",
@@ -431,9 +434,8 @@ class Tracker:
                     f"stamp {stamp} ns is {(last - stamp) * 1e-9:.6g} s before the last valid sample's {last} ns",
                 )
         # the core's own range test (one place computes it, STYLE lesson 12)
-        why = self.solver.out_of_range(r, e)
-        if why:
-            raise _Rejected(StopReason.INVALID_INPUT, why)
+        if leg_out_of_range(self.solver.robot, r, e) >= 0:
+            raise _Rejected(StopReason.INVALID_INPUT, self.solver.out_of_range(r, e))
         return r, e, stamp
 
     # -- state changes ----------------------------------------------------------
@@ -458,9 +460,8 @@ class Tracker:
 
     def _record_solution(self, result: CertifyResult) -> None:
         sol = result.solutions[0]
-        p = sol.pose.position
-        b = sol.position_bounds
-        self._last_hw = float(np.max(np.maximum(p - b[:, 0], b[:, 1] - p)))
+        b = sol.position_bounds.tolist()
+        self._last_hw = max(max(p - lo, hi - p) for p, (lo, hi) in zip(sol.pose.position.tolist(), b))
         self._last_ob = float(sol.orientation_bound)
 
     # -- per sample ---------------------------------------------------------------

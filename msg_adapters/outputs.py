@@ -46,18 +46,19 @@ def _unique(result: CertifyResult):
     return result.solutions[0]
 
 
-def position_half_widths(result: CertifyResult) -> np.ndarray:
-    """(3,) half-widths (m) of the certified position bounds *around the
+def position_half_widths(result: CertifyResult) -> list[float]:
+    """The 3 half-widths (m) of the certified position bounds *around the
     published pose*: ``max(p - lo, hi - p)`` per axis, rounded up (the pose
     need not be the box centre)."""
     sol = _unique(result)
-    p, b = np.asarray(sol.pose.position, float), sol.position_bounds
-    return np.maximum(rd.up(p - b[:, 0]), rd.up(b[:, 1] - p))
+    up = rd.up1
+    return [max(up(p - lo), up(hi - p)) for p, (lo, hi) in zip(sol.pose.position.tolist(), sol.position_bounds.tolist())]
 
 
-def bounds_covariance(result: CertifyResult) -> list[float]:
-    """Row-major 6x6 ``covariance`` of ``PoseWithCovarianceStamped`` (x, y,
-    z, rot-x, rot-y, rot-z) carrying **certified bounds, not probabilities**.
+def bounds_covariance(result: CertifyResult) -> np.ndarray:
+    """Row-major 6x6 ``covariance`` (36 values) of
+    ``PoseWithCovarianceStamped`` (x, y, z, rot-x, rot-y, rot-z) carrying
+    **certified bounds, not probabilities**.
 
     The diagonal holds squared half-widths: ``h_x^2, h_y^2, h_z^2`` from
     :func:`position_half_widths`, then ``theta^2`` three times, ``theta`` the
@@ -68,36 +69,40 @@ def bounds_covariance(result: CertifyResult) -> list[float]:
     that reads this as a Gaussian covariance gets a very conservative one.
     """
     sol = _unique(result)
-    h = position_half_widths(result)
     th = float(sol.orientation_bound)
-    diag = np.concatenate([rd.mul_up(h, h), rd.mul_up(np.full(3, th), np.full(3, th))])
-    cov = np.zeros((6, 6))
-    cov[np.diag_indices(6)] = diag
-    return [float(v) for v in cov.ravel()]
+    cov = np.zeros(36)
+    cov[::7] = [rd.up1(v * v) for v in (*position_half_widths(result), th, th, th)]
+    return cov
+
+
+def _fill_header(header, stamp_ns: int, frame_id: str) -> None:
+    s, ns = divmod(int(stamp_ns), 1_000_000_000)
+    header.stamp.sec, header.stamp.nanosec = s, ns
+    header.frame_id = frame_id
 
 
 def _fill_pose(msg_pose, pose) -> None:
-    p, q = pose.position, pose.orientation
-    msg_pose.position.x, msg_pose.position.y, msg_pose.position.z = (float(v) for v in p)
-    o = msg_pose.orientation
-    o.x, o.y, o.z, o.w = (float(v) for v in q)
+    position, o = msg_pose.position, msg_pose.orientation
+    position.x, position.y, position.z = pose.position.tolist()
+    o.x, o.y, o.z, o.w = pose.orientation.tolist()
 
 
-def pose_stamped(result: CertifyResult, stamp_ns: int, frame_id: str) -> PoseStamped:
+def pose_stamped(result: CertifyResult, stamp_ns: int, frame_id: str, msg: PoseStamped | None = None) -> PoseStamped:
     """The certified pose (unique verdicts only), stamped with the sample's
-    measurement time, in ``frame_id`` (the base frame)."""
-    msg = PoseStamped()
-    msg.header.stamp = ns_to_stamp(stamp_ns)
-    msg.header.frame_id = frame_id
+    measurement time, in ``frame_id`` (the base frame). ``msg``: a message
+    to fill instead of a new one (the node reuses its own)."""
+    msg = PoseStamped() if msg is None else msg
+    _fill_header(msg.header, stamp_ns, frame_id)
     _fill_pose(msg.pose, _unique(result).pose)
     return msg
 
 
-def pose_with_bounds(result: CertifyResult, stamp_ns: int, frame_id: str) -> PoseWithCovarianceStamped:
+def pose_with_bounds(
+    result: CertifyResult, stamp_ns: int, frame_id: str, msg: PoseWithCovarianceStamped | None = None
+) -> PoseWithCovarianceStamped:
     """The certified pose with its bounds as covariance (:func:`bounds_covariance`)."""
-    msg = PoseWithCovarianceStamped()
-    msg.header.stamp = ns_to_stamp(stamp_ns)
-    msg.header.frame_id = frame_id
+    msg = PoseWithCovarianceStamped() if msg is None else msg
+    _fill_header(msg.header, stamp_ns, frame_id)
     _fill_pose(msg.pose.pose, _unique(result).pose)
     msg.pose.covariance = bounds_covariance(result)
     return msg
@@ -107,20 +112,19 @@ def stop_msg(stop: bool) -> Bool:
     return Bool(data=bool(stop))
 
 
-def enclosure_marker(result: CertifyResult, stamp_ns: int, frame_id: str, ns: str = "enclosure") -> Marker:
+def enclosure_marker(
+    result: CertifyResult, stamp_ns: int, frame_id: str, ns: str = "enclosure", msg: Marker | None = None
+) -> Marker:
     """A CUBE spanning the certified position bounds (axis-aligned in
     ``frame_id``), translucent green, id 0 in namespace ``ns``; each edge at
     least :data:`MARKER_MIN_SCALE_M`."""
-    b = _unique(result).position_bounds
-    m = Marker()
-    m.header.stamp = ns_to_stamp(stamp_ns)
-    m.header.frame_id = frame_id
+    b = _unique(result).position_bounds.tolist()
+    m = Marker() if msg is None else msg
+    _fill_header(m.header, stamp_ns, frame_id)
     m.ns, m.id, m.type, m.action = ns, 0, Marker.CUBE, Marker.ADD
-    c = (b[:, 0] + b[:, 1]) / 2
-    m.pose.position.x, m.pose.position.y, m.pose.position.z = (float(v) for v in c)
+    m.pose.position.x, m.pose.position.y, m.pose.position.z = ((lo + hi) / 2 for lo, hi in b)
     m.pose.orientation.w = 1.0
-    w = np.maximum(b[:, 1] - b[:, 0], MARKER_MIN_SCALE_M)
-    m.scale.x, m.scale.y, m.scale.z = (float(v) for v in w)
+    m.scale.x, m.scale.y, m.scale.z = (max(hi - lo, MARKER_MIN_SCALE_M) for lo, hi in b)
     m.color.r, m.color.g, m.color.b, m.color.a = 0.1, 0.9, 0.2, 0.6
     m.frame_locked = False
     return m

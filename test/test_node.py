@@ -483,3 +483,42 @@ def test_main_reports_an_invalid_parameter() -> None:
     out, _ = p.communicate(timeout=30)
     assert p.returncode == 2, out
     assert "input_mode" in out and "Traceback" not in out
+
+
+def test_optional_outputs_can_be_switched_off(ros) -> None:
+    rig = Rig(*ros, {**BASE, "publish_marker": False, "publish_pose_with_bounds": False})
+    for k in range(5):
+        rig.send_pose(moving(k))
+        assert spin_until(rig.ex, lambda: len(rig.poses) >= k + 1), rig.dk.tracker.stats.last_message
+    spin_until(rig.ex, lambda: False, 0.3)
+    assert len(rig.poses) == 5 and rig.bounds == [] and rig.markers == []
+
+
+def test_main_uses_the_events_executor() -> None:
+    from gough_dk_ros.ros.node import make_executor
+
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=DOMAIN)
+    try:
+        ex = make_executor(context=ctx)
+        assert type(ex).__name__ == "EventsExecutor"
+        ex.shutdown()
+    finally:
+        rclpy.shutdown(context=ctx)
+
+
+def test_an_exception_in_a_callback_stops_the_node() -> None:
+    """The executor must not hide it: the node logs it, publishes the stop
+    and exits with status 1, without hanging."""
+    code = (
+        "import sys\n"
+        "from gough_dk_ros.ros import node\n"
+        "def boom(self): raise RuntimeError('injected failure')\n"
+        "node.DKNode._on_stale_timer = boom\n"
+        "sys.exit(node.main(['--ros-args', '-r', '__node:=gough_dk_boom']))\n"
+    )
+    env = {**os.environ, "ROS_DOMAIN_ID": str(DOMAIN), "RCUTILS_LOGGING_BUFFERED_STREAM": "0", "PYTHONUNBUFFERED": "1"}
+    p = subprocess.run([sys.executable, "-c", code], cwd=REPO, env=env, capture_output=True, text=True, timeout=60)
+    out = p.stdout + p.stderr
+    assert p.returncode == 1, out
+    assert "a callback raised" in out and "injected failure" in out, out

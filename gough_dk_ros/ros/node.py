@@ -42,6 +42,7 @@ from __future__ import annotations
 
 import math
 import sys
+import traceback
 from dataclasses import dataclass
 from typing import Any, Callable
 
@@ -66,13 +67,16 @@ from visualization_msgs.msg import Marker
 
 import msg_adapters as ad
 
+from .. import kernel
 from ..errors import GoughDKError, InputError
 from ..kinematics import Pose, make_pose
 from ..robot import Robot, default_robot, load_robot
 from ..solver import DKSolver
 from ..tracker import Measurement, SampleOutcome, Tracker, TrackerConfig, leg_speed_bounds
 
-__all__ = ["DKNode", "ParameterError", "NODE_NAME", "INPUT_MODES", "STOP_QOS", "STALE_CHECK_PERIOD_S", "main"]
+__all__ = [
+    "DKNode", "ParameterError", "NODE_NAME", "INPUT_MODES", "STOP_QOS", "STALE_CHECK_PERIOD_S", "main", "make_executor", "spin",
+]
 
 NODE_NAME = "gough_dk"
 INPUT_MODES = ("joint_state", "per_leg_joint_state", "per_leg_float64")
@@ -166,6 +170,8 @@ PARAMETERS: dict[str, _Decl] = {
     "above_base": _Decl(True, "Relocalisation keeps only poses with the platform above the base."),
     "joint_limits": _Decl(True, "Relocalisation keeps only poses within the base joint limits (if the robot has them)."),
     "diagnostics_period_s": _Decl(0.5, "Period of /diagnostics and of the periodic stop republish [s].", True, (0.01, 60.0)),
+    "publish_pose_with_bounds": _Decl(True, "Publish pose_with_bounds (the certified bounds as covariance) on each unique verdict."),
+    "publish_marker": _Decl(True, "Publish enclosure_marker (an RViz cube of the position bounds) on each unique verdict."),
 }
 
 
@@ -269,9 +275,12 @@ class DKNode(Node):
                 raise ParameterError(f"{name}: must not be empty (RViz and TF consumers need a frame)")
         self.errors = parse_sensor_error(get("sensor_error"), self.robot)
         self.initial_pose = parse_initial_pose(get("initial_pose"))
+        self.publish_pose_with_bounds = bool(get("publish_pose_with_bounds"))
+        self.publish_marker = bool(get("publish_marker"))
         self.tracker = Tracker(DKSolver(self.robot), tracker_config(get))
         self._stop_published: bool | None = None
 
+        self._msg_pose, self._msg_bounds, self._msg_marker = PoseStamped(), PoseWithCovarianceStamped(), Marker()
         self.pub_pose = self.create_publisher(PoseStamped, "pose", 10)
         self.pub_bounds = self.create_publisher(PoseWithCovarianceStamped, "pose_with_bounds", 10)
         self.pub_stop = self.create_publisher(Bool, "stop", STOP_QOS)
@@ -316,10 +325,14 @@ class DKNode(Node):
 
     def _publish(self, o: SampleOutcome) -> None:
         """Adapters out: pose and bounds on a unique verdict; the stop on change."""
-        if o.pose is not None:
-            self.pub_pose.publish(ad.pose_stamped(o.result, o.stamp_ns, self.frame_id))
-            self.pub_bounds.publish(ad.pose_with_bounds(o.result, o.stamp_ns, self.frame_id))
-            self.pub_marker.publish(ad.enclosure_marker(o.result, o.stamp_ns, self.frame_id, self.child_frame_id))
+        if o.pose is not None:  # the messages are reused: publish() serialises them at once
+            self.pub_pose.publish(ad.pose_stamped(o.result, o.stamp_ns, self.frame_id, self._msg_pose))
+            if self.publish_pose_with_bounds:
+                self.pub_bounds.publish(ad.pose_with_bounds(o.result, o.stamp_ns, self.frame_id, self._msg_bounds))
+            if self.publish_marker:
+                self.pub_marker.publish(
+                    ad.enclosure_marker(o.result, o.stamp_ns, self.frame_id, self.child_frame_id, self._msg_marker)
+                )
         if o.stop != self._stop_published:
             self._publish_stop(o.stop)
             if o.stop:
@@ -377,6 +390,7 @@ class DKNode(Node):
 
     def _on_diagnostics_timer(self) -> None:
         extra: dict[str, object] = {
+            "fast_path": kernel.status(),
             "input_mode": self.input_mode,
             "robot": self.robot.name,
             "relocalisation": "initial_pose" if self.initial_pose is not None else "solve_all",
@@ -426,11 +440,39 @@ class DKNode(Node):
             self.initial_pose = parse_initial_pose(get("initial_pose"))
         if "sensor_error" in names:
             self.errors = parse_sensor_error(get("sensor_error"), self.robot)
+        self.publish_pose_with_bounds = bool(get("publish_pose_with_bounds"))
+        self.publish_marker = bool(get("publish_marker"))
+
+
+def make_executor(context=None):
+    """``rclpy.experimental.EventsExecutor`` where the wheels have it (about
+    half the CPU per received message), else ``SingleThreadedExecutor``,
+    with a log line saying which."""
+    log = rclpy.logging.get_logger(NODE_NAME)
+    try:
+        from rclpy.experimental import EventsExecutor
+    except ImportError as exc:
+        log.info(f"EventsExecutor unavailable ({exc}); using SingleThreadedExecutor")
+        return rclpy.executors.SingleThreadedExecutor(context=context)
+    return EventsExecutor(context=context)
+
+
+def spin(executor, context=None) -> None:
+    """Spin until the context shuts down. A callback's exception propagates
+    (to :func:`main`, which stops the node). ``spin_once`` in a loop, not
+    ``spin_until_future_complete``: with SingleThreadedExecutor the latter
+    adds a done-callback on every iteration (rclpy #1371, memory grows), and
+    EventsExecutor's blocks signals without a timeout."""
+    ok = rclpy.ok
+    while ok(context=context):
+        executor.spin_once(timeout_sec=0.1)
 
 
 def main(args=None) -> int:
     """Init, spin, clean shutdown on SIGINT/SIGTERM. Exit status 2 when a
-    parameter is invalid (the reason is logged).
+    parameter is invalid (the reason is logged); 1 when a callback raised
+    (logged with its traceback; the stop is published first, so no
+    consumer keeps a stale "go").
 
     The executor is built before the node, so that a signal arriving once
     the node has announced itself always lands in ``spin``.
@@ -439,10 +481,10 @@ def main(args=None) -> int:
     node = None
     status = 0
     try:
-        executor = rclpy.executors.SingleThreadedExecutor()
+        executor = make_executor()
         node = DKNode()
         executor.add_node(node)
-        executor.spin()
+        spin(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except _rclpy.RCLError:
@@ -453,6 +495,14 @@ def main(args=None) -> int:
     except ParameterError as exc:
         rclpy.logging.get_logger(NODE_NAME).fatal(f"invalid parameter: {exc}")
         status = 2
+    except Exception:
+        rclpy.logging.get_logger(NODE_NAME).fatal(f"a callback raised; stopping the node:\n{traceback.format_exc()}")
+        status = 1
+        if node is not None:
+            try:
+                node._publish_stop(True)
+            except Exception:  # the context may be gone already
+                pass
     finally:
         if node is not None:
             node.destroy_node()
