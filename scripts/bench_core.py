@@ -1,39 +1,53 @@
 #!/usr/bin/env python3
 """Benchmark of the certified core (a table, not a test).
 
-Measures, in one run on this machine:
+Measures, in one run on this machine, for the compiled kernel and for the
+numpy reference path side by side:
 
-1. ``certify`` against a plain numpy Newton from the same centre (the
-   9-variable system, to convergence) over a 1 kHz trajectory: p50, p99
-   and their ratio;
-2. ``certify`` for balls of ±5, ±20 and ±50 mm around the true pose (box
-   of half-width r on every reference-point coordinate: ``linear_radius =
-   r``, ``angular_radius = 0``), the setting of the IBEX reference;
-3. ``solve_all`` with the platform above the base.
+1. ``certify`` over a 1 kHz trajectory (ball: 2 mm, 2 mrad), against a
+   plain Newton from the same centre in the same language (the 9-variable
+   system, to convergence): p50 and p99 of CPU time (``time.thread_time``,
+   what this process itself spent) and of wall time (which a shared
+   machine inflates), and the certify/Newton ratio: what certification
+   costs beyond finding the pose;
+2. the kernel call alone on the same samples;
+3. ``certify`` for balls of ±5, ±20 and ±50 mm around the true pose (box of
+   half-width r on every reference-point coordinate: ``linear_radius = r``,
+   ``angular_radius = 0``), the setting of the IBEX reference;
+4. ``solve_all`` with the platform above the base;
+5. the first certify in a new process, import included;
 
 on the default robot and on the planar 6-6 reference instance, and prints
-them beside the IBEX 2.9.1 reference and the targets of the issue.
+them beside the IBEX 2.9.1 and hexapod_kinematics figures and the targets.
 
-    .venv/bin/python scripts/bench_core.py [--samples 2000] [--json FILE]
+    .venv/bin/python scripts/bench_core.py [--samples 2000] [--reps 20] [--json FILE]
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import subprocess
 import sys
 import time
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from gough_dk_ros import Verdict, default_robot, inverse_kinematics, make_pose
+from gough_dk_ros import Verdict, default_robot, inverse_kinematics, kernel, make_pose
 from gough_dk_ros.existence import newton
 from gough_dk_ros.robot import PLANAR_66_POSE, planar_66_instance
 from gough_dk_ros.solver import DKSolver
 
-IBEX = {"ball_5": 1.3e-3, "ball_20": 2.1e-3, "ball_50": 10e-3, "solve_all": 1.66}
-TARGETS = {"p50_5": 0.2e-3, "p99_5": 1e-3, "p50_50": 2e-3, "ratio": 3.0, "solve_all": 1.5}
+IBEX = {"ball_5": (1.3e-3, 1.6e-3), "ball_20": 2.1e-3, "ball_50": 12e-3, "solve_all": 1.68}
+"""IBEX 2.9.1 (C++, HC4 + ACID + Newton, SmearSumRelative, eps 1e-8) on the
+planar 6-6 instance, built and measured on this machine (seconds)."""
+
+HEXAPOD_NEWTON_S = 3.8e-6
+"""A C++ Newton direct kinematics (hexapod_kinematics), uncertified, from a
+±1 cm guess, measured on this machine (seconds)."""
+
+TARGETS = {"cpu_p50": 60e-6, "cpu_p99": 150e-6, "kernel_p50": 30e-6, "ratio": 10.0, "first": 50e-3}
 
 
 def trajectory(home, n: int, rate_hz: float = 1000.0):
@@ -45,67 +59,119 @@ def trajectory(home, n: int, rate_hz: float = 1000.0):
         yield make_pose(p, (rot * Rotation.from_quat(home.orientation)).as_quat())
 
 
-def bench_trajectory(solver: DKSolver, home, n: int, rng) -> dict:
-    robot, form = solver.robot, solver.form
-    lin = 1.0 * 1e-3 + 1e-3  # 1 m/s over 1 ms, plus a 1 mm margin
-    ang = 1.0 * 1e-3 + 1e-3  # 1 rad/s over 1 ms, plus 1 mrad
-    t_cert, t_newt, verdicts = [], [], {}
-    inside = True
-    poses = list(trajectory(home, n))
-    centre = poses[0]  # the last certified pose, at start-up known
-    for truth in poses:
-        readings = inverse_kinematics(robot, truth) + rng.uniform(-1, 1, 6) * robot.sensor_error
-        t0 = time.perf_counter()
-        res = solver.certify(readings, center=centre, linear_radius=lin, angular_radius=ang, budget_s=0.05)
-        t1 = time.perf_counter()
-        target = form.rhs(readings, robot.sensor_error).mid()
-        t2 = time.perf_counter()
-        newton(form, target, form.pose_to_x(centre))
-        t3 = time.perf_counter()
-        t_cert.append(t1 - t0)
-        t_newt.append(t3 - t2)
-        verdicts[res.status.value] = verdicts.get(res.status.value, 0) + 1
-        if res.status is Verdict.UNIQUE:
-            b = res.position_bounds
-            inside &= bool(((b[:, 0] <= truth.position) & (truth.position <= b[:, 1])).all())
-            centre = res.pose
-        else:
-            centre = truth  # a real controller would stop; keep measuring
-    c, w = np.array(t_cert), np.array(t_newt)
+def _timed(fn):
+    c0, w0 = time.thread_time(), time.perf_counter()
+    out = fn()
+    return out, time.thread_time() - c0, time.perf_counter() - w0
+
+
+def _stats(cpu, wall) -> dict:
     return {
-        "p50": float(np.median(c)),
-        "p99": float(np.percentile(c, 99)),
-        "newton_p50": float(np.median(w)),
-        "newton_p99": float(np.percentile(w, 99)),
-        "ratio": float(np.median(c) / np.median(w)),
-        "verdicts": verdicts,
-        "truth_inside": inside,
+        "cpu_p50": float(np.median(cpu)), "cpu_p99": float(np.percentile(cpu, 99)),
+        "wall_p50": float(np.median(wall)), "wall_p99": float(np.percentile(wall, 99)),
     }
 
 
-def bench_balls(solver: DKSolver, truth, reps: int) -> dict:
-    readings = inverse_kinematics(solver.robot, truth)
+def bench_trajectory(solvers: dict, home, n: int, rng) -> dict:
+    """certify on each path, Newton in each language, the kernel alone."""
+    any_solver = next(iter(solvers.values()))
+    robot, form = any_solver.robot, any_solver.form
+    lin = 1.0 * 1e-3 + 1e-3  # 1 m/s over 1 ms, plus a 1 mm margin
+    ang = 1.0 * 1e-3 + 1e-3  # 1 rad/s over 1 ms, plus 1 mrad
+    poses = list(trajectory(home, n))
+    readings = [inverse_kinematics(robot, p) + rng.uniform(-1, 1, 6) * robot.sensor_error for p in poses]
     out = {}
-    for mm in (5, 20, 50):
-        times, status = [], None
-        for _ in range(reps):
-            res = solver.certify(readings, center=truth, linear_radius=mm * 1e-3, angular_radius=0.0, budget_s=5)
-            times.append(res.time_s)
-            status = res.status.value
-        out[f"ball_{mm}"] = {"p50": float(np.median(times)), "status": status, "boxes": res.boxes}
+    for name, solver in solvers.items():
+        cpu, wall, ncpu, verdicts, inside = [], [], [], {}, True
+        kcpu = []
+        centre = poses[0]  # the last certified pose, at start-up known
+        for truth, r in zip(poses, readings):
+            res, c, w = _timed(lambda: solver.certify(r, center=centre, linear_radius=lin, angular_radius=ang, budget_s=0.05))
+            cpu.append(c)
+            wall.append(w)
+            target = form.rhs(r, robot.sensor_error).mid()
+            x0 = form.pose_to_x(centre)
+            if solver.compiled:
+                _, c, _ = _timed(lambda: solver._compiled.newton(target, x0))
+                inp = np.concatenate((r, robot.sensor_error, centre.position, centre.orientation, (lin, ang)))
+                buf = np.empty(kernel._N_OUT)
+                _, kc, _ = _timed(lambda: kernel._kernel.certify_fast_path(solver._compiled.constants, inp, buf))
+                kcpu.append(kc)
+            else:
+                _, c, _ = _timed(lambda: newton(form, target, x0))
+            ncpu.append(c)
+            verdicts[res.status.value] = verdicts.get(res.status.value, 0) + 1
+            if res.status is Verdict.UNIQUE:
+                b = res.position_bounds
+                inside &= bool(((b[:, 0] <= truth.position) & (truth.position <= b[:, 1])).all())
+                centre = res.pose
+            else:
+                centre = truth  # a real controller would stop; keep measuring
+        st = _stats(np.array(cpu), np.array(wall))
+        st.update(newton_cpu_p50=float(np.median(ncpu)), ratio=st["cpu_p50"] / float(np.median(ncpu)),
+                  verdicts=verdicts, truth_inside=inside)
+        if kcpu:
+            st["kernel_cpu_p50"] = float(np.median(kcpu))
+            st["kernel_cpu_p99"] = float(np.percentile(kcpu, 99))
+        out[name] = st
+    return out
+
+
+def bench_balls(solvers: dict, truth, reps: int) -> dict:
+    robot = next(iter(solvers.values())).robot
+    readings = inverse_kinematics(robot, truth)
+    out = {}
+    for name, solver in solvers.items():
+        for mm in (5, 20, 50):
+            cpu, wall, res = [], [], None
+            for _ in range(reps):
+                res, c, w = _timed(lambda: solver.certify(readings, center=truth, linear_radius=mm * 1e-3, angular_radius=0.0, budget_s=5))
+                cpu.append(c)
+                wall.append(w)
+            st = _stats(np.array(cpu), np.array(wall))
+            st.update(status=res.status.value, boxes=res.boxes)
+            out[f"{name}_ball_{mm}"] = st
     return out
 
 
 def bench_solve_all(solver: DKSolver, truth, reps: int) -> dict:
     readings = inverse_kinematics(solver.robot, truth)
+    cpu, wall = [], []
+    for _ in range(reps):
+        res, c, w = _timed(lambda: solver.solve_all(readings, above_base=True, budget_s=120))
+        cpu.append(c)
+        wall.append(w)
+    return {"cpu": float(np.median(cpu)), "wall": float(np.median(wall)), "solutions": len(res.solutions),
+            "complete": res.complete, "boxes": res.boxes}
+
+
+FIRST_CERTIFY = """
+import time
+t0 = time.perf_counter()
+from gough_dk_ros import default_robot, inverse_kinematics, make_pose
+from gough_dk_ros.solver import DKSolver
+s = DKSolver(default_robot())
+pose = make_pose([0.0, 0.0, 0.52])
+res = s.certify(inverse_kinematics(s.robot, pose), center=pose, linear_radius=2e-3, angular_radius=2e-3)
+print(time.perf_counter() - t0, res.status.value, s.compiled)
+"""
+
+
+def bench_first_certify(reps: int = 5) -> dict:
+    """Import, build the solver and certify once, in a new interpreter
+    (median of ``reps``; the interpreter's own start-up is not counted)."""
     times = []
     for _ in range(reps):
-        res = solver.solve_all(readings, above_base=True, budget_s=120)
-        times.append(res.time_s)
-    return {"time": float(np.median(times)), "solutions": len(res.solutions), "complete": res.complete, "boxes": res.boxes}
+        out = subprocess.run([sys.executable, "-c", FIRST_CERTIFY], capture_output=True, text=True, check=True).stdout.split()
+        times.append(float(out[0]))
+    return {"time": float(np.median(times)), "status": out[1], "compiled": out[2] == "True"}
 
 
-def fmt_ms(s: float) -> str:
+def us(s: float) -> str:
+    return f"{s * 1e6:8.1f} µs"
+
+
+def ms(s: float) -> str:
     return f"{s * 1e3:8.3f} ms"
 
 
@@ -116,62 +182,81 @@ def main(argv=None) -> int:
     ap.add_argument("--json", help="also write the numbers to this file")
     args = ap.parse_args(argv)
     rng = np.random.default_rng(0)
+    paths = {"compiled": True, "numpy": False} if kernel._kernel is not None else {"numpy": False}
+    print(f"fast path: {kernel.status()}", file=sys.stderr)
 
     # The default robot's home pose is symmetric, and some of its assembly
     # modes there cannot be certified with ±5 um sensors (solve_all says
     # "incomplete"); its solve_all row uses a generic pose instead.
     generic = make_pose([0.01, 0.01, 0.56], Rotation.from_euler("xyz", np.radians([10, -5, 15])).as_quat())
     robots = {
-        "default": (DKSolver(default_robot()), make_pose([0.0, 0.0, 0.512414]), generic),
-        "planar_66": (DKSolver(planar_66_instance()), make_pose(*PLANAR_66_POSE), make_pose(*PLANAR_66_POSE)),
+        "default": (default_robot(), make_pose([0.0, 0.0, 0.512414]), generic),
+        "planar_66": (planar_66_instance(), make_pose(*PLANAR_66_POSE), make_pose(*PLANAR_66_POSE)),
     }
     results = {}
-    for name, (solver, home, solve_pose) in robots.items():
+    for name, (robot, home, solve_pose) in robots.items():
+        solvers = {p: DKSolver(robot, compiled=c) for p, c in paths.items()}
         print(f"[{name}] trajectory ...", file=sys.stderr)
-        r = {"trajectory": bench_trajectory(solver, home, args.samples, rng)}
+        r = {"trajectory": bench_trajectory(solvers, home, args.samples, rng)}
         print(f"[{name}] balls ...", file=sys.stderr)
-        r.update(bench_balls(solver, home, args.reps))
+        r.update(bench_balls(solvers, home, args.reps))
         print(f"[{name}] solve_all ...", file=sys.stderr)
-        r["solve_all"] = bench_solve_all(solver, solve_pose, 3)
+        r["solve_all"] = bench_solve_all(next(iter(solvers.values())), solve_pose, 3)
         results[name] = r
+    print("[first certify in a new process] ...", file=sys.stderr)
+    results["first_certify"] = first = bench_first_certify()
 
-    print("\n## certify over a 1 kHz trajectory (ball: 2 mm, 2 mrad)\n")
-    print("| robot | certify p50 | certify p99 | Newton p50 | Newton p99 | p50 ratio | verdicts | truth in bounds |")
-    print("|---|---|---|---|---|---|---|---|")
-    for name, r in results.items():
-        t = r["trajectory"]
-        print(
-            f"| {name} | {fmt_ms(t['p50'])} | {fmt_ms(t['p99'])} | {fmt_ms(t['newton_p50'])} | {fmt_ms(t['newton_p99'])} "
-            f"| {t['ratio']:.2f} | {t['verdicts']} | {t['truth_inside']} |"
-        )
-    print("\n## certify in a box of ±r around the truth (IBEX 2.9.1 reference on planar_66)\n")
-    print("| robot | ±5 mm | ±20 mm | ±50 mm |")
-    print("|---|---|---|---|")
-    for name, r in results.items():
-        cells = [f"{fmt_ms(r[k]['p50'])} ({r[k]['status']}, {r[k]['boxes']} boxes)" for k in ("ball_5", "ball_20", "ball_50")]
-        print(f"| {name} | " + " | ".join(cells) + " |")
-    print(f"| IBEX | {fmt_ms(IBEX['ball_5'])} | {fmt_ms(IBEX['ball_20'])} | {fmt_ms(IBEX['ball_50'])} |")
-    print("\n## solve_all, platform above the base\n")
-    print("| robot | time | solutions | complete | boxes |")
+    print("\n#### certify over a 1 kHz trajectory (ball: 2 mm, 2 mrad), CPU and wall time per sample\n")
+    print("| robot | path | CPU p50 | CPU p99 | wall p50 | wall p99 | Newton CPU p50 (same language) | certify/Newton | verdicts | truth in bounds |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    for name in robots:
+        for path, t in results[name]["trajectory"].items():
+            print(f"| {name} | {path} | {us(t['cpu_p50'])} | {us(t['cpu_p99'])} | {us(t['wall_p50'])} | {us(t['wall_p99'])} "
+                  f"| {us(t['newton_cpu_p50'])} | {t['ratio']:.1f} | {t['verdicts']} | {t['truth_inside']} |")
+    print(f"| hexapod_kinematics (C++ Newton, uncertified) | | | | | | {us(HEXAPOD_NEWTON_S)} | | | |")
+    if "compiled" in paths:
+        print("\nThe kernel call alone (compiled path, same samples): "
+              + "; ".join(f"{n} CPU p50 {us(results[n]['trajectory']['compiled']['kernel_cpu_p50']).strip()}, "
+                          f"p99 {us(results[n]['trajectory']['compiled']['kernel_cpu_p99']).strip()}" for n in robots) + ".")
+
+    print("\n#### certify in a box of ±r around the truth, CPU p50 (IBEX 2.9.1 on planar_66, wall)\n")
+    print("| robot | path | ±5 mm | ±20 mm | ±50 mm |")
     print("|---|---|---|---|---|")
-    for name, r in results.items():
-        s = r["solve_all"]
-        print(f"| {name} | {s['time']:.3f} s | {s['solutions']} | {s['complete']} | {s['boxes']} |")
-    print(f"| IBEX (planar_66) | {IBEX['solve_all']:.3f} s | 4 | True | 2171 cells |")
+    for name in robots:
+        for path in paths:
+            cells = [f"{ms(results[name][f'{path}_ball_{mm}']['cpu_p50'])} ({results[name][f'{path}_ball_{mm}']['status']}, "
+                     f"{results[name][f'{path}_ball_{mm}']['boxes']} boxes)" for mm in (5, 20, 50)]
+            print(f"| {name} | {path} | " + " | ".join(cells) + " |")
+    print(f"| planar_66 | IBEX | {ms(IBEX['ball_5'][0])} – {ms(IBEX['ball_5'][1]).strip()} | {ms(IBEX['ball_20'])} | {ms(IBEX['ball_50'])} |")
 
-    p = results["planar_66"]
-    checks = [
-        ("certify ±5 mm p50 <= 0.2 ms (planar_66)", p["ball_5"]["p50"], TARGETS["p50_5"]),
-        ("certify trajectory p99 <= 1 ms (planar_66)", p["trajectory"]["p99"], TARGETS["p99_5"]),
-        ("certify ±50 mm p50 <= 2 ms (planar_66)", p["ball_50"]["p50"], TARGETS["p50_50"]),
-        ("certify/Newton p50 ratio <= 3 (planar_66)", p["trajectory"]["ratio"], TARGETS["ratio"]),
-        ("solve_all <= 1.5 s (planar_66)", p["solve_all"]["time"], TARGETS["solve_all"]),
-    ]
-    print("\n## targets\n")
+    print("\n#### solve_all, platform above the base\n")
+    print("| robot | CPU | wall | solutions | complete | boxes |")
+    print("|---|---|---|---|---|---|")
+    for name in robots:
+        s = results[name]["solve_all"]
+        print(f"| {name} | {s['cpu']:.3f} s | {s['wall']:.3f} s | {s['solutions']} | {s['complete']} | {s['boxes']} |")
+    print(f"| IBEX (planar_66) | | {IBEX['solve_all']:.3f} s | 4 | True | 2171 cells |")
+
+    best = "compiled" if "compiled" in paths else "numpy"
+    checks = []
+    for name in robots:
+        t = results[name]["trajectory"][best]
+        b = results[name][f"{best}_ball_5"]
+        checks += [
+            (f"certify trajectory CPU p50 <= 60 µs ({name})", t["cpu_p50"], TARGETS["cpu_p50"], us),
+            (f"certify trajectory CPU p99 <= 150 µs ({name})", t["cpu_p99"], TARGETS["cpu_p99"], us),
+            (f"certify ±5 mm CPU p50 <= 60 µs ({name})", b["cpu_p50"], TARGETS["cpu_p50"], us),
+            (f"certify ±5 mm CPU p99 <= 150 µs ({name})", b["cpu_p99"], TARGETS["cpu_p99"], us),
+            (f"certify/Newton p50 ratio <= 10 ({name})", t["ratio"], TARGETS["ratio"], lambda v: f"{v:.1f}"),
+        ]
+        if "kernel_cpu_p50" in t:
+            checks.append((f"kernel alone CPU p50 <= 30 µs ({name})", t["kernel_cpu_p50"], TARGETS["kernel_p50"], us))
+    checks.append(("first certify in a new process, import included, <= 50 ms", first["time"], TARGETS["first"], ms))
+    print(f"\n#### targets ({best} path)\n")
     print("| target | measured | met |")
     print("|---|---|---|")
-    for label, value, limit in checks:
-        print(f"| {label} | {value:.4g} | {'yes' if value <= limit else 'no'} |")
+    for label, value, limit, fmt in checks:
+        print(f"| {label} | {fmt(value).strip()} | {'yes' if value <= limit else 'no'} |")
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(results, fh, indent=2)

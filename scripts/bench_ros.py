@@ -2,26 +2,33 @@
 """ROS benchmark of the node with simulated legs (a table, not a test).
 
 Runs two processes, ``sim_legs`` (at ``--rate``, default 1 kHz) and
-``dk_node``, for ``--seconds`` (default 30), with this script as the
-listener in a third, and prints:
+``dk_node`` (with its default parameters unless ``--params-file``), for
+``--seconds`` (default 60), with this script as the listener in a third, and
+prints:
 
-- samples published by ``sim_legs``, processed by the node (its
-  ``/diagnostics`` counters) and dropped between them;
+- samples published by ``sim_legs`` and processed by the node (its
+  ``/diagnostics`` counters), as counts and as the processed share; the
+  node keeps only the newest sample (``legs_queue_depth`` 1), so a sample
+  it did not process was skipped while it was busy, never queued;
+- how late ``sim_legs`` itself published (it paces on an absolute clock
+  and stamps each sample when it publishes it, so its own lateness never
+  enters the latency below);
 - the node's verdicts: certified (unique) %, stops and their reasons;
-- latency from a sample's ``header.stamp`` to the listener's receipt of the
-  matching ``pose_with_bounds`` (DDS twice plus the node's work: an upper
-  bound of stamp -> publish), p50 / p99 / max; and the node's own solve
-  time p50 / p99;
-- CPU use of the node process over the run (psutil, or /proc);
-- with ``--truth`` (on in ``--demo``): whether the ground truth was always
+- latency from a sample's publish time (its ``header.stamp``) to the
+  listener's receipt of the matching ``pose_with_bounds``: DDS twice plus
+  the node's work, p50 / p99 / max; and the node's own solve time p50 / p99;
+- CPU use of the node process over the run (psutil, or /proc), 100 % = one
+  core;
+- with ``--truth`` (on by default): whether the ground truth was always
   inside the published bounds (covariance diagonal = squared half-widths).
 
-``--demo`` is what ``scripts/demo`` runs: 6 s at 500 Hz with a live status
-line. The processes run on their own ``ROS_DOMAIN_ID`` (random unless set)
-with discovery limited to this machine (random ids are 150..229, clear of
-the test files' own domains).
+``--demo`` is what ``scripts/demo`` runs: 6 s with a live status line. The
+processes run on their own ``ROS_DOMAIN_ID`` (random unless set) with
+discovery limited to this machine (random ids are 150..229, clear of the
+test files' own domains). The listener runs at a lower CPU priority
+(``nice``), so that the node under test and its input get the CPU first.
 
-    .venv/bin/python scripts/bench_ros.py [--seconds 30] [--rate 1000] [--json FILE]
+    .venv/bin/python scripts/bench_ros.py [--seconds 60] [--rate 1000] [--json FILE]
     .venv/bin/python scripts/bench_ros.py --demo
 """
 
@@ -34,6 +41,7 @@ import os
 import random
 import re
 import signal
+import struct
 import subprocess
 import sys
 import tempfile
@@ -52,20 +60,16 @@ HOME = [0.0, 0.0, 0.512414, 0.0, 0.0, 0.0, 1.0]
 
 def parse_args(argv=None) -> argparse.Namespace:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--seconds", type=float, help="how long sim_legs publishes (default 30; 6 with --demo)")
-    ap.add_argument("--rate", type=float, help="sim_legs rate_hz (default 1000; 500 with --demo)")
+    ap.add_argument("--seconds", type=float, help="how long sim_legs publishes (default 60; 6 with --demo)")
+    ap.add_argument("--rate", type=float, default=1000.0, help="sim_legs rate_hz (default 1000)")
     ap.add_argument("--trajectory", default="circle", help="sim_legs trajectory (default circle)")
-    ap.add_argument("--truth", action="store_true", help="also check the ground truth against the bounds")
-    ap.add_argument("--demo", action="store_true", help="the scripts/demo preset: 6 s, 500 Hz, --truth, live line")
+    ap.add_argument("--no-truth", dest="truth", action="store_false", help="do not check the ground truth against the bounds")
+    ap.add_argument("--demo", action="store_true", help="the scripts/demo preset: 6 s, with a live status line")
     ap.add_argument("--params-file", help="extra parameter file for dk_node (--ros-args --params-file)")
     ap.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID, else random)")
     ap.add_argument("--json", metavar="FILE", help="also write the results as JSON")
     args = ap.parse_args(argv)
-    args.seconds = args.seconds if args.seconds is not None else (6.0 if args.demo else 30.0)
-    args.rate = args.rate if args.rate is not None else (500.0 if args.demo else 1000.0)
-    args.truth = args.truth or args.demo
-    if args.demo and args.params_file is None:
-        args.params_file = str(Path(__file__).resolve().parents[1] / "config" / "demo.yaml")
+    args.seconds = args.seconds if args.seconds is not None else (6.0 if args.demo else 60.0)
     return args
 
 
@@ -98,7 +102,10 @@ class CpuMeter:
 
 class Listener:
     """The third process's node: pose_with_bounds, stop, /diagnostics and,
-    with ``truth``, ground_truth."""
+    with ``truth``, ground_truth. The two 1 kHz topics are taken raw (CDR
+    bytes, no conversion to Python messages in the callback): the receipt
+    time and the stamp (at a fixed offset in the CDR) are read at once, the
+    rest is decoded after the run, so the listener stays cheap and prompt."""
 
     def __init__(self, ctx, truth: bool):
         from diagnostic_msgs.msg import DiagnosticArray
@@ -109,33 +116,59 @@ class Listener:
 
         self.node = Node("bench_listener", context=ctx)
         self.latency_s: list[float] = []
-        self.poses: dict[int, tuple] = {}
-        self.truth: dict[int, tuple] = {}
+        self.raw_poses: list[bytes] = []
+        self.raw_truth: list[bytes] = []
         self.stop: bool | None = None
         self.stop_events: list[tuple[float, bool]] = []  # (monotonic time, new value)
         self.diag: dict[str, str] = {}
         self.diag_messages: list[tuple[float, str]] = []
         stop_qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self.node.create_subscription(PoseWithCovarianceStamped, "pose_with_bounds", self._on_pose, 1000)
+        self.node.create_subscription(PoseWithCovarianceStamped, "pose_with_bounds", self._on_pose, 1000, raw=True)
         self.node.create_subscription(Bool, "stop", self._on_stop, stop_qos)
         self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 10)
         # always subscribed: its last arrival marks the end of the input stream
         self.keep_truth = truth
         self.last_input: float | None = None
-        self.node.create_subscription(PoseStamped, "ground_truth", self._on_truth, qos_profile_sensor_data)
+        self.node.create_subscription(PoseStamped, "ground_truth", self._on_truth, qos_profile_sensor_data, raw=True)
 
-    def _on_pose(self, msg) -> None:
-        stamp = stamp_to_ns(msg.header.stamp)
-        self.latency_s.append((time.time_ns() - stamp) * 1e-9)
-        p, q, c = msg.pose.pose.position, msg.pose.pose.orientation, msg.pose.covariance
-        self.poses[stamp] = ((p.x, p.y, p.z), (q.x, q.y, q.z, q.w), (c[0], c[7], c[14], c[21]))
+    @staticmethod
+    def _stamp(raw: bytes) -> int:
+        sec, nsec = struct.unpack_from("<iI", raw, 4)  # after the 4-byte CDR encapsulation header
+        return sec * 1_000_000_000 + nsec
 
-    def _on_truth(self, msg) -> None:
+    def _on_pose(self, raw: bytes) -> None:
+        self.latency_s.append((time.time_ns() - self._stamp(raw)) * 1e-9)
+        self.raw_poses.append(raw)
+
+    def _on_truth(self, raw: bytes) -> None:
         self.last_input = time.monotonic()
-        if not self.keep_truth:
-            return
-        p, q = msg.pose.position, msg.pose.orientation
-        self.truth[stamp_to_ns(msg.header.stamp)] = ((p.x, p.y, p.z), (q.x, q.y, q.z, q.w))
+        if self.keep_truth:
+            self.raw_truth.append(raw)
+
+    @property
+    def poses(self) -> dict[int, tuple]:
+        """stamp -> (position, quaternion, covariance diagonal), decoded."""
+        from geometry_msgs.msg import PoseWithCovarianceStamped
+        from rclpy.serialization import deserialize_message
+
+        out = {}
+        for raw in self.raw_poses:
+            msg = deserialize_message(raw, PoseWithCovarianceStamped)
+            p, q, c = msg.pose.pose.position, msg.pose.pose.orientation, msg.pose.covariance
+            out[stamp_to_ns(msg.header.stamp)] = ((p.x, p.y, p.z), (q.x, q.y, q.z, q.w), (c[0], c[7], c[14], c[21]))
+        return out
+
+    @property
+    def truth(self) -> dict[int, tuple]:
+        from geometry_msgs.msg import PoseStamped
+        from rclpy.serialization import deserialize_message
+
+        out = {}
+        for raw in self.raw_truth:
+            msg = deserialize_message(raw, PoseStamped)
+            p, q = msg.pose.position, msg.pose.orientation
+            out[stamp_to_ns(msg.header.stamp)] = ((p.x, p.y, p.z), (q.x, q.y, q.z, q.w))
+        return out
 
     def _on_stop(self, msg) -> None:
         if bool(msg.data) != self.stop:
@@ -162,8 +195,9 @@ class Listener:
     def truth_check(self) -> tuple[int, bool | None, float | None]:
         """(poses compared, truth always inside, largest position error m)."""
         n, inside, worst = 0, None, None
+        truth = self.truth
         for stamp, (p, q, var) in self.poses.items():
-            t = self.truth.get(stamp)
+            t = truth.get(stamp)
             if t is None:
                 continue
             d = np.abs(np.subtract(t[0], p))
@@ -189,9 +223,17 @@ def _diag_float(diag: dict, key: str) -> float | None:
         return None
 
 
-def _spawn(module: str, ros_args: list[str], log: Path, env: dict) -> subprocess.Popen:
+LISTENER_NICE = 5
+"""This process, the listener, runs at a lower CPU priority (``nice``): on
+a machine with fewer free cores than busy processes, the node under test
+and its input come first. (Not sim_legs: a starved simulator leaves gaps
+in the input, which the node rightly answers with a large ball.)"""
+
+
+def _spawn(module: str, ros_args: list[str], log: Path, env: dict, nice: int = 0) -> subprocess.Popen:
     cmd = [sys.executable, "-m", module, "--ros-args", *ros_args]
-    return subprocess.Popen(cmd, stdout=log.open("w"), stderr=subprocess.STDOUT, env=env, start_new_session=True)
+    return subprocess.Popen(cmd, stdout=log.open("w"), stderr=subprocess.STDOUT, env=env, start_new_session=True,
+                            preexec_fn=(lambda: os.nice(nice)) if nice else None)
 
 
 def _stop_process(proc: subprocess.Popen, timeout: float = 10.0) -> int | None:
@@ -207,7 +249,8 @@ def _stop_process(proc: subprocess.Popen, timeout: float = 10.0) -> int | None:
 
 def run(args: argparse.Namespace) -> dict:
     import rclpy
-    from rclpy.executors import SingleThreadedExecutor
+
+    from gough_dk_ros.ros.node import make_executor
 
     domain = args.domain_id if args.domain_id is not None else int(os.environ.get("ROS_DOMAIN_ID") or random.randint(150, 229))
     # the same discovery settings in all three processes: this one's
@@ -216,9 +259,10 @@ def run(args: argparse.Namespace) -> dict:
     os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
     env = dict(os.environ)
     logs = Path(tempfile.mkdtemp(prefix="gough_dk_bench_"))
+    os.nice(LISTENER_NICE)  # this process is the listener: harness, not under test
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=domain)
-    ex = SingleThreadedExecutor(context=ctx)
+    ex = make_executor(context=ctx)
     lis = Listener(ctx, args.truth)
     ex.add_node(lis.node)
     pose_param = "initial_pose:=[" + ",".join(repr(v) for v in HOME) + "]"
@@ -248,7 +292,7 @@ def run(args: argparse.Namespace) -> dict:
                 last_line = now
                 lat = lis.latency_s[-2000:]
                 line = (
-                    f"t {now - wall0:5.1f} s | poses {len(lis.poses):6d} | node samples {lis.diag.get('samples', '-'):>6} "
+                    f"t {now - wall0:5.1f} s | poses {len(lis.raw_poses):6d} | node samples {lis.diag.get('samples', '-'):>6} "
                     f"| stop {lis.stop} | latency p50 {1e3 * _pct(lat, 50):6.2f} ms p99 {1e3 * _pct(lat, 99):6.2f} ms"
                 )
                 print("\r" + line if tty else line, end="" if tty else "\n", flush=True)
@@ -272,8 +316,11 @@ def run(args: argparse.Namespace) -> dict:
         ex.shutdown()
         lis.node.destroy_node()
         rclpy.try_shutdown(context=ctx)
-    m = re.search(r"published (\d+) samples, skipped (\d+)", (logs / "sim_legs.log").read_text())
+    sim_log = (logs / "sim_legs.log").read_text()
+    m = re.search(r"published (\d+) samples, skipped (\d+)", sim_log)
     published, skipped = (int(m.group(1)), int(m.group(2))) if m else (None, None)
+    m = re.search(r"late by p50 ([\d.]+) ms, p99 ([\d.]+) ms, max ([\d.]+) ms", sim_log)
+    sim_late = tuple(float(v) for v in m.groups()) if m else (None, None, None)
     d = lis.diag
     samples = _diag_int(d, "samples")
     unique = _diag_int(d, "unique")
@@ -283,10 +330,14 @@ def run(args: argparse.Namespace) -> dict:
         sim_skipped=skipped,
         node_samples=samples,
         dropped=None if published is None or samples is None else published - samples,
+        processed_pct=None if not published or samples is None else 100.0 * samples / published,
+        sim_late_p50_ms=sim_late[0],
+        sim_late_p99_ms=sim_late[1],
+        sim_late_max_ms=sim_late[2],
         unique=unique,
         certified_pct=None if not samples or unique is None else 100.0 * unique / samples,
-        poses_received=len(lis.poses),
-        truth_received=len(lis.truth),
+        poses_received=len(lis.raw_poses),
+        truth_received=len(lis.raw_truth),
         stops=stops_during,
         stops_by_reason=d.get("stops_by_reason"),
         rejected=_diag_int(d, "rejected"),
@@ -295,6 +346,7 @@ def run(args: argparse.Namespace) -> dict:
         latency_p50_s=_pct(lis.latency_s, 50),
         latency_p99_s=_pct(lis.latency_s, 99),
         latency_max_s=max(lis.latency_s) if lis.latency_s else math.nan,
+
         solve_p50_ms=_diag_float(d, "solve_time_p50_ms"),
         solve_p99_ms=_diag_float(d, "solve_time_p99_ms"),
         node_cpu_pct=None if cpu0 is None or cpu1 is None else 100.0 * (cpu1 - cpu0) / (wall1 - wall0),
@@ -318,16 +370,18 @@ def table(r: dict) -> str:
     rows = [
         ("sim_legs rate", _fmt(r["rate_hz"], " Hz", digits=0)),
         ("duration", _fmt(r["seconds"], " s", digits=1)),
-        ("samples published (sim_legs)", _fmt(r["published"]) + (f" (+{r['sim_skipped']} skipped: sim timer overruns)" if r.get("sim_skipped") else "")),
-        ("samples processed (dk_node)", _fmt(r["node_samples"])),
-        ("dropped", _fmt(r["dropped"])),
+        ("samples published (sim_legs)", _fmt(r["published"]) + (f" (+{r['sim_skipped']} ticks missed by sim_legs)" if r.get("sim_skipped") else "")),
+        ("sim_legs late (p50 / p99 / max)", f"{_fmt(r['sim_late_p50_ms'], ' ms', digits=3)} / {_fmt(r['sim_late_p99_ms'], ' ms', digits=3)} / {_fmt(r['sim_late_max_ms'], ' ms', digits=3)}"),
+        ("samples processed (dk_node)", _fmt(r["node_samples"]) + f" ({_fmt(r['processed_pct'], ' %', digits=2)} of published)"),
+        ("skipped by the node (newest-sample policy)", _fmt(r["dropped"])),
         ("certified (unique)", _fmt(r["certified_pct"], " %", digits=1)),
         ("poses received (listener)", _fmt(r["poses_received"])),
         ("stops while sim_legs ran", _fmt(r["stops"]) + (f" (node totals: {r['stops_by_reason']})" if r.get("stops") else "")),
         ("stop latched when sim_legs ended", _fmt(r["stop_at_end"])),
-        ("latency stamp -> pose p50", _fmt(r["latency_p50_s"], " ms", 1e3, 3)),
-        ("latency stamp -> pose p99", _fmt(r["latency_p99_s"], " ms", 1e3, 3)),
-        ("latency stamp -> pose max", _fmt(r["latency_max_s"], " ms", 1e3, 3)),
+        ("latency publish -> pose received p50", _fmt(r["latency_p50_s"], " ms", 1e3, 3)),
+        ("latency publish -> pose received p99", _fmt(r["latency_p99_s"], " ms", 1e3, 3)),
+        ("latency publish -> pose received max", _fmt(r["latency_max_s"], " ms", 1e3, 3)),
+
         ("node solve time p50 / p99", f"{_fmt(r['solve_p50_ms'], ' ms', digits=3)} / {_fmt(r['solve_p99_ms'], ' ms', digits=3)}"),
         ("node CPU (100 % = one core)", _fmt(r["node_cpu_pct"], " %", digits=1)),
     ]

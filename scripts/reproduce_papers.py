@@ -668,11 +668,15 @@ def where_we_stand(runs, inner, ours, step, gough, bench_json, empty) -> list[st
         from bench_core import IBEX
 
         p66 = bench_json.get("planar_66", {})
+        path = "compiled" if "compiled_ball_5" in p66 else "numpy"
         for k, label in (("ball_5", "certify ±5 mm"), ("ball_20", "certify ±20 mm"), ("ball_50", "certify ±50 mm"),
                          ("solve_all", "solve_all")):
-            if k in p66:
-                v, fmt = (p66[k]["time"], lambda x: f"{x:.2f} s") if k == "solve_all" else (p66[k]["p50"], ms)
-                stand.append(f"{label} on planar_66: {fmt(v)} vs IBEX {fmt(IBEX[k])}: " + ("faster." if v < IBEX[k] else "**slower**."))
+            key = k if k == "solve_all" else f"{path}_{k}"
+            if key in p66:
+                ref = IBEX[k][0] if isinstance(IBEX[k], tuple) else IBEX[k]
+                v, fmt = (p66[key]["wall"], lambda x: f"{x:.2f} s") if k == "solve_all" else (p66[key]["wall_p50"], ms)
+                stand.append(f"{label} on planar_66 ({path if k != 'solve_all' else 'wall'}): {fmt(v)} vs IBEX {fmt(ref)}: "
+                             + ("faster." if v < ref else "**slower**."))
     return stand
 
 

@@ -56,6 +56,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.task import Future
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from std_msgs.msg import Bool, Float64, Float64MultiArray
 from std_srvs.srv import Trigger
@@ -459,13 +460,24 @@ def make_executor(context=None):
 
 def spin(executor, context=None) -> None:
     """Spin until the context shuts down. A callback's exception propagates
-    (to :func:`main`, which stops the node). ``spin_once`` in a loop, not
-    ``spin_until_future_complete``: with SingleThreadedExecutor the latter
-    adds a done-callback on every iteration (rclpy #1371, memory grows), and
-    EventsExecutor's blocks signals without a timeout."""
+    (to :func:`main`, which stops the node).
+
+    EventsExecutor: ``spin_until_future_complete`` on a fresh, never-done
+    future with a 0.1 s timeout, in a loop. It dispatches every event in
+    C++ (one ``spin_once`` per event costs more than the sample's work); the
+    timeout lets signals through (without one it blocks them); a fresh
+    future each time keeps the done-callback that each call adds from
+    piling up. SingleThreadedExecutor: ``spin_once`` in a loop (its
+    ``spin_until_future_complete`` adds a done-callback on every
+    iteration: rclpy #1371, memory grows).
+    """
     ok = rclpy.ok
+    if isinstance(executor, rclpy.executors.Executor):
+        while ok(context=context):
+            executor.spin_once(timeout_sec=0.1)
+        return
     while ok(context=context):
-        executor.spin_once(timeout_sec=0.1)
+        executor.spin_until_future_complete(Future(), timeout_sec=0.1)
 
 
 def main(args=None) -> int:

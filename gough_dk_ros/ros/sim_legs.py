@@ -47,6 +47,7 @@ import functools
 import math
 import os
 import sys
+import threading
 import time
 from dataclasses import dataclass, field
 from typing import Any, Iterator, NamedTuple, Sequence
@@ -70,6 +71,7 @@ __all__ = [
     "TrajectoryKind",
     "load_pose_file",
     "sample_messages",
+    "lateness_summary",
     "main",
 ]
 
@@ -548,10 +550,18 @@ def sample_messages(sample: Sample, leg_names: Sequence[str] = DEFAULT_LEG_NAMES
 # --------------------------------------------------------------------------- #
 # The node
 # --------------------------------------------------------------------------- #
-MAX_BURST = 10
-"""Most samples one late timer tick of ``sim_legs`` publishes at once (10 ms
-of backlog at 1 kHz); older due samples are skipped, like a driver that
-overran, and counted in the exit log."""
+SPIN_MARGIN_NS = 150_000
+"""The publisher sleeps until this long (0.15 ms) before a sample is due,
+then spins on the clock: a sleep alone overshoots by about 0.1 ms (p99
+0.4 ms on a loaded 2-core machine), which would make the simulator itself
+late. A wider margin costs CPU that the node under test needs; the stamps
+are taken at publish time anyway, so lateness changes the rate's
+regularity, never a latency measured from the stamp."""
+
+LATENESS_WINDOW = 100_000
+"""Latest publish delays kept for :attr:`SimLegsNode.lateness` (a fixed
+ring: memory stays flat however long the node runs)."""
+
 
 _OFF = -1.0  # a negative start time switches a fault off (ROS parameters have no None)
 
@@ -623,11 +633,17 @@ def _define_node_class() -> type:
         (PoseStamped), both with the sensor-data QoS (best effort: subscribe
         with ``qos_profile_sensor_data``), at ``rate_hz``.
 
-        Sample ``k`` is stamped ``t0 + k / rate_hz`` on the node clock and is
-        the path at that time; each timer tick publishes the samples that
-        are due, so timer jitter delays messages but never changes the rate
-        or breaks the stamp/truth pairing. With ``duration_s`` > 0 the node
-        stops after that long and :attr:`finished` completes.
+        A publisher thread paces the samples on an absolute clock: sample
+        ``k`` is due ``k / rate_hz`` after the start; the thread sleeps to
+        just before that (:data:`SPIN_MARGIN_NS`), spins to it, then takes
+        the node clock, evaluates the path at that time and publishes the
+        sample **stamped with the time it is published**. Its delay past the
+        due time is the simulator's own lateness (:attr:`lateness`); a
+        sample more than a period late skips the ticks it missed (counted in
+        :attr:`skipped`) rather than catching up in a burst. The executor
+        spinning the node serves only parameters and services. With
+        ``duration_s`` > 0 the node stops after that long and
+        :attr:`finished` completes.
         """
 
         def __init__(self, **kwargs: Any):
@@ -690,7 +706,9 @@ def _define_node_class() -> type:
             self._waiting_since: int | None = None
             self.published = 0
             self.skipped = 0
-            self._k = 0
+            self._late = np.zeros(LATENESS_WINDOW)  # seconds, a ring
+            self._late_n = 0
+            self.lateness_max_s = 0.0
             self.sim = LegSimulator(robot, config)
             if p["bag_path"]:
                 from .bags import BagWriter
@@ -700,8 +718,9 @@ def _define_node_class() -> type:
             self.legs_pub = self.create_publisher(JointState, "legs", qos_profile_sensor_data)
             self.truth_pub = self.create_publisher(PoseStamped, "ground_truth", qos_profile_sensor_data)
             self._warm_up()
-            self._t0_ns: int | None = None  # the first tick's time: t = 0
-            self.timer = self.create_timer(1.0 / config.rate_hz, self._tick)
+            self._halt = threading.Event()
+            self._thread = threading.Thread(target=self._run, name="sim_legs publisher", daemon=True)
+            self._thread.start()
 
         def _subscribed(self, now_ns: int) -> bool:
             """True once both topics have ``wait_for_subscribers`` subscribers
@@ -716,8 +735,8 @@ def _define_node_class() -> type:
 
         def _warm_up(self) -> None:
             """Load the type support and the bag serialisers now: done on the
-            first tick, they delay it by tens of ms, a gap in the stream that
-            a node would take for stale input."""
+            first sample, they delay it by tens of ms, a gap in the stream
+            that a node would take for stale input."""
             truth = self.sim.pose_at(0.0)
             lengths = inverse_kinematics(self.sim.robot, truth)
             legs, truth_msg = sample_messages(Sample(1, 0.0, lengths, truth, lengths, frozenset()), self.leg_names, self.frame_id)
@@ -726,30 +745,50 @@ def _define_node_class() -> type:
                 if self.bag is not None:
                     self.bag.serialize(msg)
 
-        def _tick(self) -> None:
-            """Publish every sample that is due: sample ``k`` is taken at
-            ``t0 + k / rate_hz``, so a late tick publishes the backlog (at
-            most :data:`MAX_BURST` samples; older ones are skipped and
-            counted) and the stream keeps its rate and regular stamps."""
-            rate = self.sim.config.rate_hz
-            now_ns = self.get_clock().now().nanoseconds
-            if self._t0_ns is None:
-                if not self._subscribed(now_ns):
-                    return
-                self._t0_ns = now_ns
-            due = int((now_ns - self._t0_ns) * rate // 1_000_000_000)
-            if due - self._k >= MAX_BURST:
-                self.skipped += due - self._k - MAX_BURST + 1
-                self._k = due - MAX_BURST + 1
-            while self._k <= due:
-                t = self._k / rate
+        @property
+        def lateness(self) -> np.ndarray:
+            """Delays (s) of the latest publishes past their due times (up
+            to :data:`LATENESS_WINDOW` of them)."""
+            return self._late[: min(self._late_n, LATENESS_WINDOW)].copy()
+
+        def _run(self) -> None:
+            try:
+                self._publish_loop()
+            except Exception as exc:  # the context went away under the thread (shutdown)
+                if not self._halt.is_set() and not self.finished.done():
+                    self.get_logger().error(f"publisher thread stopped: {exc!r}")
+            finally:
+                if not self.finished.done():
+                    self.finished.set_result(self.published)
+
+        def _publish_loop(self) -> None:
+            clock, halt = self.get_clock(), self._halt
+            while not halt.is_set() and not self._subscribed(clock.now().nanoseconds):
+                halt.wait(0.01)
+            period_ns = 1e9 / self.sim.config.rate_hz
+            start_perf = time.perf_counter_ns()
+            start_ns = clock.now().nanoseconds
+            k = 0
+            while not halt.is_set():
+                due = start_perf + round(k * period_ns)
+                wait = due - time.perf_counter_ns()
+                if wait > SPIN_MARGIN_NS:
+                    halt.wait((wait - SPIN_MARGIN_NS) * 1e-9)
+                while time.perf_counter_ns() < due:
+                    pass
+                stamp = clock.now().nanoseconds
+                late = (time.perf_counter_ns() - due) * 1e-9
+                missed = int(late * 1e9 // period_ns)
+                if missed:  # more than a period late: skip, do not burst
+                    self.skipped += missed
+                    k += missed
+                t = (stamp - start_ns) * 1e-9
                 if self.duration_s > 0 and t >= self.duration_s:
-                    self.timer.cancel()
-                    if not self.finished.done():
-                        self.finished.set_result(self.published)
                     return
-                stamp = self._t0_ns + round(self._k * 1e9 / rate)
-                self._k += 1
+                k += 1
+                self._late[self._late_n % LATENESS_WINDOW] = late
+                self._late_n += 1
+                self.lateness_max_s = max(self.lateness_max_s, late)
                 sample = self.sim.sample_at(t, stamp)
                 if sample is None:
                     continue
@@ -762,8 +801,13 @@ def _define_node_class() -> type:
                     self.bag.write(self.truth_pub.topic_name, truth, stamp)
 
         bag = None
+        _thread = None
 
         def destroy_node(self) -> None:
+            if self._thread is not None:
+                self._halt.set()
+                self._thread.join(timeout=5.0)
+                self._thread = None
             if self.bag is not None:
                 self.bag.close()
                 self.bag = None
@@ -780,9 +824,23 @@ def __getattr__(name: str) -> Any:
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
+def lateness_summary(node) -> str:
+    """One line: samples published and skipped, and how late the simulator
+    itself published them (the node's latency does not include this)."""
+    late = node.lateness * 1e3
+    if late.size:
+        p50, p99 = np.percentile(late, [50, 99])
+        how = f"late by p50 {p50:.3f} ms, p99 {p99:.3f} ms, max {node.lateness_max_s * 1e3:.3f} ms"
+    else:
+        how = "none due yet"
+    return f"sim_legs: published {node.published} samples, skipped {node.skipped} (ticks missed); {how}"
+
+
 def main(args: Sequence[str] | None = None) -> int:
     """Run ``sim_legs`` until shut down (SIGINT, SIGTERM) or ``duration_s``.
-    Exit status 0, or 2 on a bad parameter (the reason on stderr)."""
+    Exit status 0, or 2 on a bad parameter (the reason on stderr). The
+    executor is spun with ``spin_once`` (``spin_until_future_complete``
+    adds a done-callback on every iteration: memory would grow)."""
     import rclpy
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
@@ -794,7 +852,8 @@ def main(args: Sequence[str] | None = None) -> int:
         node = __getattr__("SimLegsNode")()
         executor = SingleThreadedExecutor()
         executor.add_node(node)
-        executor.spin_until_future_complete(node.finished)
+        while rclpy.ok() and not node.finished.done():
+            executor.spin_once(timeout_sec=0.1)
     except GoughDKError as exc:
         print(f"sim_legs: {exc}", file=sys.stderr)
         return 2
@@ -807,7 +866,7 @@ def main(args: Sequence[str] | None = None) -> int:
     finally:
         if node is not None:
             # stderr, not the node's logger: after a signal its /rosout publisher is gone
-            print(f"sim_legs: published {node.published} samples, skipped {node.skipped} (timer overruns)", file=sys.stderr)
+            print(lateness_summary(node), file=sys.stderr)
             node.destroy_node()
         rclpy.try_shutdown()
     return 0
