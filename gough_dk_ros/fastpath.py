@@ -56,16 +56,17 @@ class FastPath(NamedTuple):
     Attributes
     ----------
     decision: see :class:`Decision`.
-    rhs: (9,) the right-hand sides.
+    rhs: (9,) the right-hand sides (the compiled path leaves it None for
+        UNIQUE: no search follows).
     box: (9,) the ball's box of reference-point coordinates (None for
-        LEG_RANGE).
+        LEG_RANGE, and from the compiled path for UNIQUE).
     found: the solution certified around the Newton estimate, or None.
     solution: for UNIQUE, the solution with its enclosures.
     leg: for LEG_RANGE, the leg out of range.
     """
 
     decision: Decision
-    rhs: Interval
+    rhs: Interval | None
     box: Interval | None
     found: Found | None
     solution: Solution | None = None

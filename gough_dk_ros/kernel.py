@@ -25,7 +25,7 @@ import numpy as np
 from .fastpath import Decision, FastPath, certify_fast_path
 from .formulation import Formulation
 from .interval import Interval
-from .kinematics import _ROT_ROWS, Pose
+from .kinematics import _ROT_ROWS, Pose, make_pose
 from .results import Certificate, Proof, Solution
 from .search import Found
 
@@ -43,7 +43,7 @@ ENV_VAR = "GOUGH_DK_KERNEL"
 """``GOUGH_DK_KERNEL=0`` (or ``off``, ``no``, ``false``) selects the numpy
 reference even when the kernel is built."""
 
-_RHO_CAP, _FALLBACK = 5, 6  # the kernel's own decisions (csrc/fastpath.h)
+_RHO_CAP, _FALLBACK, _INVALID = 5, 6, 7  # the kernel's own decisions (csrc/fastpath.h)
 _PROOFS = {1.0: Proof.KANTOROVICH, 2.0: Proof.KRAWCZYK, 3.0: Proof.INFLATION}
 
 
@@ -141,34 +141,42 @@ class CompiledFastPath:
         self.constants = pack_constants(form, krawczyk_steps)
 
     def __call__(self, readings: np.ndarray, errors: np.ndarray, center: Pose, linear_radius: float,
-                 angular_radius: float) -> FastPath:
+                 angular_radius: float) -> FastPath | None:
+        """The fast path on float arrays of 6 readings and 6 half-widths and
+        a centre with a (3,) position and a (4,) quaternion, not yet
+        normalised: the kernel checks them as certify does and normalises
+        the quaternion. None when they fail those checks (certify's own
+        checks then say why)."""
         inp = np.concatenate((readings, errors, center.position, center.orientation, (linear_radius, angular_radius)))
         out = np.empty(_N_OUT)
         d = _kernel.certify_fast_path(self.constants, inp, out)
+        if d == _INVALID:
+            return None
         if d == _RHO_CAP:
             self.form.rhs(readings, errors)  # raises the InputError that names the leg
             d = _FALLBACK
         if d == _FALLBACK:
+            center = make_pose(center.position, center.orientation)
             with np.errstate(all="ignore"):
                 return certify_fast_path(
                     self.form, readings, errors, center, linear_radius, angular_radius, self.krawczyk_steps
                 )
-        rhs = Interval._raw(out[_RHS_LO], out[_RHS_HI], True)
         if d == Decision.LEG_RANGE:
-            return FastPath(Decision.LEG_RANGE, rhs, None, None, None, int(out[_LEG]))
-        box = Interval._raw(out[_BOX_LO], out[_BOX_HI], True)
-        if not out[_FOUND]:
-            return FastPath(Decision(d), rhs, box, None)
-        e = Interval._raw(out[_EX_LO], out[_EX_HI], True)
-        cube = Interval._raw(out[_CUBE_LO], out[_CUBE_HI])
-        f = Found(e, [cube] if out[_HAS_CUBE] else [], _PROOFS[out[_EX_PROOF]], _PROOFS[out[_U_PROOF]], out[_X])
-        if d != Decision.UNIQUE:
-            return FastPath(Decision(d), rhs, box, f)
-        pose = Pose(out[_POSE_P], out[_POSE_Q])
-        bounds = out[_BOUNDS].reshape(2, 3).T  # rows [lo, hi]
-        cert = Certificate(e, cube, f.existence_proof, f.uniqueness_proof)
-        sol = Solution(pose, e.reshape(3, 3), bounds, float(out[_ORIENTATION]), cert)
-        return FastPath(Decision.UNIQUE, rhs, box, f, sol)
+            return FastPath(Decision.LEG_RANGE, Interval._raw(out[_RHS_LO], out[_RHS_HI], True), None, None, None,
+                            int(out[_LEG]))
+        f = None
+        if out[_FOUND]:
+            e = Interval._raw(out[_EX_LO], out[_EX_HI], True)
+            cube = Interval._raw(out[_CUBE_LO], out[_CUBE_HI])
+            f = Found(e, [cube] if out[_HAS_CUBE] else [], _PROOFS[out[_EX_PROOF]], _PROOFS[out[_U_PROOF]], out[_X])
+        if d == Decision.UNIQUE:  # certify needs neither rhs nor the box: no search follows
+            cert = Certificate(e, cube, f.existence_proof, f.uniqueness_proof)
+            pose = Pose(out[_POSE_P], out[_POSE_Q])
+            bounds = out[_BOUNDS].reshape(2, 3).T  # rows [lo, hi]
+            sol = Solution(pose, e.reshape(3, 3), bounds, float(out[_ORIENTATION]), cert)
+            return FastPath(Decision.UNIQUE, None, None, f, sol)
+        rhs = Interval._raw(out[_RHS_LO], out[_RHS_HI], True)
+        return FastPath(Decision(d), rhs, Interval._raw(out[_BOX_LO], out[_BOX_HI], True), f)
 
     def newton(self, target: np.ndarray, x0: np.ndarray) -> tuple[np.ndarray, bool]:
         """:func:`~gough_dk_ros.existence.newton`, compiled (12 iterations,

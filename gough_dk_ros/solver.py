@@ -78,6 +78,7 @@ class DKSolver:
         # geometry keeps shrinking for a few more (default robot, ±50 µm:
         # 2.3 mm after one step, 1.6 mm after four).
         self._krawczyk_steps = 4 if self.form.uncertain_geometry else 1
+        self._offsets = self.robot.leg_offsets.tolist()
         self._compiled = None
         if compiled is None:
             self._compiled = kernel.compiled_fast_path(self.form, self._krawczyk_steps)
@@ -96,9 +97,9 @@ class DKSolver:
         """Validated readings and half-widths (default: the robot's)."""
         errs = self.robot.sensor_error if errors is None else errors
         r, e = check_lengths(lengths, errs)
-        geo = r + self.robot.leg_offsets
-        if (geo <= 0).any():
-            i = int(np.flatnonzero(geo <= 0)[0])
+        bad = [i for i, (v, o) in enumerate(zip(r.tolist(), self._offsets)) if not v + o > 0]
+        if bad:
+            i = bad[0]
             raise InputError(
                 f"leg {i}: reading {float(r[i]):g} m gives a non-positive length with offset {float(self.robot.leg_offsets[i]):g} m"
             )
@@ -153,13 +154,17 @@ class DKSolver:
                 raise InputError(f"{name} must be a finite number >= 0, got {v!r}")
         if angular_radius > math.pi:
             raise InputError("angular_radius must be at most pi rad")
-        center = make_pose(center.position, center.orientation)
-        r, e = self._readings(lengths, errors)
-        if self._compiled is not None:
-            fp = self._compiled(r, e, center, float(linear_radius), float(angular_radius))
-        else:
+        lin, ang = float(linear_radius), float(angular_radius)
+        fp = None
+        if self._compiled is not None:  # the kernel checks the numbers as the lines below do
+            r, e, c = _six(lengths), _six(self.robot.sensor_error if errors is None else errors), _centre(center)
+            if r is not None and e is not None and c is not None:
+                fp = self._compiled(r, e, c, lin, ang)
+        if fp is None:
+            center = make_pose(center.position, center.orientation)
+            r, e = self._readings(lengths, errors)
             with np.errstate(all="ignore"):  # the interval layer handles inf and 0 * inf
-                fp = certify_fast_path(self.form, r, e, center, float(linear_radius), float(angular_radius), self._krawczyk_steps)
+                fp = certify_fast_path(self.form, r, e, center, lin, ang, self._krawczyk_steps)
 
         def done(status, found, reason, proofs, boxes=0, complete=True):
             sols = tuple(solution_of(self.form, f) for f in found)
@@ -411,6 +416,24 @@ class DKSolver:
         else:
             reason = f"time budget of {budget:g} s exhausted; the remaining boxes are enclosed regions"
         return RegionsResult(tuple(regions), out.complete, consistency, time.perf_counter() - t0, out.boxes, reason)
+
+
+def _six(values) -> np.ndarray | None:
+    """``values`` as 6 float64s, or None (certify's checks then say why)."""
+    try:
+        a = np.asarray(values, dtype=float)
+    except (TypeError, ValueError, OverflowError):
+        return None
+    return a if a.shape == (6,) else None
+
+
+def _centre(center) -> Pose | None:
+    """``center`` as a Pose of float arrays (not yet checked or normalised), or None."""
+    try:
+        p, q = np.asarray(center.position, dtype=float), np.asarray(center.orientation, dtype=float)
+    except (AttributeError, TypeError, ValueError, OverflowError):
+        return None
+    return Pose(p, q) if p.shape == (3,) and q.shape == (4,) else None
 
 
 def certify(robot: Robot | None, lengths, errors=None, **kwargs) -> CertifyResult:

@@ -1,7 +1,7 @@
-"""The ament_python layout: ``colcon build`` the package, then the lookup
-``ros2 run`` does (ROS_NOTES): the ament index finds the package prefix, and
-``<prefix>/lib/gough_dk_ros/dk_node`` is an executable that starts the node
-and exits cleanly on SIGINT."""
+"""The ament_python layout: ``colcon build`` the package (the compiled
+kernel included), then the lookup ``ros2 run`` does: the ament index finds
+the package prefix, and ``<prefix>/lib/gough_dk_ros/dk_node`` is an
+executable that starts the node and exits cleanly on SIGINT."""
 
 from __future__ import annotations
 
@@ -38,7 +38,8 @@ def install(tmp_path_factory) -> Path:
     ws = tmp_path_factory.mktemp("ws")
     src = ws / "src" / PACKAGE
     src.mkdir(parents=True)
-    ignore = shutil.ignore_patterns("__pycache__", "*.egg-info", "*.pyc")
+    # no built kernel either: colcon must build it
+    ignore = shutil.ignore_patterns("__pycache__", "*.egg-info", "*.pyc", "*.so")
     for name in SOURCES:
         path = REPO / name
         if path.is_dir():
@@ -67,15 +68,16 @@ def test_ament_index_finds_the_package_and_its_executables(install):
     code = (
         "from ament_index_python import get_package_prefix, get_package_share_directory; "
         f"print(get_package_prefix('{PACKAGE}')); print(get_package_share_directory('{PACKAGE}')); "
-        "import gough_dk_ros, msg_adapters; print(gough_dk_ros.__file__); print(msg_adapters.__file__)"
+        "import gough_dk_ros, msg_adapters; print(gough_dk_ros.__file__); print(msg_adapters.__file__); "
+        "from gough_dk_ros import _kernel, kernel; print(_kernel.__file__); assert kernel.available(), kernel.status()"
     )
     p = _sourced(install, f'"{sys.executable}" -c "{code}"', stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     out, err = p.communicate(timeout=60)
     assert p.returncode == 0, err
-    found_prefix, share, core, adapters = out.split()
+    found_prefix, share, core, adapters, compiled = out.split()
     assert Path(found_prefix) == prefix
     assert (Path(share) / "package.xml").is_file()
-    for mod in (core, adapters):  # the installed copy, not the source tree
+    for mod in (core, adapters, compiled):  # the installed copy (the kernel built by colcon), not the source tree
         assert Path(mod).is_relative_to(prefix), mod
     for exe in ("dk_node", "sim_legs", "gough-dk"):
         path = prefix / "lib" / PACKAGE / exe

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import collections
 import dataclasses
+import math
 import platform
 import re
 import shutil
@@ -27,9 +28,11 @@ import sys
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
-from gough_dk_ros import InputError, Verdict, default_robot, inverse_kinematics, kernel, make_pose
+from gough_dk_ros import InputError, Pose, Verdict, default_robot, inverse_kinematics, kernel, make_pose
 from gough_dk_ros.existence import newton
 from gough_dk_ros.fastpath import Decision, certify_fast_path
 from gough_dk_ros.robot import (
@@ -177,9 +180,10 @@ def test_compiled_fast_path_matches_the_numpy_reference_on_random_cases() -> Non
         got = s._compiled(r, e, center, lin, ang)
         seen[got.decision.name] += 1
         assert got.decision is ref.decision and got.leg == ref.leg
-        _same_interval(got.rhs, ref.rhs, "rhs")
-        if ref.box is not None:
-            _same_interval(got.box, ref.box, "box")
+        if got.decision is not Decision.UNIQUE:  # the compiled path keeps them only where a search follows
+            _same_interval(got.rhs, ref.rhs, "rhs")
+            if ref.box is not None:
+                _same_interval(got.box, ref.box, "box")
         assert (got.found is None) == (ref.found is None)
         if ref.found is not None:
             g, f = got.found, ref.found
@@ -280,3 +284,37 @@ def test_environment_variable_selects_the_numpy_reference(monkeypatch) -> None:
 @built
 def test_compiled_true_is_honoured() -> None:
     assert DKSolver(compiled=True).compiled and not DKSolver(compiled=False).compiled
+
+
+_FLOATS = st.one_of(st.floats(allow_nan=True, allow_infinity=True, width=64), st.sampled_from([0.0, -0.0, 1e-7, -1e-300, 0.52, 0.45]))
+
+
+@built
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    reading=_FLOATS, error=_FLOATS, leg=st.integers(0, 5),
+    q=st.lists(st.sampled_from([0.0, 1e-7, 1e-300, 1e200, -1.0, 1.0, math.nan, math.inf, 0.3]), min_size=4, max_size=4),
+    px=_FLOATS,
+)
+def test_the_kernel_refuses_what_certify_refuses(reading, error, leg, q, px) -> None:
+    """The kernel checks the inputs itself (and normalises the centre): on
+    any input the compiled and the numpy certify raise the same error or
+    give the same verdict."""
+    comp, ref = _SOLVERS
+    pose = make_pose([0.0, 0.0, 0.512414])
+    lengths = inverse_kinematics(comp.robot, pose)
+    lengths[leg] = reading
+    errors = np.full(6, 5e-6)
+    errors[(leg + 1) % 6] = error
+    center = Pose(np.array([px, 0.0, 0.512414]), np.array(q))
+    outcomes = []
+    for s in (comp, ref):
+        try:
+            outcomes.append(s.certify(lengths, errors, center=center, linear_radius=1e-3, angular_radius=1e-3, budget_s=0.05).status)
+        except InputError as exc:
+            outcomes.append(str(exc))
+    a, b = outcomes
+    assert a == b or (a is Verdict.UNDECIDED or b is Verdict.UNDECIDED), outcomes  # a search may time out either way
+
+
+_SOLVERS = (DKSolver(default_robot(), compiled=kernel._kernel is not None), DKSolver(default_robot(), compiled=False))

@@ -744,10 +744,44 @@ static void pose_to_x(const KernelConstants *k, const double pos[3], const doubl
                                      k->ref_points[b * 3 + 2] * r[c * 3 + 2]);
 }
 
+/* [DKSolver._readings, kinematics.make_pose] the checks of certify's inputs
+ * and the centre's normalisation (an overflow-free norm, as math.hypot);
+ * returns 0 when Python would refuse the inputs. */
+static int checked_centre(const KernelConstants *k, const KernelInputs *in, double q[4])
+{
+    for (int i = 0; i < 6; i++)
+        if (!isfinite(in->readings[i]) || !isfinite(in->errors[i]) || !(in->errors[i] >= 0.0) ||
+            !(in->readings[i] + k->leg_offsets[i] > 0.0))
+            return 0;
+    double m = 0.0, s = 0.0;
+    for (int i = 0; i < 3; i++)
+        if (!isfinite(in->position[i]))
+            return 0;
+    for (int i = 0; i < 4; i++) {
+        if (!isfinite(in->orientation[i]))
+            return 0;
+        m = rd_max(m, fabs(in->orientation[i]));
+    }
+    if (m == 0.0)
+        return 0;
+    for (int i = 0; i < 4; i++)
+        s += (in->orientation[i] / m) * (in->orientation[i] / m);
+    double n = m * sqrt(s);
+    if (!(n >= 1e-6))
+        return 0;
+    if (in->orientation[3] < 0)
+        n = -n;
+    for (int i = 0; i < 4; i++)
+        q[i] = in->orientation[i] / n;
+    return 1;
+}
+
 int certify_fast_path(const KernelConstants *k, const KernelInputs *in, KernelOutputs *out)
 {
-    double *rlo = out->rhs_lo, *rhi = out->rhs_hi, target[N];
+    double *rlo = out->rhs_lo, *rhi = out->rhs_hi, target[N], q[4];
     memset(out, 0, sizeof *out);
+    if (!checked_centre(k, in, q))
+        return KERNEL_INVALID;
     int leg = rhs(k, in->readings, in->errors, rlo, rhi);
     if (leg >= 0) {
         out->leg[0] = leg;
@@ -758,12 +792,11 @@ int certify_fast_path(const KernelConstants *k, const KernelInputs *in, KernelOu
         out->leg[0] = leg;
         return KERNEL_LEG_RANGE;
     }
-    if (!x_box_of_pose(k, in->position, in->orientation, in->linear_radius[0], in->angular_radius[0], out->box_lo,
-                       out->box_hi))
+    if (!x_box_of_pose(k, in->position, q, in->linear_radius[0], in->angular_radius[0], out->box_lo, out->box_hi))
         return KERNEL_FALLBACK;
     for (int i = 0; i < N; i++)
         target[i] = iv_mid(rlo[i], rhi[i]);
-    pose_to_x(k, in->position, in->orientation, out->x);
+    pose_to_x(k, in->position, q, out->x);
     if (!newton(k, target, out->x, 12, 1e-14))
         return KERNEL_SEARCH;
     Analysis a;

@@ -89,10 +89,15 @@ enum {
     KERNEL_LEG_RANGE = 4,
     KERNEL_RHO_CAP = 5,  /* a length beyond the model's bound: Formulation.rhs raises the InputError */
     KERNEL_FALLBACK = 6, /* an empty or non-finite intermediate: the numpy reference decides */
+    KERNEL_INVALID = 7,  /* an input DKSolver.certify refuses: its own checks raise the message */
 };
 
 enum { PROOF_NONE = 0, PROOF_KANTOROVICH = 1, PROOF_KRAWCZYK = 2, PROOF_INFLATION = 3 };
 
+/* The inputs are checked as DKSolver.certify checks them (finite readings
+ * with reading + offset > 0, finite half-widths >= 0, a finite centre whose
+ * quaternion has a norm of at least 1e-6; KERNEL_INVALID otherwise), and the
+ * quaternion is normalised as make_pose does (w >= 0). */
 int certify_fast_path(const KernelConstants *k, const KernelInputs *in, KernelOutputs *out);
 
 /* existence.newton: plain float Newton on g(x) = target from x (in place);
