@@ -123,8 +123,11 @@ def bench_balls(solvers: dict, truth, reps: int) -> dict:
     out = {}
     for name, solver in solvers.items():
         for mm in (5, 20, 50):
-            cpu, wall, res = [], [], None
-            for _ in range(reps):
+            cpu, wall = [], []
+            # one untimed call (caches), and 10 times the repetitions for the
+            # fast ±5 mm ball, so that its p99 is not a single sample
+            res = solver.certify(readings, center=truth, linear_radius=mm * 1e-3, angular_radius=0.0, budget_s=5)
+            for _ in range(reps * (10 if mm == 5 else 1)):
                 res, c, w = _timed(lambda: solver.certify(readings, center=truth, linear_radius=mm * 1e-3, angular_radius=0.0, budget_s=5))
                 cpu.append(c)
                 wall.append(w)
