@@ -79,6 +79,7 @@ class DKSolver:
         # 2.3 mm after one step, 1.6 mm after four).
         self._krawczyk_steps = 4 if self.form.uncertain_geometry else 1
         self._offsets = self.robot.leg_offsets.tolist()
+        self._sensor_error = np.asarray(self.robot.sensor_error, dtype=float)
         self._compiled = None
         if compiled is None:
             self._compiled = kernel.compiled_fast_path(self.form, self._krawczyk_steps)
@@ -157,7 +158,7 @@ class DKSolver:
         lin, ang = float(linear_radius), float(angular_radius)
         fp = None
         if self._compiled is not None:  # the kernel checks the numbers as the lines below do
-            r, e, c = _six(lengths), _six(self.robot.sensor_error if errors is None else errors), _centre(center)
+            r, e, c = _six(lengths), self._sensor_error if errors is None else _six(errors), _centre(center)
             if r is not None and e is not None and c is not None:
                 fp = self._compiled(r, e, c, lin, ang)
         if fp is None:
@@ -173,16 +174,16 @@ class DKSolver:
         if fp.decision is Decision.LEG_RANGE:
             return done(Verdict.NONE, [], self.out_of_range(r, e), [Proof.LEG_RANGE])
         rhs, box, f = fp.rhs, fp.box, fp.found
+        if fp.decision is Decision.UNIQUE:
+            return CertifyResult(
+                Verdict.UNIQUE, (fp.solution,), "one solution, and its uniqueness region covers the ball",
+                (f.existence_proof, f.uniqueness_proof, Proof.KRAWCZYK), time.perf_counter() - t0, 0, True,
+            )
         proofs: list[Proof] = []
         pre: list[Found] = []
         if f is not None:
             proofs += [f.existence_proof, f.uniqueness_proof, Proof.KRAWCZYK]
             pre.append(f)
-        if fp.decision is Decision.UNIQUE:
-            return CertifyResult(
-                Verdict.UNIQUE, (fp.solution,), "one solution, and its uniqueness region covers the ball",
-                tuple(proofs), time.perf_counter() - t0, 0, True,
-            )
         if fp.decision is Decision.OUTSIDE:
             return done(Verdict.NONE, [], "the only solution near the ball lies outside it", proofs)
         if fp.decision is Decision.BOUNDARY:
