@@ -25,6 +25,7 @@ gough_dk:
     # initial_pose: [0.0, 0.0, 0.512414, 0.0, 0.0, 0.0, 1.0]
     time_budget_s: 0.004           # s per sample
     max_sample_gap_s: 0.05         # s
+    max_future_s: 0.1              # s a stamp may be ahead of the node's clock
     relocalise_budget_s: 10.0      # s
     frame_id: base
     child_frame_id: platform

@@ -234,6 +234,10 @@ class TrackerConfig:
         limits (when the robot has joint axes).
     relocalise_budget_s: 10 s for a relocalisation (and for each sample
         while acquiring); not real-time, the platform is at rest. > 0.
+    max_future_s: 0.1 s: a stamp further ahead of the clock (the node's,
+        a replay's record time, else the wall clock) is invalid input. A
+        sample from the future would otherwise become the last valid one, and
+        every real sample after it would look like time going backwards. > 0.
 
     Raises
     ------
@@ -250,6 +254,7 @@ class TrackerConfig:
     above_base: bool = True
     joint_limits: bool = True
     relocalise_budget_s: float = 10.0
+    max_future_s: float = 0.1
 
     def __post_init__(self) -> None:
         _check_number("max_linear_velocity", self.max_linear_velocity, positive=True)
@@ -259,6 +264,7 @@ class TrackerConfig:
         _check_number("time_budget_s", self.time_budget_s, positive=True)
         _check_number("max_sample_gap_s", self.max_sample_gap_s, positive=True)
         _check_number("relocalise_budget_s", self.relocalise_budget_s, positive=True)
+        _check_number("max_future_s", self.max_future_s, positive=True)
         for name in ("above_base", "joint_limits"):
             if not isinstance(getattr(self, name), (bool, np.bool_)):
                 raise InputError(f"{name} must be a boolean, got {getattr(self, name)!r}")
@@ -287,6 +293,10 @@ class TrackerStats:
         message.
     errors: the half-widths of the last valid sample (m), None before one.
     stopped, stop_reason, acquiring: the current state.
+    stop_message, stop_stamp_ns: while stopped, what latched the stop (the
+        message of the sample or check that caused it) and that sample's
+        stamp (0 if none); kept until a relocalisation succeeds, whatever
+        samples come after.
     """
 
     samples: int
@@ -312,6 +322,8 @@ class TrackerStats:
     stopped: bool
     stop_reason: StopReason
     acquiring: bool
+    stop_message: str = ""
+    stop_stamp_ns: int = 0
 
 
 def leg_speed_bounds(robot, config: TrackerConfig) -> np.ndarray:
@@ -375,6 +387,7 @@ class Tracker:
         self._last_ob: float | None = None
         self._last_verdict: Verdict | None = None
         self._last_message = "not localised: no measurement received yet"
+        self._stop_cause: tuple[str, int] | None = ("not localised: no measurement received yet", 0)
 
     # -- configuration -----------------------------------------------------
     @property
@@ -393,7 +406,9 @@ class Tracker:
         return self._last_valid
 
     # -- validation -----------------------------------------------------------
-    def _validate(self, m: Measurement, *, allow_equal: bool = False) -> tuple[np.ndarray, np.ndarray, int]:
+    def _validate(
+        self, m: Measurement, *, allow_equal: bool = False, now_ns: int | None = None
+    ) -> tuple[np.ndarray, np.ndarray, int]:
         if not isinstance(m, Measurement):
             raise TypeError(f"expected a Measurement, got {type(m).__name__}")
         r, e = m.lengths, m.errors
@@ -405,11 +420,11 @@ class Tracker:
             values = a.tolist()
             if not all(map(math.isfinite, values)):
                 i = next(i for i, v in enumerate(values) if not math.isfinite(v))
-                raise _Rejected(StopReason.INVALID_INPUT, f"{name}: leg {i} is {a[i]!r} (NaN or infinite)")
+                raise _Rejected(StopReason.INVALID_INPUT, f"{name}: leg {i} is {values[i]!r} (NaN or infinite)")
         el = e.tolist()
         if min(el) < 0:
             i = next(i for i, v in enumerate(el) if v < 0)
-            raise _Rejected(StopReason.INVALID_INPUT, f"errors: leg {i} half-width {e[i]!r} m is negative")
+            raise _Rejected(StopReason.INVALID_INPUT, f"errors: leg {i} half-width {el[i]!r} m is negative")
         stamp = m.stamp_ns
         if isinstance(stamp, (bool, np.bool_)) or not isinstance(stamp, numbers.Integral):
             raise _Rejected(StopReason.INVALID_INPUT, f"stamp must be integer nanoseconds, got {stamp!r}")
@@ -422,7 +437,14 @@ class Tracker:
             i = nonpositive[0]
             raise _Rejected(
                 StopReason.INVALID_INPUT,
-                f"leg {i}: reading {r[i]!r} m gives a non-positive length with offset {self.solver.robot.leg_offsets[i]!r} m",
+                f"leg {i}: reading {float(r[i])!r} m gives a non-positive length with offset {float(offsets[i])!r} m",
+            )
+        now = time.time_ns() if now_ns is None else int(now_ns)
+        ahead = (stamp - now) * 1e-9
+        if ahead > self.config.max_future_s:
+            raise _Rejected(
+                StopReason.INVALID_INPUT,
+                f"stamp {stamp} ns is {ahead:.6g} s ahead of the clock (max_future_s = {self.config.max_future_s:g} s)",
             )
         if self._last_valid is not None:
             last = self._last_valid.stamp_ns
@@ -439,23 +461,26 @@ class Tracker:
         return r, e, stamp
 
     # -- state changes ----------------------------------------------------------
-    def _latch(self, reason: StopReason) -> None:
+    def _latch(self, reason: StopReason, message: str = "", stamp=0) -> None:
+        """Latch the stop for ``reason``; ``message`` and ``stamp`` (the
+        sample that caused it) are kept until the next relocalisation."""
         if not self.stopped:
             self.stopped = True
             self.stop_reason = reason
             self.acquiring = False
             self._stops += 1
             self._stops_by[reason.value] += 1
+            self._stop_cause = (message, _int_stamp(stamp))
 
     def _outcome(self, stamp, accepted, result, message, solve_time=0.0) -> SampleOutcome:
         self._last_message = message
-        s = int(stamp) if isinstance(stamp, numbers.Integral) and not isinstance(stamp, bool) else 0
+        s = _int_stamp(stamp)
         return SampleOutcome(s, accepted, result, self.stopped, self.stop_reason, message, float(solve_time))
 
     def _reject(self, stamp, reason: StopReason, message: str) -> SampleOutcome:
         self._rejected += 1
         self._rejected_by[reason.value] += 1
-        self._latch(reason)
+        self._latch(reason, f"rejected: {message}", stamp)
         return self._outcome(stamp, False, None, f"rejected: {message}")
 
     def _record_solution(self, result: CertifyResult) -> None:
@@ -465,22 +490,24 @@ class Tracker:
         self._last_ob = float(sol.orientation_bound)
 
     # -- per sample ---------------------------------------------------------------
-    def process(self, m: Measurement) -> SampleOutcome:
+    def process(self, m: Measurement, now_ns: int | None = None) -> SampleOutcome:
         """Validate one sample and, while running, certify it (module docstring).
 
-        Never raises for a bad measurement; a ``TypeError`` for something
-        that is not a :class:`Measurement` is a programming error.
+        ``now_ns``: the clock the stamps are on (default the wall clock), for
+        the ``max_future_s`` check. Never raises for a bad measurement; a
+        ``TypeError`` for something that is not a :class:`Measurement` is a
+        programming error.
         """
         t0 = time.perf_counter()
         try:
-            return self._process(m)
+            return self._process(m, now_ns)
         finally:
             self._busy_s = time.perf_counter() - t0
 
-    def _process(self, m: Measurement) -> SampleOutcome:
+    def _process(self, m: Measurement, now_ns: int | None = None) -> SampleOutcome:
         self._samples += 1
         try:
-            r, e, stamp = self._validate(m)
+            r, e, stamp = self._validate(m, now_ns=now_ns)
         except _Rejected as exc:
             return self._reject(m.stamp_ns, exc.reason, str(exc))
         self._accepted += 1
@@ -510,8 +537,9 @@ class Tracker:
             if self.acquiring and (res.boxes == 0 or res.time_s <= cfg.time_budget_s):
                 self.acquiring = False  # back in the real-time regime
             return self._outcome(stamp, True, res, res.reason, res.time_s)
-        self._latch(_VERDICT_STOP[res.status])
-        return self._outcome(stamp, True, res, f"{res.status.value}: {res.reason}", res.time_s)
+        message = f"{res.status.value}: {res.reason}"
+        self._latch(_VERDICT_STOP[res.status], message, stamp)
+        return self._outcome(stamp, True, res, message, res.time_s)
 
     def reject(self, stamp_ns: int, message: str, reason: StopReason = StopReason.INVALID_INPUT) -> SampleOutcome:
         """Record a sample rejected before it became a :class:`Measurement`
@@ -538,13 +566,14 @@ class Tracker:
         allowed = self.config.max_sample_gap_s + self._busy_s
         if gap <= allowed:
             return None
-        self._latch(StopReason.STALE_INPUT)
-        return self._outcome(
-            now_ns, False, None, f"stale input: no valid sample for {gap:.3f} s (limit {allowed:.3f} s)"
-        )
+        message = f"stale input: no valid sample for {gap:.3f} s (limit {allowed:.3f} s)"
+        self._latch(StopReason.STALE_INPUT, message, now_ns)
+        return self._outcome(now_ns, False, None, message)
 
     # -- relocalisation ---------------------------------------------------------
-    def localise(self, m: Measurement | None = None, initial_pose: Pose | None = None) -> SampleOutcome:
+    def localise(
+        self, m: Measurement | None = None, initial_pose: Pose | None = None, now_ns: int | None = None
+    ) -> SampleOutcome:
         """Relocalise (module docstring); the outcome carries the certificate.
 
         ``m`` None uses the last valid sample seen. The tracker first drops
@@ -552,17 +581,27 @@ class Tracker:
         again), then resumes only on a proof of exactly one pose. On success
         ``result`` is a ``unique`` :class:`CertifyResult` (from ``solve_all``
         its proofs are ``(Proof.SOLVE_ALL,)``), so a caller can publish it.
+
+        With ``now_ns`` (the node's clock) the sample must also be current:
+        one older than ``max_sample_gap_s`` (plus the relocalisation's own
+        time) leaves the stop latched as stale input, so that success means
+        tracking has truly resumed.
         """
         t0 = time.perf_counter()
         try:
-            return self._localise(m, initial_pose)
+            o = self._localise(m, initial_pose, now_ns)
         finally:
             self._busy_s = time.perf_counter() - t0
+        if now_ns is not None and not o.stop:
+            o = self.check_stale(now_ns + round(self._busy_s * 1e9)) or o
+        if o.stop and self.stop_reason is StopReason.NOT_LOCALISED:
+            self._stop_cause = (o.message, o.stamp_ns)  # why this relocalisation did not resume
+        return o
 
-    def _localise(self, m: Measurement | None, initial_pose: Pose | None) -> SampleOutcome:
+    def _localise(self, m: Measurement | None, initial_pose: Pose | None, now_ns: int | None = None) -> SampleOutcome:
         self.start_attempted = True
         if not self.stopped:
-            self._latch(StopReason.NOT_LOCALISED)
+            self._latch(StopReason.NOT_LOCALISED, "relocalising", 0)
         self.stopped, self.stop_reason, self.acquiring = True, StopReason.NOT_LOCALISED, False
         if initial_pose is not None and not isinstance(initial_pose, Pose):
             raise TypeError(f"initial_pose must be a Pose, got {type(initial_pose).__name__}")
@@ -573,7 +612,7 @@ class Tracker:
                 return self._outcome(0, False, None, "no measurement received yet")
         try:
             # equal stamps are fine here: relocalising on the last sample itself
-            r, e, stamp = self._validate(m, allow_equal=True)
+            r, e, stamp = self._validate(m, allow_equal=True, now_ns=now_ns)
         except _Rejected as exc:
             self._reloc_fail += 1
             self._rejected += 1
@@ -612,13 +651,16 @@ class Tracker:
             return self._outcome(stamp, True, None, f"relocalisation {how} failed: {why}", t)
         self._reloc_ok += 1
         self.stopped, self.stop_reason, self.acquiring = False, StopReason.NONE, True
+        self._stop_cause = None
         self.last_pose, self.last_stamp_ns = res.pose, stamp
         self._record_solution(res)
         return self._outcome(stamp, True, res, f"relocalised {how}: {why}", t)
 
-    def reset(self, m: Measurement | None = None, initial_pose: Pose | None = None) -> tuple[bool, str]:
+    def reset(
+        self, m: Measurement | None = None, initial_pose: Pose | None = None, now_ns: int | None = None
+    ) -> tuple[bool, str]:
         """:meth:`localise`, answered as ``(resumed, reason)``."""
-        o = self.localise(m, initial_pose)
+        o = self.localise(m, initial_pose, now_ns)
         return (not o.stop, o.message)
 
     def step(self, m: Measurement, initial_pose: Pose | None = None, now_ns: int | None = None) -> SampleOutcome:
@@ -632,12 +674,9 @@ class Tracker:
         ``max_sample_gap_s`` is stale input, and the stale outcome is
         returned instead (its pose is not published).
         """
-        if self.start_attempted:
-            o = self.process(m)
-        else:
-            o = self.process(m)  # validates, counts and remembers the sample
-            if o.accepted:
-                o = self.localise(m, initial_pose)
+        o = self.process(m, now_ns)  # validates, counts and remembers the sample
+        if not self.start_attempted and o.accepted:
+            return self.localise(m, initial_pose, now_ns)
         if now_ns is not None and not o.stop:
             o = self.check_stale(now_ns) or o
         return o
@@ -654,6 +693,7 @@ class Tracker:
             p50 = p99 = tmax = None
         lv = self._last_valid
         errs = tuple(float(x) for x in lv.errors) if lv is not None else None
+        cause = self._stop_cause if self.stopped else None
         return TrackerStats(
             samples=self._samples,
             accepted=self._accepted,
@@ -678,7 +718,13 @@ class Tracker:
             stopped=self.stopped,
             stop_reason=self.stop_reason,
             acquiring=self.acquiring,
+            stop_message=cause[0] if cause else "",
+            stop_stamp_ns=cause[1] if cause else 0,
         )
+
+
+def _int_stamp(stamp) -> int:
+    return int(stamp) if isinstance(stamp, numbers.Integral) and not isinstance(stamp, bool) else 0
 
 
 def _solve_all_verdict(sa: SolveAllResult) -> tuple[bool, str]:

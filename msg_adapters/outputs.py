@@ -177,8 +177,8 @@ def diagnostics(
     st.name = f"{node_name}: tracker"
     st.hardware_id = hardware_id
     st.level = diagnostic_level(stats)
-    if stats.stopped:
-        st.message = f"STOP ({stats.stop_reason.value}): {stats.last_message}"
+    if stats.stopped:  # the cause, kept until a relocalisation; the latest sample's message is a value
+        st.message = f"STOP ({stats.stop_reason.value}): {stats.stop_message or stats.last_message}"
     else:
         st.message = f"tracking: {stats.last_message}"
     p50 = None if stats.solve_time_p50_s is None else stats.solve_time_p50_s * 1e3
@@ -190,6 +190,8 @@ def diagnostics(
         "acquiring": stats.acquiring,
         "last_verdict": stats.last_verdict,
         "last_message": stats.last_message,
+        "stop_message": stats.stop_message if stats.stopped else "",
+        "stop_stamp_ns": stats.stop_stamp_ns if stats.stopped else 0,
         "samples": stats.samples,
         "accepted": stats.accepted,
         "unique": stats.unique,

@@ -522,3 +522,27 @@ def test_an_exception_in_a_callback_stops_the_node() -> None:
     out = p.stdout + p.stderr
     assert p.returncode == 1, out
     assert "a callback raised" in out and "injected failure" in out, out
+
+
+def test_a_future_stamp_does_not_disable_the_node(ros) -> None:
+    """One sample stamped an hour (or 2038) ahead: rejected as invalid
+    input, with the reason in /diagnostics until reset; the reset resumes on
+    a current sample and the next real sample is certified, not refused as
+    time going backwards."""
+    rig = Rig(*ros, BASE)
+    rig.send_pose(TRUTH)
+    assert rig.wait_pose(1) and rig.wait_stop(False)
+    for future in (rig.now() + 3600 * 10**9, (2**31 - 1) * 10**9):
+        rig.send(inverse_kinematics(ROBOT, moving(1)), stamp=future)
+        assert rig.wait_stop(True)
+        st = rig.last_status()
+        assert "ahead of the clock" in st.message and kv(st)["stop_stamp_ns"] == str(future), st.message
+        rig.send_pose(moving(1))  # a valid sample later on: the cause stays in /diagnostics
+        assert spin_until(rig.ex, lambda: "sample kept for reset" in rig.dk.tracker.stats.last_message)
+        assert "ahead of the clock" in rig.last_status().message
+        n = len(rig.poses)
+        r = rig.reset()
+        assert r.success, r.message
+        rig.send_pose(moving(2))
+        assert spin_until(rig.ex, lambda: len(rig.poses) >= n + 2), rig.dk.tracker.stats.last_message
+        assert all(ad.stamp_to_ns(p.header.stamp) < rig.now() + 10**9 for p in rig.poses)  # nothing stamped in the future

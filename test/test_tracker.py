@@ -482,3 +482,65 @@ def test_step_with_receive_time_catches_an_old_sample(solver, robot) -> None:
     t += PERIOD
     o = tr.step(meas(robot, TRUTH, t), now_ns=t + 500_000_000)  # received 0.5 s late
     assert o.stop and o.stop_reason is StopReason.STALE_INPUT and o.pose is None
+
+
+# -- stamps from the future, and what latched the stop (field report) -----------------
+
+
+@pytest.mark.parametrize("ahead_ns", [3600 * 10**9, (2**31 - 1) * 10**9 - T0])
+def test_a_future_stamp_is_rejected_and_does_not_disable_the_tracker(solver, ahead_ns) -> None:
+    tr = running(solver)
+    now = tr.last_stamp_ns + PERIOD
+    o = tr.step(meas(solver.robot, TRUTH, now + ahead_ns), now_ns=now)
+    assert not o.accepted and o.stop and o.stop_reason is StopReason.INVALID_INPUT
+    assert "ahead of the clock" in o.message and "max_future_s" in o.message
+    ok, why = tr.reset(now_ns=now)
+    assert ok, why
+    # the next real sample is accepted, not "time going backwards"
+    o = tr.step(meas(solver.robot, TRUTH, now + PERIOD), now_ns=now + PERIOD)
+    assert o.accepted and not o.stop and o.result.status is Verdict.UNIQUE, o.message
+    assert tr.last_stamp_ns == now + PERIOD
+
+
+def test_without_a_clock_the_wall_clock_bounds_the_stamps(solver) -> None:
+    import time
+
+    tr = running(solver)
+    o = tr.step(meas(solver.robot, TRUTH, time.time_ns() + 3600 * 10**9))
+    assert not o.accepted and "ahead of the clock" in o.message
+
+
+def test_a_stamp_within_max_future_s_is_accepted(solver) -> None:
+    tr = running(solver)
+    stamp = tr.last_stamp_ns + PERIOD
+    o = tr.step(meas(solver.robot, TRUTH, stamp), now_ns=stamp - 50_000_000)  # 50 ms ahead, limit 0.1 s
+    assert o.accepted and not o.stop, o.message
+
+
+def test_reset_reports_success_only_on_a_current_sample(solver) -> None:
+    tr = running(solver)
+    t = tr.last_stamp_ns
+    tr.step(meas(solver.robot, TRUTH, t + PERIOD, noise=np.array([np.nan, 0, 0, 0, 0, 0])))
+    assert tr.stopped
+    # the last valid sample is 5 s old by the node's clock: relocalising on it is not "resumed"
+    ok, why = tr.reset(now_ns=t + 5 * 10**9)
+    assert not ok and "stale" in why and tr.stopped
+    assert "stale" in tr.stats.stop_message
+    ok, why = tr.reset(now_ns=t + 2 * PERIOD)
+    assert ok, why
+
+
+def test_the_stop_keeps_its_cause_until_reset(solver) -> None:
+    tr = running(solver)
+    t = tr.last_stamp_ns
+    bad = t + PERIOD
+    tr.step(meas(solver.robot, TRUTH, bad, noise=np.array([0, 0, 0, np.nan, 0, 0])))
+    for k in range(2, 5):  # later valid samples do not overwrite it
+        tr.step(meas(solver.robot, TRUTH, t + k * PERIOD))
+    st = tr.stats
+    assert st.stopped and st.stop_reason is StopReason.INVALID_INPUT
+    assert "leg 3 is nan" in st.stop_message and st.stop_stamp_ns == bad
+    assert "sample kept for reset" in st.last_message
+    ok, why = tr.reset()
+    assert ok, why
+    assert tr.stats.stop_message == "" and tr.stats.stop_stamp_ns == 0

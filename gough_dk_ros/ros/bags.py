@@ -707,7 +707,7 @@ class _ReplaySession:
         except self.ad.AdapterError as exc:
             outcomes.append(self.tracker.reject(exc.stamp_ns, str(exc)))
         else:
-            outcomes.append(self.tracker.step(m, self.initial_pose))
+            outcomes.append(self.tracker.step(m, self.initial_pose, now_ns=record_ns))  # the node passes its clock
         for o in outcomes:
             t = o.stamp_ns if o.stamp_ns > 0 else record_ns
             if o.pose is not None:

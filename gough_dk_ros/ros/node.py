@@ -40,6 +40,7 @@ no tf2_ros).
 
 from __future__ import annotations
 
+import gc
 import math
 import sys
 import traceback
@@ -108,6 +109,7 @@ _TRACKER_FIELDS = (
     "above_base",
     "joint_limits",
     "relocalise_budget_s",
+    "max_future_s",
 )
 
 
@@ -165,6 +167,7 @@ PARAMETERS: dict[str, _Decl] = {
     ),
     "time_budget_s": _Decl(0.004, "Per-sample certify budget [s]; over it the verdict is undecided (stop).", False, (1e-5, 10.0)),
     "max_sample_gap_s": _Decl(0.05, "No valid sample for this long [s] = stale input (stop).", False, (1e-4, 10.0)),
+    "max_future_s": _Decl(0.1, "A stamp further ahead of the node's clock [s] is invalid input (stop).", False, (1e-6, 60.0)),
     "relocalise_budget_s": _Decl(10.0, "Budget of a relocalisation (start-up, ~/reset) [s].", False, (1e-3, 600.0)),
     "frame_id": _Decl("base", "Frame of the published poses and marker (the base frame).", True),
     "child_frame_id": _Decl("platform", "Name of the platform frame (marker namespace, diagnostics).", True),
@@ -405,12 +408,9 @@ class DKNode(Node):
         self._publish_stop(self.tracker.stopped)
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
-        o = self.tracker.localise(None, self.initial_pose)
+        # with the clock: resumes only on a current sample (stale input otherwise)
+        o = self.tracker.localise(None, self.initial_pose, self._now_ns())
         self._publish(o)
-        stale = self.tracker.check_stale(self._now_ns()) if not o.stop else None
-        if stale is not None:  # relocalised on a sample that is already too old
-            self._publish(stale)
-            o = stale
         response.success, response.message = (not o.stop), o.message
         self.get_logger().info(f"~/reset: {'resumed' if response.success else 'refused'}: {o.message}")
         return response
@@ -443,6 +443,16 @@ class DKNode(Node):
             self.errors = parse_sensor_error(get("sensor_error"), self.robot)
         self.publish_pose_with_bounds = bool(get("publish_pose_with_bounds"))
         self.publish_marker = bool(get("publish_marker"))
+
+
+# Garbage collection and latency: a full (generation 2) collection scans
+# every object the process holds; with rclpy and numpy loaded that takes
+# 20-40 ms here, about once a minute at 1 kHz: long enough to skip samples and
+# to widen the next ball past what the fast path decides. ``gc.freeze()``
+# after start-up moves the objects that exist then (modules, robot, solver)
+# to a permanent generation that collections skip; what the node allocates
+# per sample is short-lived and freed by reference counting. sim_legs does
+# the same for its publisher.
 
 
 def make_executor(context=None):
@@ -496,6 +506,7 @@ def main(args=None) -> int:
         executor = make_executor()
         node = DKNode()
         executor.add_node(node)
+        gc.freeze()  # start-up's objects out of the collector's full passes (see above)
         spin(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

@@ -44,6 +44,7 @@ from __future__ import annotations
 import csv
 import enum
 import functools
+import gc
 import math
 import os
 import sys
@@ -852,6 +853,7 @@ def main(args: Sequence[str] | None = None) -> int:
         node = __getattr__("SimLegsNode")()
         executor = SingleThreadedExecutor()
         executor.add_node(node)
+        gc.freeze()  # no 20-40 ms full collection pauses the publisher (see gough_dk_ros.ros.node)
         while rclpy.ok() and not node.finished.done():
             executor.spin_once(timeout_sec=0.1)
     except GoughDKError as exc:
