@@ -1,4 +1,4 @@
-"""The node in-process: one rclpy Context per test (ROS_NOTES), a test node
+"""The node in-process: one rclpy Context per test, a test node
 publishing leg lengths and listening to every output, spin_once loops with
 deadlines."""
 
@@ -546,3 +546,40 @@ def test_a_future_stamp_does_not_disable_the_node(ros) -> None:
         rig.send_pose(moving(2))
         assert spin_until(rig.ex, lambda: len(rig.poses) >= n + 2), rig.dk.tracker.stats.last_message
         assert all(ad.stamp_to_ns(p.header.stamp) < rig.now() + 10**9 for p in rig.poses)  # nothing stamped in the future
+
+
+def test_parameter_services_answer_every_declared_parameter(ros) -> None:
+    """What `ros2 param dump` does: ListParameters, then GetParameters and
+    DescribeParameters for every name. A parameter declared with a type but
+    no value made GetParameters answer nothing at all (an empty dump)."""
+    from rcl_interfaces.msg import ParameterType
+    from rcl_interfaces.srv import DescribeParameters, GetParameters, ListParameters
+
+    rig = Rig(*ros, BASE)
+    fq = rig.dk.get_fully_qualified_name()
+
+    def call(srv, name, request):
+        client = rig.t.create_client(srv, f"{fq}/{name}")
+        assert client.wait_for_service(timeout_sec=5.0)
+        fut = client.call_async(request)
+        assert spin_until(rig.ex, fut.done)
+        return fut.result()
+
+    names = list(call(ListParameters, "list_parameters", ListParameters.Request()).result.names)
+    assert {"sensor_error", "initial_pose", "time_budget_s", "max_future_s"} <= set(names)
+    values = call(GetParameters, "get_parameters", GetParameters.Request(names=names)).values
+    assert len(values) == len(names) and all(v.type != ParameterType.PARAMETER_NOT_SET for v in values)
+    got = dict(zip(names, values))
+    assert list(got["initial_pose"].double_array_value) == TRUTH_PARAM
+    assert got["time_budget_s"].double_value == 1.0
+    descriptors = call(DescribeParameters, "describe_parameters", DescribeParameters.Request(names=names)).descriptors
+    assert len(descriptors) == len(names) and all(d.description for d, n in zip(descriptors, names) if n in ("sensor_error", "initial_pose"))
+
+
+def test_list_parameters_refuse_other_types(ros) -> None:
+    rig = Rig(*ros, BASE)
+    for name, bad in (("sensor_error", "abc"), ("initial_pose", [1.0, 2.0]), ("sensor_error", [True] * 6)):
+        r = rig.dk.set_parameters([Parameter(name, value=bad)])[0]
+        assert not r.successful and name in r.reason, (name, bad, r.reason)
+    assert rig.dk.set_parameters([Parameter("sensor_error", value=[1e-5] * 6)])[0].successful
+    assert (rig.dk.errors == 1e-5).all()

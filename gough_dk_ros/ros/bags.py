@@ -7,7 +7,7 @@ rosbag2 nor DDS is needed:
 - :class:`BagWriter` writes rclpy messages. It converts each one field by
   field into the rosbags message of the same type (:func:`to_rosbags`) and
   serialises that with rosbags, because rclpy's own CDR carries trailing
-  padding that rosbags refuses to read back (ROS_NOTES, "Bags").
+  padding that rosbags refuses to read back.
 - :func:`replay` runs every ``legs`` message of a bag through the node's own
   per-sample logic, offline: the raw CDR becomes an rclpy ``JointState``
   (``rclpy.serialization.deserialize_message``, which needs no DDS), the
@@ -148,7 +148,7 @@ def _storage_plugin(storage: str) -> Any:
 
 
 def _latched_qos() -> Any:
-    """rosbags description of the latched QoS of ``stop`` (ROS_NOTES)."""
+    """rosbags description of the latched QoS of ``stop``."""
     from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 
     never = QosTime(sec=9223372036, nsec=854775807)
@@ -658,7 +658,6 @@ class _ReplaySession:
 
     def __init__(self, robot: Robot | None, params: Mapping[str, Any] | None, frame_id: str | None = None):
         import msg_adapters as ad
-        from rclpy.parameter import Parameter
 
         from .node import INPUT_MODES, PARAMETERS, load_robot_param, parse_initial_pose, parse_sensor_error, tracker_config
         from ..solver import DKSolver
@@ -670,10 +669,7 @@ class _ReplaySession:
             raise InputError(f"unknown node parameters {unknown} (known: {', '.join(PARAMETERS)})")
 
         def get(name: str) -> Any:
-            if name in params:
-                return params[name]
-            default = PARAMETERS[name].default
-            return [] if isinstance(default, Parameter.Type) else default
+            return params[name] if name in params else PARAMETERS[name].default
 
         if get("input_mode") != INPUT_MODES[0]:
             raise InputError(f"replay reads a JointState legs topic: input_mode {get('input_mode')!r} is not supported")

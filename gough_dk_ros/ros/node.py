@@ -126,20 +126,27 @@ def _range(lo: float, hi: float) -> list[FloatingPointRange]:
 
 @dataclass(frozen=True)
 class _Decl:
-    default: Any  # a value, or a Parameter.Type for "empty by default"
+    default: Any
     description: str
     read_only: bool = False
     fp_range: tuple[float, float] | None = None
     constraints: str = ""
+    # An optional list ([] = unset) is dynamically typed: rclpy infers an
+    # empty list's type as a byte array, and a parameter declared with a type
+    # but no value makes the GetParameters service answer nothing at all, so
+    # that `ros2 param dump` prints `ros__parameters: {}`. Its type is
+    # checked here instead (parse_numbers).
+    dynamic: bool = False
 
 
 PARAMETERS: dict[str, _Decl] = {
     "robot_file": _Decl("", "Robot YAML file (gough_dk_ros robot format); '' = the embedded default robot.", True),
     "sensor_error": _Decl(
-        Parameter.Type.DOUBLE_ARRAY,
-        "Half-width of each leg reading's error [m]: 6 values (or 1 for all legs); empty = the robot file's. "
+        [],
+        "Half-width of each leg reading's error [m]: 6 doubles (or 1 for all legs); empty = the robot file's. "
         "The leg_errors topic replaces it at run time.",
-        constraints="finite, >= 0",
+        constraints="a list of 0, 1 or 6 doubles, finite, >= 0",
+        dynamic=True,
     ),
     "leg_names": _Decl(list(ad.DEFAULT_LEG_NAMES), "Joint name of each leg in robot order (JointState.name matching).", True),
     "input_mode": _Decl("joint_state", "Input shape: joint_state | per_leg_joint_state | per_leg_float64.", True,
@@ -160,10 +167,11 @@ PARAMETERS: dict[str, _Decl] = {
     "linear_margin": _Decl(1e-3, "Added to the ball radius [m]: stamp jitter, model and sensor effects.", False, (0.0, 1.0)),
     "angular_margin": _Decl(2e-3, "Added to the angular radius [rad].", False, (0.0, math.pi)),
     "initial_pose": _Decl(
-        Parameter.Type.DOUBLE_ARRAY,
+        [],
         "Start/reset pose x y z qx qy qz qw [m, quaternion]: relocalise in a 5 mm / 0.05 rad ball around it; "
         "empty = solve_all with the filters.",
-        constraints="7 finite numbers, quaternion not zero",
+        constraints="empty, or a list of 7 finite doubles, quaternion not zero",
+        dynamic=True,
     ),
     "time_budget_s": _Decl(0.004, "Per-sample certify budget [s]; over it the verdict is undecided (stop).", False, (1e-5, 10.0)),
     "max_sample_gap_s": _Decl(0.05, "No valid sample for this long [s] = stale input (stop).", False, (1e-4, 10.0)),
@@ -180,7 +188,9 @@ PARAMETERS: dict[str, _Decl] = {
 
 
 def _descriptor(name: str, d: _Decl) -> ParameterDescriptor:
-    desc = ParameterDescriptor(description=d.description, read_only=d.read_only, additional_constraints=d.constraints)
+    desc = ParameterDescriptor(
+        description=d.description, read_only=d.read_only, additional_constraints=d.constraints, dynamic_typing=d.dynamic
+    )
     if d.fp_range is not None:
         desc.floating_point_range = _range(*d.fp_range)
         if not d.constraints:
@@ -188,13 +198,23 @@ def _descriptor(name: str, d: _Decl) -> ParameterDescriptor:
     return desc
 
 
-def _as_list(value) -> list:
-    return [] if value is None else list(value)
+def parse_numbers(value, name: str) -> list[float]:
+    """A list parameter as floats (None or empty: []); ParameterError naming
+    ``name`` for anything else (a dynamically typed parameter can be set to
+    any type)."""
+    if value is None:
+        return []
+    if isinstance(value, (str, bytes, bool, int, float)):
+        raise ParameterError(f"{name}: expected a list of doubles, got {value!r}")
+    v = list(value)
+    if not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v):
+        raise ParameterError(f"{name}: expected a list of doubles, got {v!r}")
+    return [float(x) for x in v]
 
 
 def parse_initial_pose(value) -> Pose | None:
     """``initial_pose``: empty -> None, else 7 numbers x y z qx qy qz qw."""
-    v = _as_list(value)
+    v = parse_numbers(value, "initial_pose")
     if not v:
         return None
     if len(v) != 7:
@@ -207,7 +227,7 @@ def parse_initial_pose(value) -> Pose | None:
 
 def parse_sensor_error(value, robot: Robot) -> np.ndarray:
     """``sensor_error``: empty -> the robot's; 1 value -> every leg; 6 values."""
-    v = _as_list(value)
+    v = parse_numbers(value, "sensor_error")
     if not v:
         return np.array(robot.sensor_error, dtype=float)
     if len(v) not in (1, 6):
