@@ -36,6 +36,8 @@ import traceback
 from dataclasses import dataclass
 from typing import Any, Callable, Mapping, Sequence, TextIO
 
+import numpy as np
+
 from .errors import GoughDKError, InputError
 from .kinematics import Pose, inverse_kinematics, make_pose
 from .results import CertifyResult, RegionsResult, SolutionRegion, SolveAllResult, Solution
@@ -194,7 +196,7 @@ def _region(reg: SolutionRegion) -> dict[str, Any]:
         "bpoints": [[[float(lo), float(hi)] for lo, hi in zip(b.lo[k], b.hi[k])] for k in range(3)],
         "precision": [float(v) for v in reg.precision],
         "position_bounds": _bounds(reg.position_bounds),
-        "pose": reg.pose.to_dict(),
+        "pose": None if reg.pose is None else reg.pose.to_dict(),
         "leaves": int(reg.leaves),
     }
 
@@ -215,7 +217,10 @@ def _solve_regions_out(res: RegionsResult) -> dict[str, Any]:
 # --------------------------------------------------------------------------- #
 def _run_ik(solver: DKSolver, req: Mapping[str, Any]) -> dict[str, Any]:
     pose = _pose(req, "")
-    return {"lengths": [float(v) for v in inverse_kinematics(solver.robot, pose)]}
+    lengths = inverse_kinematics(solver.robot, pose)
+    if not np.isfinite(lengths).all():
+        raise InputError("position: the leg lengths overflow (the platform is too far from the base)")
+    return {"lengths": [float(v) for v in lengths]}
 
 
 def _run_certify(solver: DKSolver, req: Mapping[str, Any]) -> dict[str, Any]:
@@ -333,7 +338,7 @@ COMMANDS: dict[str, Command] = {
             'out: {"regions": [region, ...], "complete": bool, "consistency": str,\n'
             '      "time_s": s, "boxes": int, "reason": str}\n'
             'a region is {"status": "proved"|"enclosed", "bpoints": [[[lo, hi] x 3] x 3] (m, rows B_r1..B_r3),\n'
-            '  "precision": [9 half-widths, m], "position_bounds": [[lo, hi] x 3], "pose": POSE (estimate),\n'
+            '  "precision": [9 half-widths, m], "position_bounds": [[lo, hi] x 3], "pose": POSE (estimate) or null,\n'
             '  "leaves": int}; "proved": exactly one solution in the box for every geometry and length;\n'
             '  "enclosed": region enclosed, existence not proved',
             ("lengths",),
@@ -366,6 +371,10 @@ def _parse(line: str) -> Any:
         raise InputError(f"invalid JSON: {exc.msg} at column {exc.colno}") from None
     except RecursionError:
         raise InputError("invalid JSON: nested too deeply") from None
+    except GoughDKError:  # a duplicated key (_no_duplicates)
+        raise
+    except ValueError:  # an integer longer than Python converts (sys.get_int_max_str_digits())
+        raise InputError(f"invalid JSON: a number with more than {sys.get_int_max_str_digits()} digits") from None
 
 
 def handle_line(command: Command, solver: DKSolver, line: str, *, show_traceback: bool = False) -> tuple[str, bool]:
@@ -381,7 +390,9 @@ def handle_line(command: Command, solver: DKSolver, line: str, *, show_traceback
     """
     try:
         req = _object(_parse(line), "", command.required, command.optional)
-        return json.dumps(command.run(solver, req), allow_nan=False), True
+        with np.errstate(all="ignore"):  # overflows are reported as errors, not as warnings on stderr
+            answer = command.run(solver, req)
+        return json.dumps(answer, allow_nan=False), True
     except GoughDKError as exc:
         message = str(exc)
     except Exception as exc:  # a bug: report it on the line, keep the stream alive
@@ -409,12 +420,9 @@ def build_parser() -> argparse.ArgumentParser:
         epilog=epilog,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    parser.add_argument(
-        "--robot", metavar="FILE", help="robot model (YAML); default: the embedded robot"
-    )
-    parser.add_argument(
-        "--traceback", action="store_true", help="print the traceback of internal errors to stderr"
-    )
+    _add_common_options(parser)
+    common = argparse.ArgumentParser(add_help=False)
+    _add_common_options(common, after_command=True)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for c in COMMANDS.values():
         sub.add_parser(
@@ -422,9 +430,21 @@ def build_parser() -> argparse.ArgumentParser:
             help=c.summary,
             description=f"{c.summary}\n\n{c.schema}",
             formatter_class=argparse.RawDescriptionHelpFormatter,
+            parents=[common],
         )
-    _add_bag_commands(sub)
+    _add_bag_commands(sub, common)
     return parser
+
+
+def _add_common_options(parser: argparse.ArgumentParser, after_command: bool = False) -> None:
+    """``--robot`` and ``--traceback``, accepted before or after the
+    subcommand: after it (``after_command``) their default is SUPPRESS, so
+    that a value given before the subcommand is not overwritten."""
+    default = {"default": argparse.SUPPRESS} if after_command else {}
+    parser.add_argument("--robot", metavar="FILE", help="robot model (YAML); default: the embedded robot", **default)
+    parser.add_argument(
+        "--traceback", action="store_true", help="print the traceback of internal errors to stderr", **default
+    )
 
 
 # --------------------------------------------------------------------------- #
@@ -434,7 +454,7 @@ BAG_COMMANDS = ("replay", "play")
 """Subcommands that work on rosbag2 bags (:mod:`gough_dk_ros.ros.bags`)."""
 
 
-def _add_bag_commands(sub: Any) -> None:
+def _add_bag_commands(sub: Any, common: argparse.ArgumentParser) -> None:
     replay = sub.add_parser(
         "replay",
         help="run a bag's legs messages through the node's logic offline; summary, output bag, plot",
@@ -446,12 +466,12 @@ def _add_bag_commands(sub: Any) -> None:
             "Exit status: 0 done, 1 the truth was outside the certified bounds, 2 bad arguments or bag."
         ),
         formatter_class=argparse.RawDescriptionHelpFormatter,
+        parents=[common],
     )
     replay.add_argument("bag", metavar="BAG", help="bag folder, or a bare .mcap / .db3 file")
     replay.add_argument("--out", metavar="OUT_BAG", help="write pose, pose_with_bounds and stop to this new bag")
     replay.add_argument("--out-storage", choices=("mcap", "sqlite3"), default="mcap", help="storage of --out (default mcap)")
     replay.add_argument("--plot", metavar="FILE.png", help="draw enclosure size, verdicts and solve time against time")
-    replay.add_argument("--robot", dest="bag_robot", metavar="FILE", help="robot model (YAML); default: the embedded robot")
     replay.add_argument(
         "--params", metavar="FILE.yaml",
         help="the node's parameter file (as for --ros-args --params-file): tracker settings, initial_pose, ...",
@@ -468,6 +488,7 @@ def _add_bag_commands(sub: Any) -> None:
             "(the latched stop) is offered transient-local. Exit status: 0 done, 2 bad arguments or bag."
         ),
         formatter_class=argparse.RawDescriptionHelpFormatter,
+        parents=[common],
     )
     play.add_argument("bag", metavar="BAG", help="bag folder, or a bare .mcap / .db3 file")
     play.add_argument("--rate", type=float, default=1.0, help="speed factor (default 1: the recorded rate)")
@@ -476,19 +497,59 @@ def _add_bag_commands(sub: Any) -> None:
     play.add_argument("--clock", action="store_true", help="also publish the bag time on /clock (for use_sim_time:=true)")
 
 
+_BAG_NEEDS = {"replay": ("rosbags", "rclpy", "sensor_msgs"), "play": ("rosbags", "rclpy")}
+"""The packages of the ``ros`` extra each bag subcommand imports."""
+
+
+def _missing_extra(command: str) -> str | None:
+    """The first package of the ``ros`` extra that ``command`` needs and
+    that is not installed, or None."""
+    import importlib.util
+
+    for name in _BAG_NEEDS[command]:
+        try:
+            if importlib.util.find_spec(name) is None:
+                return name
+        except (ImportError, ValueError):
+            return name
+    return None
+
+
+def _check_output_paths(args: argparse.Namespace) -> str | None:
+    """Why an output path of ``replay`` cannot be written, or None: checked
+    before the run, so that a typo does not cost a whole replay."""
+    for option, path, must_be_new in (("--plot", args.plot, False), ("--out", args.out, True)):
+        if path is None:
+            continue
+        parent = os.path.dirname(os.path.abspath(path))
+        if not os.path.isdir(parent):
+            return f"{option} {path}: the folder {parent} does not exist"
+        if not os.access(parent, os.W_OK):
+            return f"{option} {path}: the folder {parent} is not writable"
+        if must_be_new and os.path.exists(path):
+            return f"{option} {path}: already exists (rosbag2 writes a new bag folder)"
+    return None
+
+
 def _run_bag_command(args: argparse.Namespace) -> int:
     """``replay`` and ``play``; the bag modules are imported only here."""
-    try:
-        from .ros import bags
-    except ImportError as exc:  # the `ros` extra is missing
-        print(f"{PROG}: {args.command} needs the ROS packages (pip install 'gough_dk_ros[ros]'): {exc}", file=sys.stderr)
+    missing = _missing_extra(args.command)
+    if missing is not None:
+        print(f"{PROG}: {args.command} needs the 'ros' extra ({missing} is not installed): "
+              "pip install 'gough_dk_ros[ros]'", file=sys.stderr)
         return EXIT_USAGE
+    from .ros import bags
+
     try:
         if args.command == "play":
             n = bags.play(args.bag, rate=args.rate, topics=args.topics, wait_s=args.wait, clock=args.clock)
             print(f"published {n} messages")
             return EXIT_OK
-        robot_file = args.bag_robot if args.bag_robot is not None else args.robot
+        why = _check_output_paths(args)
+        if why is not None:
+            print(f"{PROG}: {why}", file=sys.stderr)
+            return EXIT_USAGE
+        robot_file = getattr(args, "robot", None)
         robot = load_robot(robot_file) if robot_file is not None else None
         summary = bags.replay(
             args.bag, out_bag=args.out, out_storage=args.out_storage, plot=args.plot, robot=robot,
@@ -506,11 +567,13 @@ def _run_bag_command(args: argparse.Namespace) -> int:
 
 def _default_stdin() -> TextIO:
     """stdin as UTF-8 text in which an undecodable byte becomes U+FFFD, so
-    that it fails as its own line instead of ending the stream."""
+    that it fails as its own line instead of ending the stream. Lines end at
+    ``\n`` only: a stray ``\r`` inside a request stays in it (and fails it)
+    instead of splitting it in two."""
     buffer = getattr(sys.stdin, "buffer", None)
     if buffer is None:
         return sys.stdin
-    return io.TextIOWrapper(buffer, encoding="utf-8", errors="replace")
+    return io.TextIOWrapper(buffer, encoding="utf-8", errors="replace", newline="\n")
 
 
 def main(argv: Sequence[str] | None = None, stdin: TextIO | None = None, stdout: TextIO | None = None) -> int:
@@ -527,7 +590,7 @@ def main(argv: Sequence[str] | None = None, stdin: TextIO | None = None, stdout:
     if args.command in BAG_COMMANDS:
         return _run_bag_command(args)
     try:
-        robot = load_robot(args.robot) if args.robot is not None else default_robot()
+        robot = load_robot(args.robot) if getattr(args, "robot", None) is not None else default_robot()
         solver = DKSolver(robot)
     except GoughDKError as exc:
         print(f"{PROG}: {exc}", file=sys.stderr)
@@ -540,7 +603,7 @@ def main(argv: Sequence[str] | None = None, stdin: TextIO | None = None, stdout:
         for line in iter(src.readline, ""):
             if not line.strip():
                 continue
-            text, ok = handle_line(command, solver, line, show_traceback=args.traceback)
+            text, ok = handle_line(command, solver, line, show_traceback=getattr(args, "traceback", False))
             if not ok:
                 status = EXIT_BAD_LINE
             out.write(text + "\n")

@@ -19,6 +19,9 @@ equation for some right-hand side in ``rhs`` stays in the contracted box.
 
 from __future__ import annotations
 
+import math
+import time
+
 from dataclasses import dataclass
 
 import numpy as np
@@ -49,7 +52,10 @@ def _hc4_data(form: Formulation):
     return d
 
 
-def hc4(form: Formulation, rhs: Interval, lo: np.ndarray, hi: np.ndarray, passes: int = 2, tol: float = 0.0):
+def hc4(
+    form: Formulation, rhs: Interval, lo: np.ndarray, hi: np.ndarray, passes: int = 2, tol: float = 0.0,
+    deadline: float = math.inf,
+):
     """HC4 on boxes ``[lo, hi]`` (N, 9); returns contracted ``(lo, hi)``.
 
     Equation ``sum_c (sum_k c_ek x_kc - a_ec)^2 = rhs_e`` as the tree
@@ -63,13 +69,14 @@ def hc4(form: Formulation, rhs: Interval, lo: np.ndarray, hi: np.ndarray, passes
     ``passes = 2``: the second pass usually gains a further few percent,
     a third rarely pays for itself inside branch-and-prune. ``tol > 0``
     stops early once no width shrank by more than ``tol`` of itself in a
-    pass (used by :func:`shave`, which wants the fixed point).
+    pass (used by :func:`shave`, which wants the fixed point). No pass
+    starts after ``deadline`` (every pass's result is sound).
     """
     with np.errstate(all="ignore"):  # 0 * inf and inf - inf are masked explicitly
-        return _hc4(form, rhs, lo, hi, passes, tol)
+        return _hc4(form, rhs, lo, hi, passes, tol, deadline)
 
 
-def _hc4(form, rhs, lo, hi, passes, tol):
+def _hc4(form, rhs, lo, hi, passes, tol, deadline=math.inf):
     c, nz, cpos, csafe, unit, alo, ahi = _hc4_data(form)
     r = form.hc4_rhs(rhs)
     rlo, rhi = r.lo, r.hi
@@ -77,8 +84,8 @@ def _hc4(form, rhs, lo, hi, passes, tol):
     dead = (lo > hi).any(axis=1)
     lo[dead], hi[dead] = np.inf, -np.inf
     act = np.flatnonzero(~dead)
-    for _ in range(passes):
-        if not len(act):
+    for k in range(passes):
+        if not len(act) or (k and time.perf_counter() > deadline):
             break
         nlo, nhi = _hc4_pass(lo[act], hi[act], c, nz, cpos, csafe, unit, alo, ahi, rlo, rhi)
         keep = ~(nlo > nhi).any(axis=1)  # empty boxes are final
@@ -239,13 +246,15 @@ def shared_contract(form: Formulation, rhs: Interval, lo: np.ndarray, hi: np.nda
 
 
 def contract(
-    form: Formulation, rhs: Interval, lo, hi, filt: "LinearFilter | None" = None, passes: int = 2, tol: float = 0.0
+    form: Formulation, rhs: Interval, lo, hi, filt: "LinearFilter | None" = None, passes: int = 2, tol: float = 0.0,
+    deadline: float = math.inf,
 ):
     """2B: HC4, the shared-point equations and the linear filters; the
-    contractor every search uses (``passes`` and ``tol`` as in :func:`hc4`)."""
+    contractor every search uses (``passes``, ``tol`` and ``deadline`` as in
+    :func:`hc4`)."""
     if form.shared_pairs:
         lo, hi = shared_contract(form, rhs, lo, hi)
-    lo, hi = hc4(form, rhs, lo, hi, passes, tol)
+    lo, hi = hc4(form, rhs, lo, hi, passes, tol, deadline)
     if filt is not None and filt.size:
         lo, hi = linear_contract(filt, lo, hi)
     return lo, hi
@@ -263,6 +272,7 @@ def shave(
     restarts: int = 6,
     passes: int = 20,
     tol: float = 1e-3,
+    deadline: float = math.inf,
 ):
     """3B consistency on boxes (N, 9); returns contracted ``(lo, hi)``.
 
@@ -282,14 +292,16 @@ def shave(
     how close 3B gets (2 passes: 6 % wider than 20). When every bound is
     final the pass restarts on the shrunk box (shaving one variable helps
     the others), at most ``restarts = 6`` times, or earlier once no width
-    shrank by 1 %; ``max_rounds = 40`` rounds a pass.
+    shrank by 1 %; ``max_rounds = 40`` rounds a pass. At ``deadline`` (a
+    ``time.perf_counter()`` value) it stops after the current round: every
+    round's result is sound, only less contracted.
     """
     with np.errstate(all="ignore"):  # empty boxes carry inf bounds
-        return _shave(form, rhs, lo, hi, filt, min_slice_ratio, max_rounds, restarts, passes, tol)
+        return _shave(form, rhs, lo, hi, filt, min_slice_ratio, max_rounds, restarts, passes, tol, deadline)
 
 
-def _shave(form, rhs, lo, hi, filt, min_slice_ratio, max_rounds, restarts, passes, tol):
-    lo, hi = contract(form, rhs, lo.copy(), hi.copy(), filt, passes, tol)
+def _shave(form, rhs, lo, hi, filt, min_slice_ratio, max_rounds, restarts, passes, tol, deadline=math.inf):
+    lo, hi = contract(form, rhs, lo.copy(), hi.copy(), filt, passes, tol, deadline)
     n = len(lo)
     if n == 0:
         return lo, hi
@@ -301,6 +313,8 @@ def _shave(form, rhs, lo, hi, filt, min_slice_ratio, max_rounds, restarts, passe
         s_lo = 0.25 * width0
         s_hi = 0.25 * width0
         for _ in range(max_rounds):
+            if time.perf_counter() > deadline:
+                return lo, hi
             act_lo = (s_lo >= min_s) & live[:, None] & (width0 > 0)
             act_hi = (s_hi >= min_s) & live[:, None] & (width0 > 0)
             if not (act_lo.any() or act_hi.any()):
@@ -314,7 +328,7 @@ def _shave(form, rhs, lo, hi, filt, min_slice_ratio, max_rounds, restarts, passe
             sel = np.concatenate([act_lo, act_hi], axis=1)  # (N, 18)
             blo = np.concatenate([l_lo, u_lo], axis=1)[sel]
             bhi = np.concatenate([l_hi, u_hi], axis=1)[sel]
-            clo, chi = contract(form, rhs, blo, bhi, filt, passes, tol)
+            clo, chi = contract(form, rhs, blo, bhi, filt, passes, tol, deadline)
             emp = box_empty(clo, chi)
             rows, cols = np.nonzero(sel)
             var = cols % 9
@@ -339,7 +353,7 @@ def _shave(form, rhs, lo, hi, filt, min_slice_ratio, max_rounds, restarts, passe
             r_, v_ = rows[m], var[m]
             new_hi[r_, v_] = np.minimum(hi[r_, v_], chi[k[m], v_])
             s_hi[r_, v_] *= 0.5
-            lo, hi = contract(form, rhs, new_lo, new_hi, filt, passes, tol)
+            lo, hi = contract(form, rhs, new_lo, new_hi, filt, passes, tol, deadline)
             live = ~box_empty(lo, hi)
             w = np.maximum(hi - lo, 0.0)
             s_lo = np.minimum(s_lo, np.maximum(w, min_s))

@@ -172,6 +172,15 @@ def _pose_coefficients(rp: Interval, frame: Interval):
     return stack([gm[0], gm[1], beta]), stack(eta), kappa
 
 
+def _within_unit(v: Interval) -> Interval:
+    """``v`` intersected with [-1, 1] (entries of unit vectors and rotation
+    matrices); [-1, 1] where the intersection is empty."""
+    lo, hi = np.maximum(v.lo, -1.0), np.minimum(v.hi, 1.0)
+    if (lo > hi).any():
+        return Interval._raw(-np.ones(v.shape), np.ones(v.shape), True)
+    return Interval._raw(lo, hi, True)
+
+
 def _is_ref_pair(c: np.ndarray) -> bool:
     return any(np.array_equal(np.abs(c), np.abs(np.array(r, float))) for r in ([1, -1, 0], [1, 0, -1], [0, 1, -1]))
 
@@ -467,7 +476,8 @@ class Formulation:
         return box.reshape(9)
 
     def x_to_pose(self, x: np.ndarray) -> Pose:
-        """Float pose of B-points (the rigid motion of the reference triangle)."""
+        """Float pose of B-points (the rigid motion of the reference triangle;
+        NaN when they are collinear)."""
         b = np.asarray(x, float).reshape(3, 3)
         r = frame_from_points(*b) @ self.platform_frame_float.T
         q = matrix_to_quat(r)
@@ -487,23 +497,35 @@ class Formulation:
         to the out-of-plane part ``eta_m g_3``, ``|g_3| = 1``), then
         ``g_3 = g_1 x g_2``, ``R = [g_1 g_2 g_3] F^T`` and
         ``p = sum_k beta_k B_k + kappa g_3`` (see :func:`_pose_coefficients`).
+
+        Every entry of a rotation matrix lies in [-1, 1], so that is the
+        enclosure where a narrower one cannot be formed: a box whose
+        triangle can degenerate (a division by an interval holding 0), or
+        one that holds no rigid triangle at all (``g_1 x g_2`` outside the
+        unit cube, as for a coarse box left by a timed-out search).
         """
         b = box.reshape(3, 3)
         if self.distance_form:
             # 3-2-1 by distances: the platform frame is that of B1, B2, B3
             # (origin B1, x towards B2, z normal), so p = B1 and R is the
             # frame of the three boxes.
-            return b[0], frame_from_points(b[0], b[1], b[2])
+            try:
+                return b[0], _within_unit(frame_from_points(b[0], b[1], b[2]))
+            except ZeroDivisionError:
+                return b[0], Interval._raw(-np.ones((3, 3)), np.ones((3, 3)), True)
         lin, eta, kappa = self.pose_coef
         unit = Interval._raw(-np.ones(3), np.ones(3), True)
         rows = lin @ b  # g_1, g_2 without the eta part, and p without kappa g_3
-        g1 = rows[0] + unit * eta[0].mag()
-        g2 = rows[1] + unit * eta[1].mag()
         from .kinematics import _cross
 
-        g3 = _cross(g1, g2).intersect(unit)
+        # g_m = R f_m are unit vectors: each component in [-1, 1]; an empty
+        # intersection means no rigid triangle in the box, and [-1, 1] still
+        # encloses "none"
+        g1 = _within_unit(rows[0] + unit * eta[0].mag())
+        g2 = _within_unit(rows[1] + unit * eta[1].mag())
+        g3 = _within_unit(_cross(g1, g2))
         g = stack([g1, g2, g3], axis=1)  # columns g_m
-        rot = g @ self.platform_frame.T
+        rot = _within_unit(g @ self.platform_frame.T)
         pos = rows[2] + kappa * g3
         return pos, rot
 

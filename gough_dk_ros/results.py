@@ -167,7 +167,8 @@ class SolutionRegion:
         one solution; None otherwise.
     position_bounds: (3, 2) ``[lo, hi]`` of the platform origin.
     rotation: (3, 3) interval enclosure of the rotation matrix.
-    pose: float pose at the midpoint of ``bpoints`` (an estimate).
+    pose: float pose at the midpoint of ``bpoints`` (an estimate), or None
+        when that midpoint is no triangle (a coarse region).
     leaves: branch-and-prune boxes merged into this region.
     proof: for PROVED, ``Proof.KRAWCZYK`` or ``Proof.CONTINUATION``; None
         otherwise.
@@ -178,7 +179,7 @@ class SolutionRegion:
     uniqueness: Interval | None
     position_bounds: np.ndarray
     rotation: Interval
-    pose: Pose
+    pose: Pose | None
     leaves: int
     proof: Proof | None = None
 

@@ -225,11 +225,12 @@ def _cut(found: list, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     return keep
 
 
-def _newton_probe(form, rhs, target, found, lo, hi, out, iters: int = 6) -> None:
+def _newton_probe(form, rhs, target, found, lo, hi, out, iters: int = 6, deadline: float = np.inf) -> None:
     """Batched Newton from the box midpoints; each converged point that lies
     in its box and in no known uniqueness region goes to the existence tests
     (:func:`~gough_dk_ros.existence.analyse`) and, when certified, joins
-    ``found``."""
+    ``found``. No point is analysed after ``deadline`` (the search then
+    stops as timed out, so nothing is missed)."""
     x = 0.5 * lo + 0.5 * hi
     with np.errstate(all="ignore"):
         for _ in range(iters):
@@ -248,6 +249,8 @@ def _newton_probe(form, rhs, target, found, lo, hi, out, iters: int = 6) -> None
         return
     pts = np.unique(np.round(pts, 9), axis=0)
     for p in pts:
+        if time.perf_counter() > deadline:
+            return
         if any(((p >= r.lo) & (p <= r.hi)).all() for f in found + out.unproved for r in f.regions):
             continue
         xp, ok = newton(form, target, p, max_iter=4)
@@ -332,6 +335,28 @@ def branch_and_prune(
         return _branch_and_prune(form, rhs, domain, found, filt, settings, deadline)
 
 
+def _give_up(out: SearchOutcome, lo, hi, stack_lo, stack_hi) -> None:
+    """The deadline passed: every box not yet resolved is unresolved."""
+    out.timed_out = True
+    out.unresolved.extend(Interval._raw(l_, h_) for l_, h_ in zip(lo, hi))
+    for l2, h2 in zip(stack_lo, stack_hi):
+        out.unresolved.extend(Interval._raw(l_, h_) for l_, h_ in zip(l2, h2))
+
+
+_ROUND_S_PER_BOX = 2e-5
+"""Prior estimate of one branch-and-prune round's cost per box (s); the
+search then measures it. With the time left and this estimate the batch is
+cut so that a round started before the deadline ends near it."""
+
+
+def _batch_size(batch: int, deadline: float, now: float, per_box: float) -> int:
+    """``batch``, or fewer boxes when the time left is shorter than that
+    many boxes take (at least one)."""
+    if deadline == np.inf:
+        return batch
+    return int(min(batch, max(1, (deadline - now) / per_box)))
+
+
 def _branch_and_prune(form, rhs, domain, found, filt, settings, deadline) -> SearchOutcome:
     found = list(found or [])
     out = SearchOutcome(found)
@@ -344,41 +369,48 @@ def _branch_and_prune(form, rhs, domain, found, filt, settings, deadline) -> Sea
     target = rhs.mid()
     leg_rad = float(np.max(rd.sqrt_up(rhs.hi[:6]) - np.sqrt(np.maximum(rhs.lo[:6], 0.0)))) / 2
     min_width = max(s.min_width, s.min_width_error_ratio * leg_rad)
+    per_box = _ROUND_S_PER_BOX
+    late = lambda: time.perf_counter() > deadline  # noqa: E731
     while stack_lo:
         lo, hi, depth, tried = stack_lo.pop(), stack_hi.pop(), stack_d.pop(), stack_t.pop()
-        if len(lo) > s.batch:  # split the batch, keep the rest for later
-            stack_lo.append(lo[s.batch:])
-            stack_hi.append(hi[s.batch:])
-            stack_d.append(depth[s.batch:])
-            stack_t.append(tried[s.batch:])
-            lo, hi, depth, tried = lo[: s.batch], hi[: s.batch], depth[: s.batch], tried[: s.batch]
-        if time.perf_counter() > deadline or out.boxes >= s.max_boxes:
-            out.timed_out = True
-            out.unresolved.extend(Interval._raw(l_, h_) for l_, h_ in zip(lo, hi))
-            for l2, h2 in zip(stack_lo, stack_hi):
-                out.unresolved.extend(Interval._raw(l_, h_) for l_, h_ in zip(l2, h2))
+        t_round = time.perf_counter()
+        batch = _batch_size(s.batch, deadline, t_round, per_box)
+        if len(lo) > batch:  # split the batch, keep the rest for later
+            stack_lo.append(lo[batch:])
+            stack_hi.append(hi[batch:])
+            stack_d.append(depth[batch:])
+            stack_t.append(tried[batch:])
+            lo, hi, depth, tried = lo[:batch], hi[:batch], depth[:batch], tried[:batch]
+        if t_round > deadline or out.boxes >= s.max_boxes:
+            _give_up(out, lo, hi, stack_lo, stack_hi)
             break
         out.boxes += len(lo)
         lo, hi = lo.copy(), hi.copy()
         if found or out.unproved:
             keep = _cut(found + out.unproved, lo, hi)
             lo, hi, depth, tried = lo[keep], hi[keep], depth[keep], tried[keep]
-        lo, hi = _filter(form, rhs, lo, hi, filt, s.consistency, s.hc4_passes, in_loop=True)
+        lo, hi = _filter(form, rhs, lo, hi, filt, s.consistency, s.hc4_passes, in_loop=True, deadline=deadline)
         keep = ~box_empty(lo, hi)
         lo, hi, depth, tried = lo[keep], hi[keep], depth[keep], tried[keep]
         if not len(lo):
             continue
+        if late():  # each phase below is sound to skip: the boxes are then unresolved
+            _give_up(out, lo, hi, stack_lo, stack_hi)
+            break
         width = (hi - lo).max(axis=1)
         probe = (width <= s.newton_width) & (width * s.newton_ratio <= tried)
         if probe.any():
             n_before = len(found) + len(out.unproved)
-            _newton_probe(form, rhs, target, found, lo[probe], hi[probe], out)
+            _newton_probe(form, rhs, target, found, lo[probe], hi[probe], out, deadline=deadline)
             tried[probe] = width[probe]
             if len(found) + len(out.unproved) > n_before:
                 keep = _cut(found + out.unproved, lo, hi)
                 lo, hi, depth, tried, width = lo[keep], hi[keep], depth[keep], tried[keep], width[keep]
                 if not len(lo):
                     continue
+            if late():
+                _give_up(out, lo, hi, stack_lo, stack_hi)
+                break
         small = width <= s.krawczyk_width
         if small.any():
             klo, khi, unique, kb = _krawczyk_batch(form, rhs, lo[small], hi[small])
@@ -408,6 +440,8 @@ def _branch_and_prune(form, rhs, domain, found, filt, settings, deadline) -> Sea
         stack_hi.append(np.concatenate([lhi, rhi]))
         stack_d.append(np.concatenate([depth + 1, depth + 1]))
         stack_t.append(np.concatenate([tried, tried]))
+        # the measured cost per box of this round (the round's fixed cost included)
+        per_box = max(_ROUND_S_PER_BOX, (time.perf_counter() - t_round) / max(1, len(llo)))
     out.found = found
     return out
 
@@ -439,9 +473,16 @@ class Region:
 
 @dataclass
 class RegionOutcome:
+    """``timed_out``: the search itself ran out of time (the remaining boxes
+    are regions, so nothing is lost, but coarse); ``unfinished``: the
+    search completed but the budget ran out while filtering or proving the
+    hulls, so some regions are wider than they could be, or ENCLOSED where
+    a proof might have succeeded."""
+
     regions: list[Region]
     boxes: int = 0
     timed_out: bool = False
+    unfinished: bool = False
 
     @property
     def complete(self) -> bool:
@@ -450,8 +491,18 @@ class RegionOutcome:
 
 def _components(lo: np.ndarray, hi: np.ndarray) -> list[np.ndarray]:
     """Index arrays of the connected components of boxes (closed boxes that
-    intersect, faces included, are connected)."""
+    intersect, faces included, are connected).
+
+    A sweep along the first coordinate: after sorting by ``lo[:, 0]`` the
+    boxes that can touch box ``i`` are the next ones whose ``lo[:, 0]`` is at
+    most ``hi[i, 0]`` (one ``searchsorted``); only those are compared in all
+    coordinates, and a union-find joins the touching pairs. O(n log n) plus
+    the pairs that overlap in the first coordinate, instead of all n^2 pairs.
+    """
     n = len(lo)
+    order = np.argsort(lo[:, 0], kind="stable")
+    slo, shi = lo[order], hi[order]
+    ends = np.searchsorted(slo[:, 0], shi[:, 0], side="right")
     parent = np.arange(n)
 
     def find(i):
@@ -461,13 +512,16 @@ def _components(lo: np.ndarray, hi: np.ndarray) -> list[np.ndarray]:
         return i
 
     for i in range(n):
-        touch = np.flatnonzero(((lo[i + 1 :] <= hi[i]) & (lo[i] <= hi[i + 1 :])).all(axis=1)) + i + 1
+        if ends[i] <= i + 1:
+            continue
+        cand = np.arange(i + 1, ends[i])
+        touch = cand[((slo[cand] <= shi[i]) & (slo[i] <= shi[cand])).all(axis=1)]
         for j in touch:
             ri, rj = find(i), find(int(j))
             if ri != rj:
                 parent[rj] = ri
     roots = np.array([find(i) for i in range(n)])
-    return [np.flatnonzero(roots == r) for r in np.unique(roots)]
+    return [np.sort(order[roots == r]) for r in np.unique(roots)]
 
 
 def solution_regions(
@@ -510,10 +564,10 @@ On the planar 6-6 instance full 3B per box costs 16 s for 15 boxes, this
 3.5 s for about 300, plain 2B 0.9 s for about 4,800."""
 
 
-def _filter(form, rhs, lo, hi, filt, consistency, passes, in_loop=False):
+def _filter(form, rhs, lo, hi, filt, consistency, passes, in_loop=False, deadline=np.inf):
     if consistency == "3B":
         kw = dict(_SHAVE_IN_LOOP, passes=passes) if in_loop else {}
-        return shave(form, rhs, lo, hi, filt, **kw)
+        return shave(form, rhs, lo, hi, filt, deadline=deadline, **kw)
     return contract(form, rhs, lo, hi, filt, passes)
 
 
@@ -521,20 +575,23 @@ def _solution_regions(form, rhs, domain, filt, precision, consistency, s, deadli
     out = RegionOutcome([])
     stack_lo, stack_hi, stack_d = [domain.lo[None].copy()], [domain.hi[None].copy()], [np.zeros(1, int)]
     leaf_lo, leaf_hi = [], []
+    rest_lo, rest_hi = [], []  # boxes left unexplored by a timeout
+    per_box = _ROUND_S_PER_BOX
     while stack_lo:
         lo, hi, depth = stack_lo.pop(), stack_hi.pop(), stack_d.pop()
-        if len(lo) > s.batch:
-            stack_lo.append(lo[s.batch:])
-            stack_hi.append(hi[s.batch:])
-            stack_d.append(depth[s.batch:])
-            lo, hi, depth = lo[: s.batch], hi[: s.batch], depth[: s.batch]
-        if time.perf_counter() > deadline or out.boxes >= s.max_boxes:
+        t_round = time.perf_counter()
+        batch = _batch_size(s.batch, deadline, t_round, per_box)
+        if len(lo) > batch:
+            stack_lo.append(lo[batch:])
+            stack_hi.append(hi[batch:])
+            stack_d.append(depth[batch:])
+            lo, hi, depth = lo[:batch], hi[:batch], depth[:batch]
+        if t_round > deadline or out.boxes >= s.max_boxes:
             out.timed_out = True
-            leaf_lo += [lo] + stack_lo
-            leaf_hi += [hi] + stack_hi
+            rest_lo, rest_hi = [lo] + stack_lo, [hi] + stack_hi
             break
         out.boxes += len(lo)
-        lo, hi = contract(form, rhs, lo, hi, filt, s.hc4_passes)
+        lo, hi = contract(form, rhs, lo, hi, filt, s.hc4_passes, deadline=deadline)
         keep = ~box_empty(lo, hi)
         lo, hi, depth = lo[keep], hi[keep], depth[keep]
         if not len(lo):
@@ -561,6 +618,7 @@ def _solution_regions(form, rhs, domain, filt, precision, consistency, s, deadli
         stack_lo.append(np.concatenate([llo, rlo]))
         stack_hi.append(np.concatenate([lhi, rhi]))
         stack_d.append(np.concatenate([depth + 1, depth + 1]))
+        per_box = max(_ROUND_S_PER_BOX, (time.perf_counter() - t_round) / max(1, len(llo)))
     if leaf_lo:
         lo, hi = np.concatenate(leaf_lo), np.concatenate(leaf_hi)
         comps = _components(lo, hi)
@@ -570,16 +628,25 @@ def _solution_regions(form, rhs, domain, filt, precision, consistency, s, deadli
         proved = np.zeros(len(comps), bool)
         klo, khi = hlo, hhi
         if not out.timed_out:  # all hulls in one batch
-            hlo, hhi = _filter(form, rhs, hlo, hhi, filt, consistency, s.hc4_passes)
+            hlo, hhi = _filter(form, rhs, hlo, hhi, filt, consistency, s.hc4_passes, deadline=deadline)
             keep = ~box_empty(hlo, hhi)
             hlo, hhi, sizes = hlo[keep], hhi[keep], [n for n, k in zip(sizes, keep) if k]
-            klo, khi, proved, _ = _krawczyk_batch(form, rhs, hlo, hhi)
+            if time.perf_counter() > deadline:
+                out.unfinished = True
+                klo, khi, proved = hlo, hhi, np.zeros(len(hlo), bool)
+            else:
+                klo, khi, proved, _ = _krawczyk_batch(form, rhs, hlo, hhi)
         for j in range(len(hlo)):
             b = Interval._raw(hlo[j], hhi[j])
             e = Interval._raw(klo[j], khi[j]) if proved[j] else None
             out.regions.append(Region(b, e, sizes[j], Proof.KRAWCZYK if proved[j] else None))
+    rest = [b for b in rest_lo if len(b)]
+    if rest:  # unexplored: one region, their hull (coarse, but it loses nothing and costs no time)
+        rlo, rhi = np.concatenate(rest), np.concatenate([b for b in rest_hi if len(b)])
+        out.regions.append(Region(Interval._raw(rlo.min(axis=0), rhi.max(axis=0)), None, len(rlo)))
     if not out.timed_out and (filt is None or filt.size == 0):
-        _prove_by_continuation(form, rhs, out.regions)
+        if not _prove_by_continuation(form, rhs, out.regions, deadline):
+            out.unfinished = True
     return out
 
 
@@ -629,7 +696,7 @@ def continuation_proof(form: Formulation, rhs: Interval, box: Interval) -> bool:
     return an.existence is not None and bool(an.existence.subset(box).all())
 
 
-def _prove_by_continuation(form: Formulation, rhs: Interval, regions: list[Region]) -> None:
+def _prove_by_continuation(form: Formulation, rhs: Interval, regions: list[Region], deadline: float = np.inf) -> bool:
     """Prove unproved regions by continuation (a certificate that needs no
     small box, unlike Krawczyk):
 
@@ -646,12 +713,17 @@ def _prove_by_continuation(form: Formulation, rhs: Interval, regions: list[Regio
     in the box is open, by compactness closed; solutions cannot jump to
     another box (1); the family's box is connected, so with (3) every
     member has exactly one solution in the region box.
+
+    Returns False when ``deadline`` passed before every region was tried.
     """
     boxes = [g.box for g in regions]
     for i, g in enumerate(regions):
         if g.proved:
             continue
+        if time.perf_counter() > deadline:
+            return False
         if any(not bool(g.box.intersect(b).is_empty().any()) for j, b in enumerate(boxes) if j != i):
             continue  # not isolated
         if continuation_proof(form, rhs, g.box):
             g.existence, g.proof = g.box, Proof.CONTINUATION
+    return True

@@ -209,7 +209,7 @@ class DKSolver:
             return done(Verdict.UNIQUE, inside, "one certified solution; the rest of the ball is excluded", proofs, out.boxes)
         if complete:
             return done(Verdict.NONE, [], "every box of the ball was excluded", proofs, out.boxes)
-        f = self._by_continuation(rhs, box, out, inside, straddle)
+        f = self._by_continuation(rhs, box, out, inside, straddle, deadline)
         if f is not None:
             return done(
                 Verdict.UNIQUE, [f], "one solution region: regular Jacobian on it for every geometry and length, "
@@ -232,7 +232,7 @@ class DKSolver:
             reason = f"{len(out.unresolved)} boxes unresolved at the minimum width (near a singularity)"
         return done(Verdict.UNDECIDED, [], reason, proofs, out.boxes, False)
 
-    def _by_continuation(self, rhs: Interval, box: Interval, out, inside, straddle) -> Found | None:
+    def _by_continuation(self, rhs: Interval, box: Interval, out, inside, straddle, deadline: float = math.inf) -> Found | None:
         """UNIQUE when the search left exactly one unproved cube ``U``
         strictly inside the ball's box and excluded everything else: no
         solution of any member can leave ``U`` (the rest of the connected box
@@ -241,6 +241,8 @@ class DKSolver:
         one solution in ``U`` for every geometry and length vector. Its
         enclosure is ``U`` contracted by 2B to its fixed point."""
         if out.timed_out or out.unresolved or out.ambiguous or straddle or inside or len(out.unproved) != 1:
+            return None
+        if time.perf_counter() > deadline:  # the proof below takes milliseconds: none after the deadline
             return None
         (u,) = out.unproved[0].regions
         if not (bool(u.interior(box).all()) and continuation_proof(self.form, rhs, u)):
@@ -398,6 +400,9 @@ class DKSolver:
         for reg in out.regions:
             box = reg.existence if reg.proved else reg.box
             pos, rot = self.form.pose_enclosure(box)
+            pose = self.form.x_to_pose(box.mid())
+            if not (np.isfinite(pose.position).all() and np.isfinite(pose.orientation).all()):
+                pose = None  # the box's midpoint is no triangle: no estimate
             regions.append(
                 SolutionRegion(
                     RegionStatus.PROVED if reg.proved else RegionStatus.ENCLOSED,
@@ -405,17 +410,20 @@ class DKSolver:
                     reg.box.reshape(3, 3) if reg.proved else None,
                     np.column_stack([pos.lo, pos.hi]),
                     rot,
-                    self.form.x_to_pose(box.mid()),
+                    pose,
                     reg.leaves,
                     reg.proof,
                 )
             )
         regions.sort(key=lambda g: tuple(g.bpoints.mid().ravel()))
         n_p = sum(g.status is RegionStatus.PROVED for g in regions)
-        if out.complete:
-            reason = f"{len(regions)} regions, {n_p} with existence and uniqueness proved for every geometry"
-        else:
+        if not out.complete:
             reason = f"time budget of {budget:g} s exhausted; the remaining boxes are enclosed regions"
+        elif out.unfinished:
+            reason = (f"{len(regions)} regions, {n_p} proved; the time budget of {budget:g} s ran out while filtering "
+                      "and proving the regions, so some are wider than they could be or only enclosed")
+        else:
+            reason = f"{len(regions)} regions, {n_p} with existence and uniqueness proved for every geometry"
         return RegionsResult(tuple(regions), out.complete, consistency, time.perf_counter() - t0, out.boxes, reason)
 
 

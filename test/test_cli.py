@@ -317,3 +317,59 @@ def test_python_dash_m_runs_the_cli():
     assert np.allclose(first["lengths"], 0.52, atol=5e-7)
     assert "invalid JSON" in second["error"]
     assert "Traceback" not in proc.stderr
+
+
+def test_solve_regions_line_from_the_field_gets_an_answer() -> None:
+    line = {"lengths": [0.52007278453896, 0.5192270420322951, 0.519988256181776, 0.5197047986524912,
+                        0.5204366697244691, 0.5203575824189064], "budget_s": 1}
+    code, out = run(["solve-regions"], [line])
+    assert code == 0 and "regions" in out[0], out
+    assert all(r["pose"] is None or len(r["pose"]["position"]) == 3 for r in out[0]["regions"])
+
+
+@pytest.mark.parametrize("line, field", [
+    ('{"position":[1e200,0,0.5],"orientation":[0,0,0,1]}', "position"),
+    ('{"position":[0,0,0.5],"orientation":[' + "1" * 5000 + ',0,0,1]}', "digits"),
+])
+def test_ik_overflow_and_huge_numbers_are_errors_not_internal_errors(line, field) -> None:
+    code, out = run(["ik"], [line])
+    assert code == 1 and field in out[0]["error"] and "internal" not in out[0]["error"]
+
+
+def test_a_huge_quaternion_is_normalised_not_zero() -> None:
+    code, out = run(["ik"], [{"position": [0, 0, 0.5], "orientation": [1e200, 1e200, 0, 0]}])
+    assert code == 0 and all(math.isfinite(v) for v in out[0]["lengths"])
+    L = home_lengths()
+    req = certify_request(L, center={"position": [0.0, 0.0, 0.512414], "orientation": [0, 0, 1e200, 1e200]})
+    code, out = run(["certify"], [req])
+    assert "zero norm" not in json.dumps(out)
+
+
+def test_a_carriage_return_inside_a_line_does_not_split_it() -> None:
+    p = subprocess.run([sys.executable, "-m", "gough_dk_ros", "ik"], input=b'{"position":[0,0,0.5],\r"orientation":[0,0,0,1]}\n',
+                       capture_output=True, timeout=60)
+    lines = p.stdout.decode().splitlines()
+    assert p.returncode == 0 and len(lines) == 1 and "lengths" in lines[0], (lines, p.stderr.decode())
+
+
+def test_common_options_before_or_after_the_subcommand(tmp_path) -> None:
+    f = tmp_path / "r.yaml"
+    f.write_text(yaml.safe_dump(to_dict(default_robot())))
+    for argv in (["--robot", str(f), "ik"], ["ik", "--robot", str(f)], ["ik", "--robot", str(f), "--traceback"]):
+        code, out = run(argv, [HOME])
+        assert code == 0 and len(out[0]["lengths"]) == 6, argv
+    code, _ = run(["ik", "--robot", str(tmp_path / "missing.yaml")], [HOME])
+    assert code == 2
+
+
+def test_replay_checks_its_output_paths_before_the_run(tmp_path, capsys) -> None:
+    code = main(["replay", str(tmp_path / "no_such_bag"), "--plot", "/nonexistent/dir/x.png"])
+    assert code == 2 and "/nonexistent/dir" in capsys.readouterr().err
+
+
+def test_bag_commands_without_the_ros_extra_say_which_to_install(monkeypatch, capsys) -> None:
+    monkeypatch.setitem(sys.modules, "rosbags", None)  # as if it were not installed
+    for argv in (["replay", "x.bag"], ["play", "x.bag"]):
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert "pip install 'gough_dk_ros[ros]'" in err and "rosbags" in err and "Traceback" not in err

@@ -13,7 +13,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from gough_dk_ros import InputError, RegionStatus, Verdict, default_robot, make_pose
+from gough_dk_ros import InputError, RegionStatus, Verdict, default_robot, inverse_kinematics, make_pose
 from gough_dk_ros.contractors import contract, shave
 from gough_dk_ros.kinematics import quat_to_matrix
 from gough_dk_ros.robot import GRANDON_321_READINGS, grandon_321, planar_66_instance, PLANAR_66_POSE
@@ -277,3 +277,45 @@ def test_gough_continuation_certify_is_sound() -> None:
 
     unique = _certify_drawn(1e-4, 12, 33, 0.01)
     assert len(unique) >= 8 and all(Proof.CONTINUATION in r.proofs for r in unique)
+
+
+# -- field report: solve_regions must answer on every valid input --------------------
+
+
+@pytest.mark.parametrize("budget", [0.05, 0.2, 0.5])
+def test_solve_regions_at_the_symmetric_home_answers_within_any_budget(budget) -> None:
+    """The default robot at its home lengths with zero errors raised
+    DomainError for budgets of 0.2-2 s (a timed-out hull box with no rigid
+    triangle in it reached a product); now every budget gives a result, and
+    a region whose box holds no triangle has no pose estimate."""
+    s = DKSolver(default_robot())
+    L = inverse_kinematics(s.robot, make_pose([0, 0, 0.512414]))
+    res = s.solve_regions(L, np.zeros(6), budget_s=budget)
+    assert res.regions and not res.complete and "exhausted" in res.reason
+    for g in res.regions:
+        assert g.status is RegionStatus.ENCLOSED or g.proof is not None
+        assert (g.rotation.lo >= -1).all() and (g.rotation.hi <= 1).all()
+        assert not np.isnan(g.position_bounds).any()  # perhaps unbounded for a coarse region, never NaN
+
+
+def test_solve_regions_of_a_321_robot_whose_triangle_can_degenerate() -> None:
+    """A 3-2-1 robot by distances where a coarse region's B-point boxes
+    admit collinear triangles: the frame's enclosure widens to [-1, 1]
+    instead of dividing by an interval holding 0."""
+    from gough_dk_ros.robot import Robot
+
+    A = [[0.0, 0.0, 0.0], [0.9841, 0.0, 0.0], [0.4036, 1.1498, 0.0], [1.7279, 1.2767, 0.0284], [1.5687, 1.2051, 0.1097],
+         [0.8738, 0.4086, 0.1524]]
+    d = [1.1017852420638357, 1.2608187346756694, 1.174983375089277]
+    bt = np.full((6, 3), 1e-4)
+    bt[0] = 0
+    bt[1, 1:] = 0
+    bt[2, 2] = 0
+    robot = Robot(architecture="3-2-1", base_points=A, platform_points=None, leg_range=[[0.05, 4.0]] * 6,
+                  sensor_error=[1e-3] * 6, platform_distances=[[x - 5e-4, x + 5e-4] for x in d], base_tolerance=bt)
+    L = [1.0227419437715208, 1.1285651103280367, 1.2574925381907893, 1.2958096992515993, 1.1667745638971454, 1.3002558591224793]
+    for budget in (0.5, 3.0):
+        res = DKSolver(robot).solve_regions(L, budget_s=budget)
+        assert res.regions
+        for g in res.regions:
+            assert (g.rotation.lo >= -1).all() and (g.rotation.hi <= 1).all()

@@ -577,6 +577,20 @@ static int unit_vector(const double *lo, const double *hi, double *olo, double *
     return 1;
 }
 
+/* [formulation._within_unit] v <- v ∩ [-1, 1] (entries of unit vectors and
+ * rotation matrices); returns 0 when an entry becomes empty (the numpy
+ * reference then widens to [-1, 1]; the kernel hands the case back). */
+static int within_unit(double *lo, double *hi, int n)
+{
+    for (int i = 0; i < n; i++) {
+        lo[i] = rd_max(lo[i], -1.0);
+        hi[i] = rd_min(hi[i], 1.0);
+        if (!(lo[i] <= hi[i]))
+            return 0;
+    }
+    return 1;
+}
+
 /* [kinematics.frame_from_points, intervals] columns e1, e2, e3 enclosing the
  * frame of every point triple in the boxes. Returns 0 on a division by an
  * interval holding 0. */
@@ -612,7 +626,7 @@ static int pose_enclosure(const KernelConstants *k, const double elo[N], const d
         /* 3-2-1 by distances: the platform frame is that of B1, B2, B3. */
         memcpy(plo, elo, 3 * sizeof(double));
         memcpy(phi, ehi, 3 * sizeof(double));
-        return frame_from_points(elo, ehi, rlo, rhi);
+        return frame_from_points(elo, ehi, rlo, rhi) && within_unit(rlo, rhi, 9);
     }
     double rowlo[9], rowhi[9], glo[9], ghi[9], g1lo[3], g1hi[3], g2lo[3], g2hi[3], g3lo[3], g3hi[3];
     matmul_general(k->pose_lin_lo, k->pose_lin_hi, elo, ehi, 3, 3, 3, 0, rowlo, rowhi);
@@ -621,19 +635,19 @@ static int pose_enclosure(const KernelConstants *k, const double elo[N], const d
         iv_add(rowlo[c], rowhi[c], rd_down(-m1), rd_up(m1), &g1lo[c], &g1hi[c]);
         iv_add(rowlo[3 + c], rowhi[3 + c], rd_down(-m2), rd_up(m2), &g2lo[c], &g2hi[c]);
     }
+    if (!within_unit(g1lo, g1hi, 3) || !within_unit(g2lo, g2hi, 3)) /* unit vectors */
+        return 0;
     cross(g1lo, g1hi, g2lo, g2hi, g3lo, g3hi);
-    for (int c = 0; c < 3; c++) { /* g_3 ∩ [-1, 1]: a unit vector */
-        g3lo[c] = rd_max(g3lo[c], -1.0);
-        g3hi[c] = rd_min(g3hi[c], 1.0);
-        if (!(g3lo[c] <= g3hi[c]))
-            return 0;
-    }
+    if (!within_unit(g3lo, g3hi, 3))
+        return 0;
     for (int r = 0; r < 3; r++) { /* columns g_1, g_2, g_3 */
         glo[r * 3] = g1lo[r], ghi[r * 3] = g1hi[r];
         glo[r * 3 + 1] = g2lo[r], ghi[r * 3 + 1] = g2hi[r];
         glo[r * 3 + 2] = g3lo[r], ghi[r * 3 + 2] = g3hi[r];
     }
     matmul_general(glo, ghi, k->frame_lo, k->frame_hi, 3, 3, 3, 1, rlo, rhi); /* R = G F^T */
+    if (!within_unit(rlo, rhi, 9))
+        return 0;
     for (int c = 0; c < 3; c++) { /* p = sum_k beta_k B_k + kappa g_3 */
         double l, h;
         iv_mul(k->pose_kappa_lo[0], k->pose_kappa_hi[0], g3lo[c], g3hi[c], &l, &h);
