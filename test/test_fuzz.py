@@ -93,3 +93,110 @@ def test_cli_huge_numbers_and_control_characters() -> None:
     assert "error" in _answer("ik", '{"position":[1e200,0,0.5],"orientation":[0,0,0,1]}')
     ok = _answer("ik", '{"position":[0,0,0.5],"orientation":[1e200,1e200,0,0]}')
     assert "lengths" in ok and all(math.isfinite(v) for v in ok["lengths"])
+
+
+# -- the robot loader --------------------------------------------------------------
+
+_ROBOT_KEYS = ("base_points", "platform_points", "leg_length_range", "sensor_error", "leg_offsets", "name",
+               "planarity_tolerance", "base_joint_axes", "base_joint_max_angle", "architecture", "base_tolerance",
+               "platform_tolerance", "leg_offset_tolerance", "platform_distances", "unknown_key")
+
+
+def _valid_robot_dict() -> dict:
+    from gough_dk_ros.robot import default_robot, to_dict
+
+    return to_dict(default_robot())
+
+
+@FAST
+@given(key=st.sampled_from(_ROBOT_KEYS), value=_VALUES, drop=st.booleans())
+def test_robot_loader_never_raises_anything_but_model_error(tmp_path_factory, key, value, drop) -> None:
+    import yaml
+
+    from gough_dk_ros import ModelError
+    from gough_dk_ros.robot import load_robot
+
+    d = _valid_robot_dict()
+    if drop:
+        d.pop(key, None)
+    else:
+        d[key] = value
+    f = tmp_path_factory.mktemp("robot") / "r.yaml"
+    f.write_text(yaml.safe_dump(d))
+    try:
+        load_robot(f)
+    except ModelError:
+        pass
+
+
+@FAST
+@given(text=st.text(max_size=200))
+def test_robot_loader_on_any_text(tmp_path_factory, text) -> None:
+    from gough_dk_ros import ModelError
+    from gough_dk_ros.robot import load_robot
+
+    f = tmp_path_factory.mktemp("robot") / "r.yaml"
+    f.write_text(text, encoding="utf-8")
+    try:
+        load_robot(f)
+    except ModelError:
+        pass
+
+
+# -- the message adapters ---------------------------------------------------------------
+
+
+def _message(sec, nanosec, names, positions):
+    from types import SimpleNamespace
+
+    return SimpleNamespace(header=SimpleNamespace(stamp=SimpleNamespace(sec=sec, nanosec=nanosec)), name=names,
+                           position=positions, data=positions)
+
+
+_TRACKER = None
+
+
+def _tracker():
+    global _TRACKER
+    if _TRACKER is None:
+        from gough_dk_ros import default_robot
+        from gough_dk_ros.solver import DKSolver
+        from gough_dk_ros.tracker import Tracker
+
+        _TRACKER = Tracker(DKSolver(default_robot()))
+    return _TRACKER
+
+
+@FAST
+@given(
+    sec=st.one_of(st.integers(-(2**31), 2**31 - 1), st.sampled_from([0, 1_700_000_000])),
+    nanosec=st.integers(0, 2**32 - 1),
+    names=st.one_of(st.just([f"leg{i}" for i in range(1, 7)]), st.lists(st.text(max_size=5), max_size=8)),
+    positions=st.one_of(st.lists(_NUMBERS, min_size=6, max_size=6), st.lists(_SCALARS, max_size=8)),
+)
+def test_adapters_and_tracker_never_raise_on_messages(sec, nanosec, names, positions) -> None:
+    import msg_adapters as ad
+
+    tr = _tracker()
+    msg = _message(sec, nanosec, names, positions)
+    try:
+        m = ad.joint_state_to_measurement(msg, ad.DEFAULT_LEG_NAMES, np.full(6, 5e-6))
+    except ad.AdapterError as exc:
+        o = tr.reject(exc.stamp_ns, str(exc))
+        assert o.stop and not o.accepted
+    else:
+        o = tr.step(m)
+        assert o.pose is None or o.result is not None
+    for leg in range(6):
+        try:
+            ad.per_leg_joint_state(msg, ad.DEFAULT_LEG_NAMES[leg])
+        except ad.AdapterError:
+            pass
+    try:
+        ad.errors_from_multiarray(msg)
+    except ad.AdapterError:
+        pass
+    try:
+        ad.float64_reading(_message(0, 0, [], positions[0] if positions else None), 1)
+    except ad.AdapterError:
+        pass

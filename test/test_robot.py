@@ -338,12 +338,56 @@ def test_non_numeric_entries(key: str, index: tuple[int, ...] | None, bad: Any) 
         Robot.from_dict(d)
 
 
-def test_string_number_hints_at_yaml_exponent() -> None:
+def test_a_number_given_as_text_gets_a_hint() -> None:
     d = valid_dict()
     d["sensor_error"] = "5e-6"
     with raises_on("sensor_error") as exc:
         Robot.from_dict(d)
-    assert "5.0e-6" in str(exc.value)
+    assert "quoted number" in str(exc.value)
+
+
+@pytest.mark.parametrize("text, value", [("5e-6", 5e-6), ("1.0e-5", 1e-5), ("+2E-6", 2e-6), ("5.0e-6", 5e-6)])
+def test_yaml_12_floats_are_numbers(tmp_path, text, value) -> None:
+    """YAML 1.2 (and Python's repr) write 5e-6; PyYAML's YAML 1.1 resolver
+    read it as a string."""
+    d = valid_dict()
+    d.pop("sensor_error")
+    f = tmp_path / "r.yaml"
+    f.write_text(yaml.safe_dump(d) + f"sensor_error: {text}\n")
+    assert (load_robot(f).sensor_error == value).all()
+
+
+@pytest.mark.parametrize("entry, needle", [
+    ("1" * 400, "400 digits"),
+    ("1e400", "beyond the range of doubles"),
+    ("-1.0e+999", "beyond the range of doubles"),
+])
+def test_out_of_range_numbers_get_their_own_message(tmp_path, entry, needle) -> None:
+    d = valid_dict()
+    d.pop("planarity_tolerance", None)
+    f = tmp_path / "r.yaml"
+    f.write_text(yaml.safe_dump(d) + f"planarity_tolerance: {entry}\n")
+    with pytest.raises(ModelError) as exc:
+        load_robot(f)
+    assert needle in str(exc.value) and exc.value.field in ("planarity_tolerance", "robot_file"), str(exc.value)
+
+
+def test_deeply_nested_yaml_is_a_clear_error(tmp_path) -> None:
+    f = tmp_path / "r.yaml"
+    f.write_text("name: " + "[" * 100_000 + "]" * 100_000 + "\n")
+    with pytest.raises(ModelError, match="nested too deeply|invalid YAML"):
+        load_robot(f)
+    f.write_text("name:\n" + "".join("  " * k + "a:\n" for k in range(1, 3000)))
+    with pytest.raises(ModelError):
+        load_robot(f)
+
+
+def test_a_huge_joint_axis_component_is_not_normalised_to_zero() -> None:
+    d = valid_dict()
+    d["base_joint_axes"] = [[0.0, 0.0, 1.0]] * 5 + [[0.0, 1.0e308, 1.0]]
+    d["base_joint_max_angle"] = 0.3
+    axes = Robot.from_dict(d).base_joint_axes
+    assert np.allclose(np.linalg.norm(axes, axis=1), 1.0) and axes[5, 1] == pytest.approx(1.0)
 
 
 @pytest.mark.parametrize("name", [3, "", None, ["robot"]])
@@ -919,7 +963,7 @@ def test_bad_tolerance_in_code(field: str, value: np.ndarray) -> None:
         ("0.1 ± 0.01 ± 0.01", "cannot read"),
         ("nan ± 0.1", "cannot read"),
         ("0.1 +- inf", "cannot read"),
-        ("0.1", "5.0e-6"),
+        ("0.1", "quoted number"),
         ([0.1, 0.2, 0.3], "expected a number, an interval [lo, hi] or a string 'v ± h'"),
         ({"lo": 0.1}, "expected a number"),
         (True, "expected a number"),

@@ -104,20 +104,24 @@ _DISTANCE_KEYS = ("b1b2", "b1b3", "b2b3")  # order of the rows of platform_dista
 # --------------------------------------------------------------------------- #
 def _describe(value: Any) -> str:
     """Short description of a bad value for error messages."""
-    text = repr(value)
+    try:
+        text = repr(value)
+    except ValueError:  # an integer too long for repr (sys.get_int_max_str_digits)
+        text = "<a very long integer>"
     if len(text) > 60:
         text = text[:57] + "..."
     return f"{type(value).__name__} {text}"
 
 
 def _string_hint(value: Any) -> str:
-    """Hint for a string where a number was expected (a classic PyYAML pitfall)."""
+    """Hint for a string where a number was expected: a quoted number."""
     if not isinstance(value, str):
         return ""
-    return (
-        " (PyYAML reads an exponent without a decimal point, such as 5e-6,"
-        " as a string: write 5.0e-6)"
-    )
+    try:
+        float(value)
+    except ValueError:
+        return ""
+    return " (a quoted number is text in YAML: remove the quotes)"
 
 
 def _is_real(value: Any) -> bool:
@@ -126,9 +130,16 @@ def _is_real(value: Any) -> bool:
 
 
 def _check_real(value: Any, name: str, where: str) -> float:
-    """Return ``value`` as float, or raise ModelError if it is not a real number."""
+    """Return ``value`` as float, or raise ModelError if it is not a real
+    number or lies beyond the range of doubles (a very long integer)."""
     if _is_real(value):
-        return float(value)
+        try:
+            return float(value)
+        except OverflowError:
+            digits = len(str(abs(int(value))))
+            raise ModelError(
+                name, f"{where}an integer of {digits} digits is beyond the range of doubles (about ±1.8e308)"
+            ) from None
     raise ModelError(name, f"{where}expected a number, got {_describe(value)}{_string_hint(value)}")
 
 
@@ -564,7 +575,12 @@ class Robot:
             axes = _as_float_array(
                 self.base_joint_axes, "base_joint_axes", (6, 3), "6 vectors of 3 components"
             )
-            norms = np.linalg.norm(axes, axis=1)
+            # scaled by the largest component first: a component near the
+            # largest double would overflow the plain norm to inf and turn the
+            # axis into zeros, silently switching its cone off
+            scale = np.max(np.abs(axes), axis=1, keepdims=True)
+            unit = np.divide(axes, scale, out=np.zeros_like(axes), where=scale > 0)
+            norms = np.linalg.norm(unit, axis=1) * scale[:, 0]
             short = np.flatnonzero(norms < _AXIS_MIN_NORM)
             if short.size:
                 i = int(short[0])
@@ -573,7 +589,7 @@ class Robot:
                     f"axis {i} (counting from 0) has zero length (norm {norms[i]:.3g} < "
                     f"{_AXIS_MIN_NORM:g}); it must give a direction",
                 )
-            axes = axes / norms[:, None]
+            axes = unit / np.linalg.norm(unit, axis=1)[:, None]
             angle = _as_finite_scalar(self.base_joint_max_angle, "base_joint_max_angle")
             if not 0.0 < angle <= math.pi:
                 raise ModelError(
