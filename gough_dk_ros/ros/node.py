@@ -42,7 +42,9 @@ from __future__ import annotations
 
 import gc
 import math
+import signal
 import sys
+import threading
 import traceback
 from dataclasses import dataclass
 from typing import Any, Callable
@@ -57,6 +59,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from std_msgs.msg import Bool, Float64, Float64MultiArray
@@ -488,26 +491,40 @@ def make_executor(context=None):
     return EventsExecutor(context=context)
 
 
-def spin(executor, context=None) -> None:
-    """Spin until the context shuts down. A callback's exception propagates
-    (to :func:`main`, which stops the node).
+def spin(executor, context=None, stop: threading.Event | None = None) -> None:
+    """Spin until the context shuts down or ``stop`` is set (checked at least
+    every 0.1 s). A callback's exception propagates (to :func:`main`, which
+    stops the node).
 
-    EventsExecutor: ``spin_until_future_complete`` on a fresh, never-done
-    future with a 0.1 s timeout, in a loop. It dispatches every event in
+    EventsExecutor: ``spin_until_future_complete`` on a future that never
+    completes, with a 0.1 s timeout, in a loop. It dispatches every event in
     C++ (one ``spin_once`` per event costs more than the sample's work); the
-    timeout lets signals through (without one it blocks them); a fresh
-    future each time keeps the done-callback that each call adds from
-    piling up. SingleThreadedExecutor: ``spin_once`` in a loop (its
-    ``spin_until_future_complete`` adds a done-callback on every
-    iteration: rclpy #1371, memory grows).
+    timeout lets signals through (without one it blocks them). Each call
+    adds a done-callback to the future: :class:`_NeverDone` keeps none, so
+    memory stays flat, and it is made once, at import (a future built while
+    a signal arrives is left half-made). SingleThreadedExecutor:
+    ``spin_once`` in a loop (its ``spin_until_future_complete`` adds a
+    done-callback on every iteration: rclpy #1371, memory grows).
     """
     ok = rclpy.ok
+    stop = stop if stop is not None else threading.Event()
     if isinstance(executor, rclpy.executors.Executor):
-        while ok(context=context):
+        while ok(context=context) and not stop.is_set():
             executor.spin_once(timeout_sec=0.1)
         return
-    while ok(context=context):
-        executor.spin_until_future_complete(Future(), timeout_sec=0.1)
+    while ok(context=context) and not stop.is_set():
+        executor.spin_until_future_complete(_NEVER_DONE, timeout_sec=0.1)
+
+
+class _NeverDone(Future):
+    """A future that never completes, so needs no done-callbacks: it keeps
+    none (see :func:`spin`)."""
+
+    def add_done_callback(self, callback) -> None:
+        pass
+
+
+_NEVER_DONE = _NeverDone()  # made at import: a signal cannot interrupt its construction
 
 
 def main(args=None) -> int:
@@ -516,41 +533,67 @@ def main(args=None) -> int:
     (logged with its traceback; the stop is published first, so no
     consumer keeps a stale "go").
 
-    The executor is built before the node, so that a signal arriving once
-    the node has announced itself always lands in ``spin``.
+    SIGINT and SIGTERM set a flag that :func:`spin` checks between its
+    0.1 s waits; the node then stops in order (executor, node, context).
+    rclpy's own handlers would shut the context down under a spinning
+    EventsExecutor, which now and then crashes it on the way out.
     """
-    rclpy.init(args=args)
-    node = None
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stopping = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stopping.set())
+    node = executor = None
     status = 0
     try:
-        executor = make_executor()
-        node = DKNode()
-        executor.add_node(node)
-        gc.freeze()  # start-up's objects out of the collector's full passes (see above)
-        spin(executor)
-    except (KeyboardInterrupt, ExternalShutdownException):
+        try:
+            executor = make_executor()
+            node = DKNode()
+            executor.add_node(node)
+            gc.freeze()  # start-up's objects out of the collector's full passes (see above)
+            spin(executor, stop=stopping)
+        except (KeyboardInterrupt, ExternalShutdownException):
+            pass
+        except _rclpy.RCLError:
+            # rclpy race: a signal shuts the context down between the executor's
+            # ok() check and its next wait set; that is a shutdown, not an error
+            if rclpy.ok():
+                raise
+        except ParameterError as exc:
+            rclpy.logging.get_logger(NODE_NAME).fatal(f"invalid parameter: {exc}")
+            status = 2
+        except Exception:
+            rclpy.logging.get_logger(NODE_NAME).fatal(f"a callback raised; stopping the node:\n{traceback.format_exc()}")
+            status = 1
+            if node is not None:
+                try:
+                    node._publish_stop(True)
+                except Exception:  # the context may be gone already
+                    pass
+    except KeyboardInterrupt:  # rclpy's handler raises it after shutting down: it may land in a handler above
         pass
-    except _rclpy.RCLError:
-        # rclpy race: a signal shuts the context down between the executor's
-        # ok() check and its next wait set; that is a shutdown, not an error
-        if rclpy.ok():
-            raise
-    except ParameterError as exc:
-        rclpy.logging.get_logger(NODE_NAME).fatal(f"invalid parameter: {exc}")
-        status = 2
-    except Exception:
-        rclpy.logging.get_logger(NODE_NAME).fatal(f"a callback raised; stopping the node:\n{traceback.format_exc()}")
-        status = 1
-        if node is not None:
-            try:
-                node._publish_stop(True)
-            except Exception:  # the context may be gone already
-                pass
     finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+        _tear_down(executor, node)
     return status
+
+
+def _tear_down(executor, node) -> None:
+    """Executor first, then the node, then the context. An EventsExecutor
+    destroyed at interpreter exit with the node's callbacks still
+    registered aborts the process ("Destroying callback manager with
+    callbacks remaining"), so it is shut down and released here."""
+    for step in (
+        lambda: executor.remove_node(node) if executor is not None and node is not None else None,
+        lambda: executor.shutdown() if executor is not None else None,
+        lambda: node.destroy_node() if node is not None else None,
+    ):
+        try:
+            step()
+        except BaseException:  # the context may be gone already
+            pass
+    try:
+        rclpy.try_shutdown()
+    except BaseException:
+        pass
 
 
 if __name__ == "__main__":
