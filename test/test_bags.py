@@ -26,7 +26,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
 
 from gough_dk_ros import cli, default_robot
-from gough_dk_ros.ros.bags import BagError, BagWriter, _open_reader, load_params, play, replay, write_sim_bag
+from gough_dk_ros.ros.bagio import open_reader
+from gough_dk_ros.ros.bags import BagError, BagWriter, load_params, play, replay, write_sim_bag
 from gough_dk_ros.ros.sim_legs import HOME_POSE, FaultConfig, LegSimulator, SimConfig
 from gough_dk_ros.solver import DKSolver
 from gough_dk_ros.tracker import Measurement, Tracker, TrackerConfig
@@ -45,7 +46,7 @@ FAULTY = SimConfig(rate_hz=200.0, faults=FaultConfig(bias_start_s=0.6))
 def read_all(path):
     """``{topic: [(t_ns, rosbags message)]}`` of a bag."""
     ts = get_typestore(Stores.ROS2_JAZZY)
-    reader = _open_reader(path)
+    reader = open_reader(path)
     out: dict = {}
     for conn, t, raw in reader.messages():
         out.setdefault(conn.topic, []).append((t, ts.deserialize_cdr(raw, conn.msgtype)))
@@ -92,7 +93,7 @@ def test_writer_round_trip_through_rosbags_and_rclpy(tmp_path, storage):
     assert p.header.frame_id == "base" and p.pose.pose.position.z == 0.5
     assert p.pose.covariance[0] == 1e-10 and p.pose.covariance[35] == 4e-6
     assert got["/stop"][0][1].data is True
-    reader = _open_reader(tmp_path / "b")
+    reader = open_reader(tmp_path / "b")
     qos = {c.topic: c.ext.offered_qos_profiles for c in reader.connections}
     raw = next(raw for c, _, raw in reader.messages() if c.topic == "/legs")
     reader.close()
@@ -286,3 +287,19 @@ def test_play_rejects_unknown_topics(tmp_path):
     write_sim_bag(tmp_path / "b", LegSimulator(ROBOT, SimConfig(rate_hz=100.0), START_NS), 0.1)
     with pytest.raises(BagError, match="no topic 'joints'"):
         play(tmp_path / "b", topics=["joints"], domain_id=DOMAIN, wait_s=0.0)
+
+
+def test_bag_io_has_a_module_of_its_own() -> None:
+    """sim_legs and bags used to import each other; now both use bagio and
+    only bags imports sim_legs."""
+    import ast
+    from pathlib import Path
+
+    import gough_dk_ros.ros as pkg
+
+    def imports(name):
+        tree = ast.parse((Path(pkg.__file__).parent / f"{name}.py").read_text())
+        return {n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) and n.module}
+
+    assert "bags" not in imports("sim_legs") and "bagio" in imports("sim_legs")
+    assert "bagio" in imports("bags") and not ({"bags", "sim_legs"} & imports("bagio"))

@@ -357,9 +357,9 @@ def test_node_publishes_legs_and_truth_at_the_rate(ros, tmp_path):
             ik = inverse_kinematics(ROBOT, make_pose([p.x, p.y, p.z], [q.x, q.y, q.z, q.w]))
             assert (np.abs(np.array(m.position) - ik) <= ROBOT.sensor_error + 1e-12).all()
     # everything published is in the bag
-    from gough_dk_ros.ros.bags import _open_reader
+    from gough_dk_ros.ros.bagio import open_reader
 
-    reader = _open_reader(tmp_path / "bag")
+    reader = open_reader(tmp_path / "bag")
     counts = {c.topic: c.msgcount for c in reader.connections}
     reader.close()
     assert counts == {"/legs": node.published, "/ground_truth": node.published}

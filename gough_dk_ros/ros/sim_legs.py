@@ -712,7 +712,7 @@ def _define_node_class() -> type:
             self.lateness_max_s = 0.0
             self.sim = LegSimulator(robot, config)
             if p["bag_path"]:
-                from .bags import BagWriter
+                from .bagio import BagWriter
 
                 self.bag = BagWriter(p["bag_path"], p["bag_storage"])
             self.finished = Future()
