@@ -479,6 +479,13 @@ def _add_bag_commands(sub: Any, common: argparse.ArgumentParser) -> None:
     replay.add_argument("--legs-topic", default="legs", help="input topic (default legs, in any namespace)")
     replay.add_argument("--truth-topic", default="ground_truth", help="truth topic (default ground_truth)")
     replay.add_argument("--no-progress", action="store_true", help="no progress bar")
+    resets = replay.add_mutually_exclusive_group()
+    resets.add_argument(
+        "--reset-after", type=float, metavar="SECONDS",
+        help="analysis mode: relocalise SECONDS after each stop, as an operator would, and list every episode "
+             "(default: the node's own behaviour, the stop stays latched)",
+    )
+    resets.add_argument("--auto-reset", action="store_true", help="--reset-after 0: relocalise at the next sample")
     play = sub.add_parser(
         "play",
         help="republish a bag's raw messages into the live ROS graph at the recorded rate",
@@ -555,6 +562,7 @@ def _run_bag_command(args: argparse.Namespace) -> int:
             args.bag, out_bag=args.out, out_storage=args.out_storage, plot=args.plot, robot=robot,
             params=bags.load_params(args.params) if args.params else None,
             legs_topic=args.legs_topic, truth_topic=args.truth_topic, progress=not args.no_progress,
+            reset_after_s=0.0 if args.auto_reset else args.reset_after,
         )
     except GoughDKError as exc:
         print(f"{PROG}: {exc}", file=sys.stderr)

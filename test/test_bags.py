@@ -28,7 +28,7 @@ from std_msgs.msg import Bool
 from gough_dk_ros import cli, default_robot
 from gough_dk_ros.ros.bagio import open_reader
 from gough_dk_ros.ros.bags import BagError, BagWriter, load_params, play, replay, write_sim_bag
-from gough_dk_ros.ros.sim_legs import HOME_POSE, FaultConfig, LegSimulator, SimConfig
+from gough_dk_ros.ros.sim_legs import HOME_POSE, FaultConfig, LegSimulator, SimConfig, sample_messages
 from gough_dk_ros.solver import DKSolver
 from gough_dk_ros.tracker import Measurement, Tracker, TrackerConfig
 
@@ -303,3 +303,74 @@ def test_bag_io_has_a_module_of_its_own() -> None:
 
     assert "bags" not in imports("sim_legs") and "bagio" in imports("sim_legs")
     assert "bagio" in imports("bags") and not ({"bags", "sim_legs"} & imports("bagio"))
+
+
+# -- field report: several faults, rejected bags, the plot --------------------------------
+
+
+def test_replay_with_resets_lists_every_episode(tmp_path, capsys):
+    """Faults at 0.3 s (a NaN) and 0.6 s (a 4.5 mm jump, beyond the 3.5 mm ball): the node's own
+    behaviour stops at the first and shows the rest as "stopped"; the
+    analysis mode relocalises after each stop and lists both episodes."""
+    config = SimConfig(rate_hz=200.0, faults=FaultConfig(nan_start_s=0.3, jump_start_s=0.6, jump_m=0.0045))
+    write_sim_bag(tmp_path / "in", LegSimulator(ROBOT, config, START_NS), 1.0)
+    plain = replay(tmp_path / "in", params=PARAMS, progress=False)
+    assert len(plain.episodes) == 1 and plain.episodes[0].reason == "invalid_input" and plain.episodes[0].resumed_after_s is None
+    assert plain.labels[-1] == "stopped" and plain.stopped_at_end
+    res = replay(tmp_path / "in", params=PARAMS, progress=False, reset_after_s=0.0, plot=tmp_path / "r.png")
+    assert [e.reason for e in res.episodes] == ["invalid_input", "no_solution"]
+    assert res.episodes[0].start_s == pytest.approx(0.3, abs=0.011) and res.episodes[1].start_s == pytest.approx(0.6, abs=0.011)
+    assert "nan" in res.episodes[0].message and all(e.resumed_after_s is not None and e.resumed_after_s < 0.02 for e in res.episodes)
+    assert res.labels[-1] == "unique" and not res.stopped_at_end
+    assert res.counts["unique"] > plain.counts["unique"]
+    assert cli.main(["replay", str(tmp_path / "in"), "--auto-reset", "--no-progress"] + _params_args(tmp_path)) == 0
+    text = capsys.readouterr().out
+    assert text.count("episode:") == 2 and "tracking resumed" in text and "running at the end" in text
+
+
+def _params_args(tmp_path) -> list[str]:
+    p = tmp_path / "params.yaml"
+    p.write_text(f"gough_dk:\n  ros__parameters:\n    initial_pose: {HOME}\n    time_budget_s: 1.0\n")
+    return ["--params", str(p)]
+
+
+def test_a_replay_whose_every_sample_is_rejected_says_why(tmp_path):
+    sim = LegSimulator(ROBOT, SimConfig(rate_hz=200.0), START_NS)
+    with BagWriter(tmp_path / "in") as bag:
+        for sample in sim.samples(0.025):
+            legs, _ = sample_messages(sample, ["a", "b", "c", "d", "e", "f"])
+            bag.write("/legs", legs, sample.stamp_ns)
+    res = replay(tmp_path / "in", params=PARAMS, progress=False)
+    text = res.format()
+    assert res.counts == {"rejected": 5} and sum(res.rejections.values()) == 5 and len(res.rejections) == 1
+    assert "5 x missing legs" in text and "latched at the end: not_localised" in text
+    assert "nan" not in text.lower().replace("not_localised", "") and "solve time:   none" in text
+
+
+def test_replay_plot_has_the_truth_panel_and_the_budget(tmp_path):
+    from gough_dk_ros.ros.bags import plot_records
+
+    write_sim_bag(tmp_path / "in", LegSimulator(ROBOT, FAULTY, START_NS), 0.8)
+    res = replay(tmp_path / "in", params=PARAMS, progress=False)
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    saved = []
+    real_savefig = plt.Figure.savefig
+    plt.Figure.savefig = lambda fig, *a, **k: (saved.append(fig), real_savefig(fig, *a, **k))[1]
+    try:
+        from gough_dk_ros.ros.bagio import open_reader, select
+        from gough_dk_ros.ros.bags import _truth_at
+
+        reader = open_reader(tmp_path / "in")
+        truth = _truth_at(reader, select(reader, "ground_truth", "geometry_msgs/msg/PoseStamped", required=False))
+        reader.close()
+        plot_records(res.records, tmp_path / "p.png", summary=res, truth=truth)
+    finally:
+        plt.Figure.savefig = real_savefig
+    fig = saved[0]
+    assert len(fig.axes) == 4 and fig._suptitle is not None and "% unique" in fig._suptitle.get_text()
+    assert any("budget" in t.get_text() for ax in fig.axes if ax.get_legend() for t in ax.get_legend().get_texts())
+    assert any("ground_truth" in t.get_text() for t in fig.axes[3].get_legend().get_texts())

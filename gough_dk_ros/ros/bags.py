@@ -25,7 +25,7 @@ import math
 import os
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any, Callable, Mapping, Sequence
 
 import numpy as np
@@ -41,6 +41,7 @@ if TYPE_CHECKING:
 __all__ = [
     "BagError",
     "BagWriter",
+    "Episode",
     "ReplayRecord",
     "ReplaySummary",
     "STORAGES",
@@ -117,6 +118,25 @@ class ReplayRecord:
 
 
 @dataclass(frozen=True)
+class Episode:
+    """One stop during a replay, and what ended it.
+
+    Attributes
+    ----------
+    start_s: when the stop latched, seconds after the first sample.
+    reason: the :class:`~gough_dk_ros.tracker.StopReason` value.
+    message: what latched it (the sample's or the check's message).
+    resumed_after_s: seconds until tracking resumed after a relocalisation
+        (``reset_after_s``), or None when it did not resume.
+    """
+
+    start_s: float
+    reason: str
+    message: str
+    resumed_after_s: float | None = None
+
+
+@dataclass(frozen=True)
 class ReplaySummary:
     """Result of :func:`replay`.
 
@@ -140,6 +160,13 @@ class ReplaySummary:
         not catch (a bias within the velocity ball) gives a certified pose
         away from the truth, and False here.
     records: one per sample, in bag order.
+    rejections: the rejected samples' reasons (stamps elided) with counts.
+    stopped_at_end, stop_reason_at_end, stop_message_at_end: the stop at
+        the last sample and what latched it.
+    episodes: every stop, in order (:class:`Episode`); with
+        ``reset_after_s`` each is followed by a relocalisation, as an
+        operator would do it.
+    time_budget_s: the tracker's real-time budget (for the plot).
     """
 
     bag: str
@@ -158,6 +185,12 @@ class ReplaySummary:
     out_bag: str | None = None
     plot: str | None = None
     records: tuple[ReplayRecord, ...] = field(default=(), repr=False)
+    rejections: Mapping[str, int] = field(default_factory=dict)
+    stopped_at_end: bool = False
+    stop_reason_at_end: str = ""
+    stop_message_at_end: str = ""
+    episodes: tuple[Episode, ...] = ()
+    time_budget_s: float | None = None
 
     @property
     def labels(self) -> list[str]:
@@ -175,10 +208,20 @@ class ReplaySummary:
             f"verdicts:     {counts}",
             f"certified:    {100.0 * unique / n if n else 0.0:.1f} % unique",
             f"stops:        {self.stops}"
-            + (f" ({', '.join(f'{k} {v}' for k, v in sorted(self.stops_by_reason.items()))})" if self.stops else ""),
-            f"solve time:   p50 {1e3 * self.solve_time_p50_s:.3f} ms, p99 {1e3 * self.solve_time_p99_s:.3f} ms, "
-            f"max {1e3 * self.solve_time_max_s:.3f} ms",
+            + (f" ({', '.join(f'{k} {v}' for k, v in sorted(self.stops_by_reason.items()))})" if self.stops else "")
+            + (f"; latched at the end: {self.stop_reason_at_end}: {self.stop_message_at_end}" if self.stopped_at_end
+               else "; running at the end"),
         ]
+        for why, k in sorted(self.rejections.items(), key=lambda kv: -kv[1]):
+            lines.append(f"rejected:     {k} x {why}")
+        for e in self.episodes:
+            after = ("not resumed" if e.resumed_after_s is None else f"tracking resumed {e.resumed_after_s:.3f} s later")
+            lines.append(f"episode:      at {e.start_s:.3f} s, {e.reason}: {e.message}; {after}")
+        if math.isfinite(self.solve_time_p50_s):
+            lines.append(f"solve time:   p50 {1e3 * self.solve_time_p50_s:.3f} ms, p99 {1e3 * self.solve_time_p99_s:.3f} ms, "
+                         f"max {1e3 * self.solve_time_max_s:.3f} ms")
+        else:
+            lines.append("solve time:   none (the core never certified a sample)")
         if self.truth_compared:
             lines.append(
                 f"vs truth:     {self.truth_compared} poses, largest error {1e6 * self.max_position_error_m:.2f} um, "
@@ -268,6 +311,7 @@ def replay(
     legs_topic: str = LEGS_TOPIC,
     truth_topic: str = TRUTH_TOPIC,
     progress: bool = True,
+    reset_after_s: float | None = None,
 ) -> ReplaySummary:
     """Run every ``legs`` message of ``bag`` through the node's per-sample
     logic and summarise; see the module docstring.
@@ -287,6 +331,11 @@ def replay(
     legs_topic, truth_topic: topic names; a relative name matches in any
         namespace.
     progress: show a progress bar on long bags (on a terminal).
+    reset_after_s: None (default): the node's own behaviour, the stop stays
+        latched. A number: an analysis mode that relocalises (``~/reset``)
+        at the first sample at least this long after each stop, as an
+        operator would, so that every fault of the bag shows as an
+        :class:`Episode` (0: at the next sample).
 
     Raises
     ------
@@ -307,10 +356,29 @@ def replay(
         session = _ReplaySession(robot, params)
         writer = BagWriter(out_bag, out_storage) if out_bag is not None else None
         records: list[ReplayRecord] = []
+        rejections: dict[str, int] = {}
+        episodes: list[dict] = []  # start_ns, reason, message, resumed_ns
+        t_first = None
         bar = _Progress(total, progress)
         try:
             for _, t_ns, raw in reader.messages(connections=legs_conns):
+                t_first = t_ns if t_first is None else t_first
+                was_running = not session.stopped
                 outcomes, outputs = session.step(deserialize_message(raw, JointState), t_ns)
+                for o in outcomes:
+                    if not o.accepted and o.message.startswith("rejected: "):
+                        why = _elide_stamps(o.message[len("rejected: "):])
+                        rejections[why] = rejections.get(why, 0) + 1
+                if was_running and session.stopped:
+                    st = session.tracker.stats
+                    episodes.append(dict(start=t_ns, reason=st.stop_reason.value, message=st.stop_message, resumed=None))
+                if (reset_after_s is not None and session.stopped and episodes and episodes[-1]["resumed"] is None
+                        and session.tracker.start_attempted and (t_ns - episodes[-1]["start"]) * 1e-9 >= reset_after_s):
+                    o, more = session.reset(t_ns)
+                    outputs += more
+                    if not o.stop:
+                        episodes[-1]["resumed"] = t_ns
+                        outcomes.append(o)
                 records.append(_record(outcomes[-1]))
                 if writer is not None:
                     for topic, out_msg, latched, t_out in outputs:
@@ -322,10 +390,25 @@ def replay(
                 writer.close()
     finally:
         reader.close()
+    t_first = t_first or 0
+    eps = tuple(
+        Episode((e["start"] - t_first) * 1e-9, e["reason"], e["message"],
+                None if e["resumed"] is None else (e["resumed"] - e["start"]) * 1e-9)
+        for e in episodes
+    )
     summary = _summarise(os.fspath(bag), records, truth, session.tracker.stats, out_bag, plot)
+    summary = replace(summary, rejections=rejections, episodes=eps, time_budget_s=session.tracker.config.time_budget_s)
     if plot is not None:
-        plot_records(records, plot)
+        plot_records(records, plot, summary=summary, truth=truth)
     return summary
+
+
+def _elide_stamps(message: str) -> str:
+    """``message`` with its nanosecond stamps (10 digits or more) elided, so
+    that the same reason counts once."""
+    import re
+
+    return re.sub(r"\d{10,}", "…", message)
 
 
 def _summarise(bag: str, records: list[ReplayRecord], truth: Mapping[int, Any], stats: Any, out_bag: Any, plot: Any) -> ReplaySummary:
@@ -366,12 +449,23 @@ def _summarise(bag: str, records: list[ReplayRecord], truth: Mapping[int, Any], 
         out_bag=None if out_bag is None else os.fspath(out_bag),
         plot=None if plot is None else os.fspath(plot),
         records=tuple(records),
+        stopped_at_end=stats.stopped,
+        stop_reason_at_end=stats.stop_reason.value if stats.stopped else "",
+        stop_message_at_end=(stats.stop_message or stats.last_message) if stats.stopped else "",
     )
 
 
-def plot_records(records: Sequence[ReplayRecord], path: str | os.PathLike[str]) -> None:
-    """Draw enclosure size, verdicts and solve time against time to a PNG
-    (matplotlib, Agg backend: no display needed)."""
+def plot_records(
+    records: Sequence[ReplayRecord],
+    path: str | os.PathLike[str],
+    *,
+    summary: ReplaySummary | None = None,
+    truth: Mapping[int, Any] | None = None,
+) -> None:
+    """Draw the replay to a PNG (matplotlib, Agg backend: no display needed):
+    enclosure size, verdicts (with each stop's reason), solve time against
+    the real-time budget, and, when the bag has ground truth, the position
+    error beside the certified half-width."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -385,9 +479,21 @@ def plot_records(records: Sequence[ReplayRecord], path: str | os.PathLike[str]) 
         [np.nan if r.position_bounds is None else 0.5 * float(np.max(r.position_bounds[:, 1] - r.position_bounds[:, 0])) for r in records]
     )
     rot = np.array([np.nan if r.orientation_bound is None else r.orientation_bound for r in records])
+    errors = None
+    if truth:
+        errors = np.array([np.nan if r.position is None or r.stamp_ns not in truth
+                           else float(np.max(np.abs(r.position - truth[r.stamp_ns][0]))) for r in records])
+        if np.isnan(errors).all():
+            errors = None
     labels = sorted({r.label for r in records}, key=lambda s: (s != "unique", s))
     row = {lab: i for i, lab in enumerate(labels)}
-    fig, ax = plt.subplots(3, 1, sharex=True, figsize=(10, 7.5))
+    n_panels = 4 if errors is not None else 3
+    fig, ax = plt.subplots(n_panels, 1, sharex=True, figsize=(10, 2.5 * n_panels + 0.5))
+    if summary is not None:
+        n = summary.samples
+        title = (f"{os.path.basename(os.path.normpath(summary.bag))}: {n} samples, "
+                 f"{100.0 * summary.counts.get('unique', 0) / n if n else 0:.1f} % unique, {summary.stops} stop(s)")
+        fig.suptitle(title)
     ax[0].plot(t, half * 1e6, ".", ms=2, label="position half-width [um]")
     ax[0].plot(t, rot * 1e6, ".", ms=2, label="orientation bound [urad]")
     ax[0].set_yscale("log")
@@ -398,14 +504,26 @@ def plot_records(records: Sequence[ReplayRecord], path: str | os.PathLike[str]) 
     if stop_t:
         ax[1].plot(stop_t, [-0.6] * len(stop_t), "|", color="red", ms=6, label="stop latched")
         ax[1].legend(loc="upper right", fontsize=8)
+    for e in (summary.episodes if summary is not None else ()):
+        ax[1].axvline(e.start_s, color="red", lw=0.8, alpha=0.6)
+        ax[1].annotate(e.reason, (e.start_s, len(labels) - 0.6), fontsize=7, color="red", rotation=90, va="top")
     ax[1].set_yticks(range(len(labels)), labels)
     ax[1].set_ylim(-1, len(labels))
     ax[1].set_ylabel("verdict")
     solve = np.array([r.solve_time_s for r in records])
-    ax[2].plot(t[solve > 0], solve[solve > 0] * 1e3, ".", ms=2)
+    ax[2].plot(t[solve > 0], solve[solve > 0] * 1e3, ".", ms=2, label="solve time")
+    if summary is not None and summary.time_budget_s:
+        ax[2].axhline(summary.time_budget_s * 1e3, color="red", ls="--", lw=1, label=f"budget {summary.time_budget_s * 1e3:g} ms")
     ax[2].set_yscale("log")
     ax[2].set_ylabel("solve time [ms]")
-    ax[2].set_xlabel("time [s]")
+    ax[2].legend(loc="upper right", fontsize=8)
+    if errors is not None:
+        ax[3].plot(t, errors * 1e6, ".", ms=2, label="error against ground_truth (largest axis) [um]")
+        ax[3].plot(t, half * 1e6, ".", ms=1, alpha=0.5, label="certified half-width [um]")
+        ax[3].set_yscale("log")
+        ax[3].set_ylabel("position")
+        ax[3].legend(loc="upper right", fontsize=8)
+    ax[-1].set_xlabel("time [s]")
     fig.tight_layout()
     fig.savefig(os.fspath(path), dpi=100)
     plt.close(fig)
@@ -506,6 +624,18 @@ class _ReplaySession:
             outcomes.append(self.tracker.reject(exc.stamp_ns, str(exc)))
         else:
             outcomes.append(self.tracker.step(m, self.initial_pose, now_ns=record_ns))  # the node passes its clock
+        self._outputs(outcomes, record_ns, outputs)
+        return outcomes, outputs
+
+    def reset(self, record_ns: int) -> tuple[Any, list[tuple[str, Any, bool, int]]]:
+        """What ``~/reset`` does at ``record_ns``: relocalise on the last
+        valid sample; the outcome and the outputs, as :meth:`step`."""
+        o = self.tracker.localise(None, self.initial_pose, now_ns=record_ns)
+        outputs: list[tuple[str, Any, bool, int]] = []
+        self._outputs([o], record_ns, outputs)
+        return o, outputs
+
+    def _outputs(self, outcomes: list[Any], record_ns: int, outputs: list) -> None:
         for o in outcomes:
             t = o.stamp_ns if o.stamp_ns > 0 else record_ns
             if o.pose is not None:
@@ -514,7 +644,6 @@ class _ReplaySession:
             if o.stop != self._stop_published:
                 self._stop_published = o.stop
                 outputs.append(("stop", self.ad.stop_msg(o.stop), True, t))
-        return outcomes, outputs
 
 
 # --------------------------------------------------------------------------- #
