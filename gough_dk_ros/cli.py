@@ -504,6 +504,14 @@ def _add_bag_commands(sub: Any, common: argparse.ArgumentParser) -> None:
     play.add_argument("--clock", action="store_true", help="also publish the bag time on /clock (for use_sim_time:=true)")
 
 
+PLAY_CLOCK_NOTE = (
+    "\nnote: without --clock the messages carry their recorded stamps while a live node judges them on its\n"
+    "own clock: to dk_node they are old (stale input) or, once it has stopped, only kept for a reset. To\n"
+    "drive a node with a bag, play with --clock and start the node with -p use_sim_time:=true; to run the\n"
+    "node's logic on a bag, use `gough-dk replay` instead."
+)
+"""What ``gough-dk play`` adds after its count when ``--clock`` is off."""
+
 _BAG_NEEDS = {"replay": ("rosbags", "rclpy", "sensor_msgs"), "play": ("rosbags", "rclpy")}
 """The packages of the ``ros`` extra each bag subcommand imports."""
 
@@ -550,7 +558,7 @@ def _run_bag_command(args: argparse.Namespace) -> int:
     try:
         if args.command == "play":
             n = bags.play(args.bag, rate=args.rate, topics=args.topics, wait_s=args.wait, clock=args.clock)
-            print(f"published {n} messages")
+            print(f"published {n} messages" + ("" if args.clock else PLAY_CLOCK_NOTE))
             return EXIT_OK
         why = _check_output_paths(args)
         if why is not None:

@@ -374,3 +374,14 @@ def test_replay_plot_has_the_truth_panel_and_the_budget(tmp_path):
     assert len(fig.axes) == 4 and fig._suptitle is not None and "% unique" in fig._suptitle.get_text()
     assert any("budget" in t.get_text() for ax in fig.axes if ax.get_legend() for t in ax.get_legend().get_texts())
     assert any("ground_truth" in t.get_text() for t in fig.axes[3].get_legend().get_texts())
+
+
+def test_play_warns_about_topics_without_subscribers_and_the_clock(tmp_path, capsys):
+    write_sim_bag(tmp_path / "b", LegSimulator(ROBOT, SimConfig(rate_hz=100.0), START_NS), 0.05)
+    warned = []
+    n = play(tmp_path / "b", topics=["legs"], domain_id=DOMAIN, wait_s=0.05, warn=warned.append)
+    assert n == 5 and len(warned) == 1 and "no subscriber on /legs" in warned[0]
+    assert cli.main(["play", str(tmp_path / "b"), "--wait", "0.05", "--topics", "legs"]) == 0
+    out = capsys.readouterr()
+    assert "published 5 messages" in out.out and "--clock" in out.out and "use_sim_time" in out.out
+    assert "no subscriber on /legs" in out.err

@@ -681,6 +681,7 @@ def play(
     domain_id: int | None = None,
     clock: bool = False,
     on_message: Callable[[int], None] | None = None,
+    warn: Callable[[str], None] = lambda text: print(text, file=sys.stderr),
 ) -> int:
     """Republish ``bag``'s raw CDR into the live graph at ``rate`` times the
     recorded speed; returns the number of messages published.
@@ -700,6 +701,8 @@ def play(
         without it, the node's clock is the wall clock and the recorded
         stamps are old.
     on_message: called with the running count after each publish.
+    warn: gets a line for each played topic that no one subscribes to
+        (default: printed on stderr).
     """
     import rclpy
     from rclpy.node import Node
@@ -736,6 +739,9 @@ def play(
         deadline = time.monotonic() + wait_s
         while time.monotonic() < deadline and not any(p.get_subscription_count() for p in pubs.values()):
             time.sleep(0.02)
+        for topic, p in sorted(pubs.items()):
+            if not p.get_subscription_count():
+                warn(f"play: no subscriber on {topic} after {wait_s:g} s: nothing will receive it")
         wall0: float | None = None
         bag0 = 0
         for conn, t_ns, raw in reader.messages(connections=conns):
