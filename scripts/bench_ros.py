@@ -209,6 +209,12 @@ class Listener:
         return n, inside, worst
 
 
+WARM_UP_POSES = 500
+"""Poses left out of the latency percentiles (the first 0.5 s at 1 kHz):
+while DDS completes the match of a reliable topic the first samples wait
+for it (up to about 0.3 s here); their worst latency is reported apart."""
+
+
 def _diag_int(diag: dict, key: str) -> int | None:
     try:
         return int(diag[key])
@@ -293,7 +299,8 @@ def run(args: argparse.Namespace) -> dict:
                 lat = lis.latency_s[-2000:]
                 line = (
                     f"t {now - wall0:5.1f} s | poses {len(lis.raw_poses):6d} | node samples {lis.diag.get('samples', '-'):>6} "
-                    f"| stop {lis.stop} | latency p50 {1e3 * _pct(lat, 50):6.2f} ms p99 {1e3 * _pct(lat, 99):6.2f} ms"
+                    + (f"| stop {lis.stop} | latency p50 {1e3 * _pct(lat, 50):6.2f} ms p99 {1e3 * _pct(lat, 99):6.2f} ms"
+                       if lat else f"| stop {lis.stop} | waiting for the first poses")
                 )
                 print("\r" + line if tty else line, end="" if tty else "\n", flush=True)
             if now - wall0 > args.seconds + 60:
@@ -343,9 +350,10 @@ def run(args: argparse.Namespace) -> dict:
         rejected=_diag_int(d, "rejected"),
         stop_at_end=stop_at_sim_end,
         last_message=message_at_sim_end,
-        latency_p50_s=_pct(lis.latency_s, 50),
-        latency_p99_s=_pct(lis.latency_s, 99),
-        latency_max_s=max(lis.latency_s) if lis.latency_s else math.nan,
+        latency_p50_s=_pct(lis.latency_s[WARM_UP_POSES:], 50),
+        latency_p99_s=_pct(lis.latency_s[WARM_UP_POSES:], 99),
+        latency_max_s=max(lis.latency_s[WARM_UP_POSES:]) if lis.latency_s[WARM_UP_POSES:] else math.nan,
+        warm_up_latency_max_s=max(lis.latency_s[:WARM_UP_POSES]) if lis.latency_s else math.nan,
 
         solve_p50_ms=_diag_float(d, "solve_time_p50_ms"),
         solve_p99_ms=_diag_float(d, "solve_time_p99_ms"),
@@ -381,6 +389,7 @@ def table(r: dict) -> str:
         ("latency publish -> pose received p50", _fmt(r["latency_p50_s"], " ms", 1e3, 3)),
         ("latency publish -> pose received p99", _fmt(r["latency_p99_s"], " ms", 1e3, 3)),
         ("latency publish -> pose received max", _fmt(r["latency_max_s"], " ms", 1e3, 3)),
+        (f"  (the first {WARM_UP_POSES} poses, DDS still matching: max", _fmt(r["warm_up_latency_max_s"], " ms)", 1e3, 3)),
 
         ("node solve time p50 / p99", f"{_fmt(r['solve_p50_ms'], ' ms', digits=3)} / {_fmt(r['solve_p99_ms'], ' ms', digits=3)}"),
         ("node CPU (100 % = one core)", _fmt(r["node_cpu_pct"], " %", digits=1)),
@@ -393,7 +402,24 @@ def table(r: dict) -> str:
     lines = [f"{k:<{w}}  {v}" for k, v in rows]
     if r.get("stop_at_end"):
         lines.append(f"(node: {r['last_message']})")
-    return "\n".join(lines)
+    return "\n".join(lines) + "\n\n" + LEGEND
+
+
+LEGEND = """What the figures mean:
+- published: samples sim_legs sent. It paces on an absolute clock and stamps each sample when it
+  publishes it; "late" is how far behind its schedule it was (the simulator's own delay, outside
+  the latency below); a tick it missed altogether is skipped, not sent in a burst.
+- processed: samples the node counted (its /diagnostics). The rest were skipped by the node: they
+  arrived while it was busy and a newer one replaced them (legs_queue_depth 1, the newest-sample
+  policy). Skipping is sound: the next ball is built from the stamps, so it covers the gap.
+- certified: processed samples with a unique verdict, each published with its bounds.
+- stops: times the stop latched while sim_legs ran (after its last sample the node goes stale,
+  which is not counted).
+- latency: from a sample's publish time (its header.stamp) to the listener's receipt of the
+  matching pose_with_bounds: DDS into the node, the node's work, DDS out; over the poses after the
+  first 500 (while DDS completes the match of a reliable topic, the first ones wait for it). The
+  node's solve time is the certify call alone.
+- node CPU: CPU seconds of the dk_node process per second of the run (100 % = one core)."""
 
 
 def main(argv=None) -> int:

@@ -707,7 +707,7 @@ def _define_node_class() -> type:
             self._waiting_since: int | None = None
             self.published = 0
             self.skipped = 0
-            self._late = np.zeros(LATENESS_WINDOW)  # seconds, a ring
+            self._late = np.full(LATENESS_WINDOW, 0.0)  # seconds, a ring, its pages touched now (a flat RSS)
             self._late_n = 0
             self.lateness_max_s = 0.0
             self.sim = LegSimulator(robot, config)
