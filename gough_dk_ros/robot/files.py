@@ -465,7 +465,9 @@ def load_robot(path: str | os.PathLike[str]) -> Robot:
     ----------
     path : str or os.PathLike
         The YAML file; keys as in :meth:`Robot.from_dict`. It is parsed with
-        PyYAML's safe loader, extended to reject duplicated keys.
+        PyYAML's safe loader, extended to reject duplicated keys, to read
+        YAML 1.2 floats and to refuse numbers that overflow
+        (:class:`_UniqueKeySafeLoader`).
 
     Returns
     -------
