@@ -51,6 +51,8 @@ def install(tmp_path_factory) -> Path:
            "--build-base", str(ws / "build"), "--install-base", str(ws / "install"), "--event-handlers", "console_direct-"]
     res = subprocess.run(cmd, cwd=ws, env=env, capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, f"colcon build failed:\n{res.stdout}\n{res.stderr}"
+    # every folder of the package is declared (setuptools warned "Package would be ignored" for data/)
+    assert "would be ignored" not in res.stdout + res.stderr, res.stdout + res.stderr
     return ws / "install"
 
 

@@ -32,3 +32,26 @@ def test_reproduce_papers_quick_runs(tmp_path) -> None:
     text = md.read_text()
     assert "Table 2" in text and "no solution" in text
     assert any((tmp_path / "img").glob("*.png"))
+
+
+def test_the_package_stands_alone() -> None:
+    """Nothing in the repository refers to notes outside it."""
+    out = subprocess.run(["git", "grep", "-lE", r"ROS_NOTES|\.\./shared", "--", ".", ":!test/test_scripts.py"],
+                         cwd=ROOT, capture_output=True, text=True)
+    assert out.stdout.strip() == "", out.stdout
+
+
+def test_bench_ros_summary_explains_its_figures() -> None:
+    sys.path.insert(0, str(ROOT / "scripts"))
+    try:
+        import bench_ros
+    finally:
+        sys.path.pop(0)
+    r = dict(rate_hz=1000.0, seconds=6.0, published=5991, sim_skipped=9, sim_late_p50_ms=0.02, sim_late_p99_ms=0.3,
+             sim_late_max_ms=4.0, node_samples=5882, processed_pct=98.2, dropped=109, certified_pct=100.0,
+             poses_received=5869, stops=0, stops_by_reason=None, stop_at_end=False, latency_p50_s=1e-3,
+             latency_p99_s=2e-3, latency_max_s=2e-2, warm_up_latency_max_s=0.27, solve_p50_ms=0.05, solve_p99_ms=0.13,
+             node_cpu_pct=40.0, truth_compared=0, truth_inside=None, max_position_error_m=None, last_message="")
+    text = bench_ros.table(r)
+    for needle in ("newest-sample", "skipped", "publish time", "header.stamp", "late", "100 % = one core"):
+        assert needle in text, needle

@@ -408,3 +408,22 @@ def test_node_waits_for_subscribers_before_starting_the_path(ros):
     # the path starts when the subscribers are there: its first sample is at the centre
     first = min(truth, key=lambda m: m.header.stamp.sec * 10**9 + m.header.stamp.nanosec)
     assert abs(first.pose.position.x) < 1e-4 and abs(first.pose.position.y) < 1e-4
+
+
+def test_sim_main_loop_adds_no_done_callbacks(ros):
+    """sim_legs grew about 120 KB/s at 500 Hz: spin_until_future_complete on
+    node.finished adds a done-callback on every iteration. The loop main()
+    runs keeps the future's callbacks at none, and the publisher is paced
+    on its own clock, each sample stamped when published."""
+    from rclpy.parameter import Parameter
+
+    from gough_dk_ros.ros.sim_legs import SimLegsNode, lateness_summary, spin_until_finished
+
+    ctx, ex = ros
+    node = SimLegsNode(context=ctx, parameter_overrides=[Parameter("rate_hz", value=500.0), Parameter("duration_s", value=0.5)])
+    ex.add_node(node)
+    spin_until_finished(ex, node, context=ctx)
+    assert node.finished.done() and node.published >= 0.6 * 250
+    assert len(node.finished._callbacks) == 0  # rclpy.task.Future's list: nothing piled up
+    assert node.lateness.size >= node.published and "late by p50" in lateness_summary(node)
+    node.destroy_node()

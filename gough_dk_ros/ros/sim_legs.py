@@ -73,6 +73,7 @@ __all__ = [
     "load_pose_file",
     "sample_messages",
     "lateness_summary",
+    "spin_until_finished",
     "main",
 ]
 
@@ -837,6 +838,18 @@ def lateness_summary(node) -> str:
     return f"sim_legs: published {node.published} samples, skipped {node.skipped} (ticks missed); {how}"
 
 
+def spin_until_finished(executor, node, context=None) -> None:
+    """Serve the node's services until it has published everything (or the
+    context shuts down): ``spin_once`` in a loop. Not
+    ``spin_until_future_complete(node.finished)``: that adds a
+    done-callback to the future on every iteration, which grew the process
+    by about 120 KB/s at 500 Hz."""
+    import rclpy
+
+    while rclpy.ok(context=context) and not node.finished.done():
+        executor.spin_once(timeout_sec=0.1)
+
+
 def main(args: Sequence[str] | None = None) -> int:
     """Run ``sim_legs`` until shut down (SIGINT, SIGTERM) or ``duration_s``.
     Exit status 0, or 2 on a bad parameter (the reason on stderr). The
@@ -854,8 +867,7 @@ def main(args: Sequence[str] | None = None) -> int:
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         gc.freeze()  # no 20-40 ms full collection pauses the publisher (see gough_dk_ros.ros.node)
-        while rclpy.ok() and not node.finished.done():
-            executor.spin_once(timeout_sec=0.1)
+        spin_until_finished(executor, node)
     except GoughDKError as exc:
         print(f"sim_legs: {exc}", file=sys.stderr)
         return 2
