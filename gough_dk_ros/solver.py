@@ -22,7 +22,7 @@ from .fastpath import Decision, certify_fast_path, leg_out_of_range, solution_of
 from .formulation import Formulation, check_lengths
 from .interval import Interval
 from .kinematics import Pose, cos_enclosure, make_pose
-from .results import CertifyResult, Proof, RegionStatus, RegionsResult, SolutionRegion, SolveAllResult, Solution, Verdict
+from .results import CertifyResult, Proof, RegionStatus, RegionsResult, SolutionRegion, SolveAllResult, Verdict
 from .robot import Robot, default_robot
 from .contractors import contract
 from .search import (

@@ -18,7 +18,6 @@ uncertain geometry, where the search runs until the budget ends.
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 
 import numpy as np
