@@ -20,29 +20,40 @@
  * Float linear algebra (estimates only; numpy.linalg's role)
  * ---------------------------------------------------------------------- */
 
+/* Partial pivoting: the row from col on with the largest |a[r][col]|, or
+ * -1 when they are all exactly zero (numpy raises LinAlgError). */
+static int pivot_row(const double a[N * N], int col)
+{
+    int p = col;
+    double best = fabs(a[col * N + col]);
+    for (int r = col + 1; r < N; r++)
+        if (fabs(a[r * N + col]) > best) {
+            best = fabs(a[r * N + col]);
+            p = r;
+        }
+    return best > 0.0 ? p : -1;
+}
+
+static void swap_rows(double *a, int i, int j, int width)
+{
+    for (int c = 0; c < width; c++) {
+        double t = a[i * width + c];
+        a[i * width + c] = a[j * width + c];
+        a[j * width + c] = t;
+    }
+}
+
 /* Solve a x = b in place by Gaussian elimination with partial pivoting;
- * returns 0 when a pivot is exactly zero (numpy raises LinAlgError). */
+ * returns 0 when a pivot is exactly zero. */
 static int solve9(double a[N * N], double b[N])
 {
     for (int c = 0; c < N; c++) {
-        int p = c;
-        double best = fabs(a[c * N + c]);
-        for (int r = c + 1; r < N; r++)
-            if (fabs(a[r * N + c]) > best) {
-                best = fabs(a[r * N + c]);
-                p = r;
-            }
-        if (!(best > 0.0))
+        int p = pivot_row(a, c);
+        if (p < 0)
             return 0;
         if (p != c) {
-            for (int j = 0; j < N; j++) {
-                double t = a[c * N + j];
-                a[c * N + j] = a[p * N + j];
-                a[p * N + j] = t;
-            }
-            double t = b[c];
-            b[c] = b[p];
-            b[p] = t;
+            swap_rows(a, c, p, N);
+            swap_rows(b, c, p, 1);
         }
         for (int r = c + 1; r < N; r++) {
             double f = a[r * N + c] / a[c * N + c];
@@ -70,24 +81,13 @@ static int inv9(const double a_in[N * N], double c[N * N])
     for (int i = 0; i < N * N; i++)
         c[i] = (i % (N + 1)) == 0 ? 1.0 : 0.0;
     for (int col = 0; col < N; col++) {
-        int p = col;
-        double best = fabs(a[col * N + col]);
-        for (int r = col + 1; r < N; r++)
-            if (fabs(a[r * N + col]) > best) {
-                best = fabs(a[r * N + col]);
-                p = r;
-            }
-        if (!(best > 0.0))
+        int p = pivot_row(a, col);
+        if (p < 0)
             return 0;
-        if (p != col)
-            for (int j = 0; j < N; j++) {
-                double t = a[col * N + j];
-                a[col * N + j] = a[p * N + j];
-                a[p * N + j] = t;
-                t = c[col * N + j];
-                c[col * N + j] = c[p * N + j];
-                c[p * N + j] = t;
-            }
+        if (p != col) {
+            swap_rows(a, col, p, N);
+            swap_rows(c, col, p, N);
+        }
         double d = a[col * N + col];
         for (int j = 0; j < N; j++) {
             a[col * N + j] /= d;
