@@ -15,6 +15,10 @@
 
 Each projection is a set inclusion: a point of the box that satisfies the
 equation for some right-hand side in ``rhs`` stays in the contracted box.
+
+:func:`hc4` runs compiled (``csrc/contract.c``, the twin of :func:`_hc4`,
+operation for operation) when the extension is built
+(:mod:`~gough_dk_ros.native`); this module is its executable specification.
 """
 
 from __future__ import annotations
@@ -26,6 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import native
 from . import rounding as rd
 from .formulation import Formulation
 from .interval import Interval
@@ -72,13 +77,41 @@ def hc4(
     pass (used by :func:`shave`, which wants the fixed point). No pass
     starts after ``deadline`` (every pass's result is sound).
     """
-    with np.errstate(all="ignore"):  # 0 * inf and inf - inf are masked explicitly
-        return _hc4(form, rhs, lo, hi, passes, tol, deadline)
-
-
-def _hc4(form, rhs, lo, hi, passes, tol, deadline=math.inf):
-    c, nz, cpos, csafe, unit, alo, ahi = _hc4_data(form)
     r = form.hc4_rhs(rhs)
+    ext = native.extension()
+    if ext is not None:
+        return _hc4_compiled(ext, form, r, lo, hi, passes, tol, deadline)
+    with np.errstate(all="ignore"):  # 0 * inf and inf - inf are masked explicitly
+        return _hc4(form, r, lo, hi, passes, tol, deadline)
+
+
+def _hc4_compiled(ext, form, r: Interval, lo, hi, passes, tol, deadline=math.inf):
+    """:func:`_hc4` in the extension (``csrc/contract.c``), on copies;
+    ``r`` the right-hand sides of all the equations (``form.hc4_rhs``)."""
+    coef, alo, ahi, unit = _hc4_system(form)
+    lo = np.array(lo, dtype=float, order="C")
+    hi = np.array(hi, dtype=float, order="C")
+    left = deadline - time.perf_counter() if deadline != math.inf else math.inf
+    ext.hc4(coef, alo, ahi, np.ascontiguousarray(r.lo, dtype=float), np.ascontiguousarray(r.hi, dtype=float), lo, hi,
+            unit, int(passes), float(tol), float(left))
+    return lo, hi
+
+
+def _hc4_system(form: Formulation):
+    """The equations of :func:`hc4` as the extension takes them (C-contiguous
+    float64), once per formulation."""
+    d = form.__dict__.get("_hc4_system")
+    if d is None:
+        _, _, _, _, unit, alo, ahi = _hc4_data(form)
+        arrays = (np.ascontiguousarray(a, dtype=float) for a in (form.hc4_coef, alo, ahi))
+        d = form.__dict__.setdefault("_hc4_system", (*arrays, unit))
+    return d
+
+
+def _hc4(form, r: Interval, lo, hi, passes, tol, deadline=math.inf):
+    """:func:`hc4`, numpy, with ``r`` the right-hand sides of all the
+    equations (``form.hc4_rhs``)."""
+    c, nz, cpos, csafe, unit, alo, ahi = _hc4_data(form)
     rlo, rhi = r.lo, r.hi
     lo, hi = lo.copy(), hi.copy()
     dead = (lo > hi).any(axis=1)

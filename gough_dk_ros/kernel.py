@@ -1,24 +1,14 @@
 """Binding of the compiled fast path (``gough_dk_ros._kernel``).
 
-The kernel is the C99 twin of :func:`gough_dk_ros.fastpath.certify_fast_path`
-(sources in ``gough_dk_ros/csrc/``), built at install by ``setup.py`` with
-``-O2 -ffp-contract=off -fno-fast-math`` and no ``-march``: the build flags
-are part of the proof (no fused multiply-add, no reassociation; see
-``csrc/rounding.h``). One call per sample takes three flat float64 arrays:
-the robot's constants (packed once, by the names of the kernel's own
-:func:`layout`), the sample's inputs, and the outputs.
-
-When the extension is missing (no compiler at install time), the package
-runs the numpy reference instead and says so once: a :class:`RuntimeWarning`
-and :func:`status`, which the node reports in ``/diagnostics``. Setting the
-environment variable ``GOUGH_DK_KERNEL=0`` selects the numpy reference on
-purpose (the test suite runs once each way).
+The kernel's ``certify_fast_path`` is the C99 twin of
+:func:`gough_dk_ros.fastpath.certify_fast_path` (``csrc/fastpath.c``). One
+call per sample takes three flat float64 arrays: the robot's constants
+(packed once, by the names of the kernel's own layout), the sample's inputs,
+and the outputs. Loading the extension and the switch to the numpy
+reference (``GOUGH_DK_KERNEL=0``) live in :mod:`gough_dk_ros.native`.
 """
 
 from __future__ import annotations
-
-import os
-import warnings
 
 import numpy as np
 
@@ -26,58 +16,14 @@ from .fastpath import Decision, FastPath, certify_fast_path
 from .formulation import Formulation
 from .interval import Interval
 from .kinematics import _ROT_ROWS, Pose, make_pose
+from .native import ENV_VAR, _kernel, available, disabled, status, warn_missing
 from .results import Certificate, Proof, Solution
 from .search import Found
 
-try:
-    from . import _kernel
-except ImportError as exc:  # not built: the numpy reference runs
-    _kernel = None
-    _IMPORT_ERROR: ImportError | None = exc
-else:
-    _IMPORT_ERROR = None
-
 __all__ = ["ENV_VAR", "available", "status", "CompiledFastPath", "compiled_fast_path"]
-
-ENV_VAR = "GOUGH_DK_KERNEL"
-"""``GOUGH_DK_KERNEL=0`` (or ``off``, ``no``, ``false``) selects the numpy
-reference even when the kernel is built."""
 
 _RHO_CAP, _FALLBACK, _INVALID = 5, 6, 7  # the kernel's own decisions (csrc/fastpath.h)
 _PROOFS = {1.0: Proof.KANTOROVICH, 2.0: Proof.KRAWCZYK, 3.0: Proof.INFLATION}
-
-
-def _disabled() -> bool:
-    return os.environ.get(ENV_VAR, "").strip().lower() in ("0", "off", "no", "false")
-
-
-def available() -> bool:
-    """True when certify runs the compiled kernel."""
-    return _kernel is not None and not _disabled()
-
-
-def status() -> str:
-    """Which fast path runs, and why: for logs and ``/diagnostics``."""
-    if _kernel is None:
-        return f"numpy reference (the compiled kernel is not built: {_IMPORT_ERROR})"
-    if _disabled():
-        return f"numpy reference ({ENV_VAR}={os.environ[ENV_VAR]})"
-    return f"compiled kernel ({_kernel.COMPILER})"
-
-
-_warned = False
-
-
-def _warn_missing() -> None:
-    global _warned
-    if not _warned:
-        _warned = True
-        warnings.warn(
-            f"gough_dk_ros: {status()}; certify is about 20 times slower. Reinstall with a C compiler "
-            "(gcc) available to build it.",
-            RuntimeWarning,
-            stacklevel=3,
-        )
 
 
 def _slices(entries) -> dict[str, slice]:
@@ -189,8 +135,8 @@ def compiled_fast_path(form: Formulation, krawczyk_steps: int) -> CompiledFastPa
     """The compiled fast path of ``form``, or None (with a one-time warning
     when the kernel is not built) when the numpy reference must run."""
     if _kernel is None:
-        _warn_missing()
+        warn_missing()
         return None
-    if _disabled():
+    if disabled():
         return None
     return CompiledFastPath(form, krawczyk_steps)

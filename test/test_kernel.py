@@ -20,6 +20,7 @@ from __future__ import annotations
 import collections
 import dataclasses
 import math
+from fractions import Fraction
 import platform
 import re
 import shutil
@@ -32,9 +33,11 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
-from gough_dk_ros import InputError, Pose, Verdict, default_robot, inverse_kinematics, kernel, make_pose
+from gough_dk_ros import InputError, Pose, Verdict, default_robot, inverse_kinematics, kernel, make_pose, native
+from gough_dk_ros.contractors import _hc4, _hc4_compiled
 from gough_dk_ros.existence import newton
 from gough_dk_ros.fastpath import Decision, certify_fast_path
+from gough_dk_ros.interval import Interval
 from gough_dk_ros.robot import (
     GRANDON_321_READINGS, PLANAR_66_POSE, Robot, canonical_triangle, grandon_321, planar_66_instance,
     random_planar_robot,
@@ -248,6 +251,70 @@ def test_compiled_newton_matches_numpy_newton() -> None:
             converged += 1
             _close(xc, xn, "Newton")
     assert converged > 400
+
+
+# -- the contractors ------------------------------------------------------------------
+
+
+def _exact_rhs(form, x: np.ndarray) -> Interval:
+    """Right-hand sides of every HC4 equation, each the two doubles around
+    its exact value at ``x`` (Fractions; anchors at their lower ends, inside
+    their boxes): ``x`` is then an exact solution of the system."""
+    xs = [Fraction(v) for v in x]
+    values = []
+    for c_e, a_e in zip(form.hc4_coef, form.hc4_anchor_iv.lo):
+        offsets = [sum(Fraction(c_e[k]) * xs[3 * k + j] for k in range(3)) - Fraction(a_e[j]) for j in range(3)]
+        values.append(float(sum(u * u for u in offsets)))  # float(Fraction) is correctly rounded
+    v = np.array(values)
+    return Interval._raw(np.nextafter(v, -np.inf), np.nextafter(v, np.inf))
+
+
+def _boxes(rng, x: np.ndarray, n: int, around: bool):
+    """``n`` random boxes near ``x`` (all containing it when ``around``),
+    half-widths from 1e-7 to 0.3, and when not ``around`` a few empty,
+    huge or unbounded ones."""
+    w = 10 ** rng.uniform(-7, -0.5, (n, 1)) * rng.uniform(0.2, 1.0, (n, 9))
+    shift = rng.uniform(-0.9, 0.9, (n, 9)) * w * (1.0 if around else rng.choice([0.5, 3.0], (n, 1)))
+    lo, hi = x - w + shift, x + w + shift
+    if not around:
+        lo[0, 3], hi[0, 3] = 1.0, 0.0  # an empty component
+        lo[1], hi[1] = -1e300, 1e300
+        lo[2, :3], hi[2, :3] = -np.inf, np.inf
+    return lo, hi
+
+
+@built
+def test_compiled_hc4_equals_the_numpy_reference_on_random_boxes() -> None:
+    """The same bounds, exactly (the twin runs the same operations), on
+    every robot of the random cases, for thousands of boxes; and on exact
+    solutions (Fractions) neither loses the solution."""
+    rng = np.random.default_rng(91)
+    ext = native._kernel
+    boxes = emptied = 0
+    for robot, home in _robots(rng):
+        form = DKSolver(robot, compiled=False).form
+        for _ in range(30):
+            truth, reads, errs, *_ = _draw(rng, robot, home)
+            x = form.pose_to_x(truth)
+            exact = rng.random() < 0.5
+            if exact:
+                r = _exact_rhs(form, x)
+            else:
+                try:
+                    r = form.hc4_rhs(form.rhs(reads, errs))
+                except InputError:
+                    continue
+            lo, hi = _boxes(rng, x, 40, around=exact)
+            for passes, tol in ((1, 0.0), (3, 0.0), (12, 1e-3)):
+                with np.errstate(all="ignore"):
+                    want = _hc4(form, r, lo, hi, passes, tol)
+                got = _hc4_compiled(ext, form, r, lo, hi, passes, tol)
+                assert np.array_equal(got[0], want[0]) and np.array_equal(got[1], want[1]), (robot.name, passes)
+                if exact:
+                    assert ((got[0] <= x) & (x <= got[1])).all(), robot.name
+                boxes += len(lo)
+                emptied += int((got[0] > got[1]).any(axis=1).sum())
+    assert boxes > 20_000 and 0 < emptied < boxes, (boxes, emptied)
 
 
 # -- the fallback -------------------------------------------------------------------

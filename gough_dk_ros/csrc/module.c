@@ -8,6 +8,7 @@
 #include <Python.h>
 #include <stddef.h>
 
+#include "contract.h"
 #include "fastpath.h"
 #include "rounding.h"
 
@@ -79,6 +80,46 @@ static PyObject *py_newton(PyObject *self, PyObject *const *args, Py_ssize_t nar
     return PyBool_FromLong(ok);
 }
 
+/* hc4(coef, anchor_lo, anchor_hi, rhs_lo, rhs_hi, lo, hi, unit, passes, tol,
+ * seconds): contractors.hc4 on the boxes (N, 9) lo, hi, in place. */
+static PyObject *py_hc4(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    static const char *what[7] = {"coef", "anchor_lo", "anchor_hi", "rhs_lo", "rhs_hi", "lo", "hi"};
+    Py_buffer b[7];
+    int got = 0;
+    PyObject *result = NULL;
+    if (nargs != 11) {
+        PyErr_SetString(PyExc_TypeError, "hc4(coef, anchor_lo, anchor_hi, rhs_lo, rhs_hi, lo, hi, unit, passes, tol, seconds)");
+        return NULL;
+    }
+    int unit = PyObject_IsTrue(args[7]);
+    long passes = PyLong_AsLong(args[8]);
+    double tol = PyFloat_AsDouble(args[9]), seconds = PyFloat_AsDouble(args[10]);
+    if (unit < 0 || PyErr_Occurred())
+        return NULL;
+    for (; got < 7; got++)
+        if (!get_doubles(args[got], &b[got], 0, got >= 5, what[got]))
+            goto done;
+    Py_ssize_t m = b[3].len / (Py_ssize_t)sizeof(double), cells = b[5].len / (Py_ssize_t)sizeof(double);
+    int sizes_ok = b[4].len == b[3].len && b[6].len == b[5].len && cells % 9 == 0 && m <= 1000;
+    for (int i = 0; i < 3; i++)
+        sizes_ok = sizes_ok && b[i].len == 3 * b[3].len;
+    if (!sizes_ok || passes < 0 || passes > 1000000) {
+        PyErr_SetString(PyExc_ValueError, "hc4: expected coef and anchors (m, 3), rhs (m,), boxes (N, 9) and 0 <= passes");
+        goto done;
+    }
+    Hc4System s = {(int)m, unit, b[0].buf, b[1].buf, b[2].buf, b[3].buf, b[4].buf};
+    Py_BEGIN_ALLOW_THREADS
+    hc4(&s, b[5].buf, b[6].buf, (long)(cells / 9), (int)passes, tol, seconds);
+    Py_END_ALLOW_THREADS
+    result = Py_None;
+    Py_INCREF(result);
+done:
+    while (got-- > 0)
+        PyBuffer_Release(&b[got]);
+    return result;
+}
+
 /* The outward steps on every element of a buffer, for the test of the
  * bit-pattern nextafter against numpy's. */
 static PyObject *py_outward(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
@@ -146,6 +187,8 @@ static PyMethodDef methods[] = {
      "certify_fast_path(constants, inputs, outputs) -> decision code (fastpath.h)"},
     {"newton", (PyCFunction)(void (*)(void))py_newton, METH_FASTCALL,
      "newton(constants, target, x) -> converged; x is updated in place"},
+    {"hc4", (PyCFunction)(void (*)(void))py_hc4, METH_FASTCALL,
+     "hc4(coef, anchor_lo, anchor_hi, rhs_lo, rhs_hi, lo, hi, unit, passes, tol, seconds): contract in place"},
     {"outward", (PyCFunction)(void (*)(void))py_outward, METH_FASTCALL,
      "outward(x, up, down): the kernel's outward steps of every element"},
     {"layout", py_layout, METH_NOARGS, "{'constants'|'inputs'|'outputs': [(name, offset, count), ...]}"},

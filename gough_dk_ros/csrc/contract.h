@@ -1,0 +1,28 @@
+/*
+ * Contractors on batches of boxes, compiled: the twins of the functions of
+ * gough_dk_ros/contractors.py with the same names. Boxes are rows of 9
+ * lower and 9 upper bounds (row-major (N, 9) float64 arrays), contracted in
+ * place; an empty box comes out as lo = +inf, hi = -inf.
+ */
+#ifndef GOUGH_DK_CONTRACT_H
+#define GOUGH_DK_CONTRACT_H
+
+/* The equations of contractors.hc4: sum_c (sum_k coef[e][k] x_{3k+c} -
+ * a_ec)^2 in rhs_e, for e < m (Formulation.hc4_coef, hc4_anchor_iv and
+ * hc4_rhs). unit: every coefficient is -1, 0 or 1 (products and quotients
+ * by them are exact). */
+typedef struct {
+    int m;
+    int unit;
+    const double *coef;           /* (m, 3) */
+    const double *alo, *ahi;      /* (m, 3) anchor boxes */
+    const double *rlo, *rhi;      /* (m,) right-hand sides */
+} Hc4System;
+
+/* contractors._hc4 on n boxes: at most `passes` passes each, a box stops
+ * once empty or (tol > 0) once no width shrank by more than tol of itself
+ * in a pass; no pass after the first starts once `seconds` have passed
+ * since the call. */
+void hc4(const Hc4System *sys, double *lo, double *hi, long n, int passes, double tol, double seconds);
+
+#endif
