@@ -99,7 +99,8 @@ class CompiledFastPath:
         if d == _INVALID:
             return None
         if d == _RHO_CAP:
-            self.form.rhs(readings, errors)  # raises the InputError that names the leg
+            with np.errstate(all="ignore"):  # as on the numpy path
+                self.form.rhs(readings, errors)  # raises the InputError that names the leg
             d = _FALLBACK
         if d == _FALLBACK:
             center = make_pose(center.position, center.orientation)

@@ -26,6 +26,7 @@ import re
 import shutil
 import subprocess
 import sys
+import warnings
 
 import numpy as np
 import pytest
@@ -385,3 +386,18 @@ def test_the_kernel_refuses_what_certify_refuses(reading, error, leg, q, px) -> 
 
 
 _SOLVERS = (DKSolver(default_robot(), compiled=kernel._kernel is not None), DKSolver(default_robot(), compiled=False))
+
+
+@pytest.mark.parametrize("solver", _SOLVERS, ids=["default", "numpy"])
+def test_a_huge_error_is_refused_without_a_numpy_warning(solver) -> None:
+    """An error of 1.8e308 overflowed a bound on the compiled path's way to
+    the message (a RuntimeWarning from numpy, under pytest -W error an
+    exception)."""
+    pose = make_pose([0.0, 0.0, 0.512414])
+    errors = np.full(6, 5e-6)
+    errors[1] = np.finfo(float).max
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(InputError):
+            solver.certify(inverse_kinematics(solver.robot, pose), errors, center=pose, linear_radius=1e-3,
+                           angular_radius=1e-3, budget_s=0.05)
