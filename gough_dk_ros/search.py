@@ -29,6 +29,7 @@ from .bisection import bisect
 from .contractors import LinearFilter, box_empty, contract, shave
 from .existence import analyse, krawczyk, newton, tighten
 from .formulation import Formulation
+from .hulls import hull_groups
 from .interval import Interval
 from .results import Certificate, Proof
 
@@ -489,41 +490,6 @@ class RegionOutcome:
         return not self.timed_out
 
 
-def _components(lo: np.ndarray, hi: np.ndarray) -> list[np.ndarray]:
-    """Index arrays of the connected components of boxes (closed boxes that
-    intersect, faces included, are connected).
-
-    A sweep along the first coordinate: after sorting by ``lo[:, 0]`` the
-    boxes that can touch box ``i`` are the next ones whose ``lo[:, 0]`` is at
-    most ``hi[i, 0]`` (one ``searchsorted``); only those are compared in all
-    coordinates, and a union-find joins the touching pairs. O(n log n) plus
-    the pairs that overlap in the first coordinate, instead of all n^2 pairs.
-    """
-    n = len(lo)
-    order = np.argsort(lo[:, 0], kind="stable")
-    slo, shi = lo[order], hi[order]
-    ends = np.searchsorted(slo[:, 0], shi[:, 0], side="right")
-    parent = np.arange(n)
-
-    def find(i):
-        while parent[i] != i:
-            parent[i] = parent[parent[i]]
-            i = parent[i]
-        return i
-
-    for i in range(n):
-        if ends[i] <= i + 1:
-            continue
-        cand = np.arange(i + 1, ends[i])
-        touch = cand[((slo[cand] <= shi[i]) & (slo[i] <= shi[cand])).all(axis=1)]
-        for j in touch:
-            ri, rj = find(i), find(int(j))
-            if ri != rj:
-                parent[rj] = ri
-    roots = np.array([find(i) for i in range(n)])
-    return [np.sort(order[roots == r]) for r in np.unique(roots)]
-
-
 def solution_regions(
     form: Formulation,
     rhs: Interval,
@@ -545,7 +511,9 @@ def solution_regions(
     "splitting ... does not enhance the sharpness"). With ``consistency =
     "3B"`` the hulls get 3B (:func:`shave`). Unproved leaves are merged into
     the hulls of their connected components ("convex hull of the connected
-    boxes", §4.1); each hull is filtered again with ``consistency`` and
+    boxes", §4.1), and components whose hulls overlap into one, so that the
+    hulls are pairwise disjoint (:func:`~gough_dk_ros.hulls.hull_groups`);
+    each hull is filtered again with ``consistency`` and
     gets one more Krawczyk attempt (parametric: ``J`` and ``F`` enclose every
     geometry in the boxes), then :func:`_prove_by_continuation`. No box is dropped
     unless a contractor proved it empty, so the regions enclose every
@@ -621,11 +589,9 @@ def _solution_regions(form, rhs, domain, filt, precision, consistency, s, deadli
         per_box = max(_ROUND_S_PER_BOX, (time.perf_counter() - t_round) / max(1, len(llo)))
     if leaf_lo:
         lo, hi = np.concatenate(leaf_lo), np.concatenate(leaf_hi)
-        comps = _components(lo, hi)
-        hlo = np.array([lo[c].min(axis=0) for c in comps])
-        hhi = np.array([hi[c].max(axis=0) for c in comps])
-        sizes = [len(c) for c in comps]
-        proved = np.zeros(len(comps), bool)
+        labels, hlo, hhi = hull_groups(lo, hi)
+        sizes = list(np.bincount(labels))
+        proved = np.zeros(len(hlo), bool)
         klo, khi = hlo, hhi
         if not out.timed_out:  # all hulls in one batch
             hlo, hhi = _filter(form, rhs, hlo, hhi, filt, consistency, s.hc4_passes, deadline=deadline)

@@ -10,6 +10,7 @@
 
 #include "contract.h"
 #include "fastpath.h"
+#include "hulls.h"
 #include "rounding.h"
 
 static int get_doubles(PyObject *obj, Py_buffer *view, Py_ssize_t count, int writable, const char *what)
@@ -120,6 +121,66 @@ done:
     return result;
 }
 
+/* hull_groups(lo, hi, labels) -> groups: hulls._hull_groups on the boxes
+ * (N, d) lo, hi; labels is an int64 array (N,). */
+static PyObject *py_hull_groups(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    Py_buffer l, h, lab;
+    if (nargs != 3) {
+        PyErr_SetString(PyExc_TypeError, "hull_groups(lo, hi, labels)");
+        return NULL;
+    }
+    if (!get_doubles(args[0], &l, 0, 0, "lo"))
+        return NULL;
+    if (!get_doubles(args[1], &h, 0, 0, "hi")) {
+        PyBuffer_Release(&l);
+        return NULL;
+    }
+    if (PyObject_GetBuffer(args[2], &lab, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT | PyBUF_WRITABLE) < 0) {
+        PyBuffer_Release(&l);
+        PyBuffer_Release(&h);
+        return NULL;
+    }
+    PyObject *result = NULL;
+    Py_ssize_t n = lab.len / 8, cells = l.len / (Py_ssize_t)sizeof(double);
+    const char *f = lab.format ? lab.format : "B";
+    if (f[0] == '<' || f[0] == '=' || f[0] == '@')
+        f++;
+    if (lab.itemsize != 8 || (strcmp(f, "q") != 0 && strcmp(f, "l") != 0) || n < 1 || h.len != l.len || cells % n != 0 ||
+        cells / n > 64) {
+        PyErr_SetString(PyExc_ValueError, "hull_groups: expected boxes (N, d), d <= 64, and int64 labels (N,), N >= 1");
+        goto done;
+    }
+    int d = (int)(cells / n);
+    HullWork w;
+    w.glo = PyMem_RawMalloc(sizeof(double) * (size_t)cells);
+    w.ghi = PyMem_RawMalloc(sizeof(double) * (size_t)cells);
+    w.alive = PyMem_RawMalloc((size_t)n);
+    w.parent = PyMem_RawMalloc(sizeof(int64_t) * (size_t)n);
+    w.owner = PyMem_RawMalloc(sizeof(int64_t) * (size_t)n);
+    w.hits = PyMem_RawMalloc(sizeof(int64_t) * (size_t)n);
+    if (w.glo && w.ghi && w.alive && w.parent && w.owner && w.hits) {
+        int64_t g;
+        Py_BEGIN_ALLOW_THREADS
+        g = hull_groups(l.buf, h.buf, (int64_t)n, d, lab.buf, &w);
+        Py_END_ALLOW_THREADS
+        result = PyLong_FromLongLong(g);
+    } else {
+        PyErr_NoMemory();
+    }
+    PyMem_RawFree(w.glo);
+    PyMem_RawFree(w.ghi);
+    PyMem_RawFree(w.alive);
+    PyMem_RawFree(w.parent);
+    PyMem_RawFree(w.owner);
+    PyMem_RawFree(w.hits);
+done:
+    PyBuffer_Release(&l);
+    PyBuffer_Release(&h);
+    PyBuffer_Release(&lab);
+    return result;
+}
+
 /* The outward steps on every element of a buffer, for the test of the
  * bit-pattern nextafter against numpy's. */
 static PyObject *py_outward(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
@@ -189,6 +250,8 @@ static PyMethodDef methods[] = {
      "newton(constants, target, x) -> converged; x is updated in place"},
     {"hc4", (PyCFunction)(void (*)(void))py_hc4, METH_FASTCALL,
      "hc4(coef, anchor_lo, anchor_hi, rhs_lo, rhs_hi, lo, hi, unit, passes, tol, seconds): contract in place"},
+    {"hull_groups", (PyCFunction)(void (*)(void))py_hull_groups, METH_FASTCALL,
+     "hull_groups(lo, hi, labels) -> number of groups (labels filled in)"},
     {"outward", (PyCFunction)(void (*)(void))py_outward, METH_FASTCALL,
      "outward(x, up, down): the kernel's outward steps of every element"},
     {"layout", py_layout, METH_NOARGS, "{'constants'|'inputs'|'outputs': [(name, offset, count), ...]}"},
