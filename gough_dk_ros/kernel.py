@@ -15,8 +15,8 @@ import numpy as np
 from .fastpath import Decision, FastPath, certify_fast_path
 from .formulation import Formulation
 from .interval import Interval
-from .kinematics import _ROT_ROWS, Pose, make_pose
-from .native import ENV_VAR, _kernel, available, disabled, status, warn_missing
+from .kinematics import Pose, make_pose
+from .native import _LAYOUT, ENV_VAR, _kernel, _slices, available, disabled, pack_constants, status, warn_missing
 from .results import Certificate, Proof, Solution
 from .search import Found
 
@@ -26,15 +26,8 @@ _RHO_CAP, _FALLBACK, _INVALID = 5, 6, 7  # the kernel's own decisions (csrc/fast
 _PROOFS = {1.0: Proof.KANTOROVICH, 2.0: Proof.KRAWCZYK, 3.0: Proof.INFLATION}
 
 
-def _slices(entries) -> dict[str, slice]:
-    return {name: slice(off, off + n) for name, off, n in entries}
-
-
 if _kernel is not None:
-    _LAYOUT = _kernel.layout()
-    _C = _slices(_LAYOUT["constants"])
     _O = _slices(_LAYOUT["outputs"])
-    _N_CONST = max(s.stop for s in _C.values())
     _N_OUT = max(s.stop for s in _O.values())
     # __call__ concatenates the inputs in this order, and reads the outputs here
     assert [e[0] for e in _LAYOUT["inputs"]] == ["readings", "errors", "position", "orientation", "linear_radius", "angular_radius"]
@@ -45,35 +38,6 @@ if _kernel is not None:
     _EX_PROOF, _U_PROOF, _ORIENTATION = _O["existence_proof"].start, _O["uniqueness_proof"].start, _O["orientation_bound"].start
     assert _O["position_hi"].start == _O["position_lo"].stop
     _BOUNDS = slice(_O["position_lo"].start, _O["position_hi"].stop)
-
-
-def pack_constants(form: Formulation, krawczyk_steps: int) -> np.ndarray:
-    """The kernel's constants of one formulation, by the layout's names."""
-    robot = form.robot
-    qm, qr = form.quad_midrad
-    lin, eta, kappa = form.pose_coef
-    values = {
-        "coef": form.coef, "anchor": form.anchor, "anchor_lo": form.anchor_iv.lo, "anchor_hi": form.anchor_iv.hi,
-        "quad_mid": qm, "quad_rad": qr, "lipschitz": form.lipschitz, "residual": form.residual,
-        "offset_tol": form.offset_tol, "leg_offsets": robot.leg_offsets, "rho_cap": form.rho_cap,
-        "dist2_lo": form.dist2.lo, "dist2_hi": form.dist2.hi,
-        "leg_min": robot.leg_range[:, 0], "leg_max": robot.leg_range[:, 1],
-        "ref_points": form.ref_points, "ref_norms": form.ref_norms, "ref_spread": form.ref_spread,
-        "rot_rows": _ROT_ROWS, "frame_lo": form.platform_frame.lo, "frame_hi": form.platform_frame.hi,
-        "frame_float": form.platform_frame_float, "pose_lin_lo": lin.lo, "pose_lin_hi": lin.hi,
-        "pose_eta_lo": eta.lo, "pose_eta_hi": eta.hi, "pose_kappa_lo": kappa.lo, "pose_kappa_hi": kappa.hi,
-        "distance_form": float(form.distance_form), "krawczyk_steps": float(krawczyk_steps),
-    }
-    if set(values) != set(_C):
-        raise RuntimeError(f"kernel layout mismatch: {sorted(set(values) ^ set(_C))}")
-    packed = np.zeros(_N_CONST)
-    for name, s in _C.items():
-        v = np.asarray(values[name], dtype=float).ravel()
-        if v.size != s.stop - s.start:
-            raise RuntimeError(f"kernel layout mismatch: {name} has {v.size} values, the kernel expects {s.stop - s.start}")
-        packed[s] = v
-    packed.setflags(write=False)
-    return packed
 
 
 class CompiledFastPath:

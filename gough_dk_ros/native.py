@@ -20,6 +20,11 @@ from __future__ import annotations
 import os
 import warnings
 
+import numpy as np
+
+from .formulation import Formulation
+from .kinematics import _ROT_ROWS
+
 try:
     from . import _kernel
 except ImportError as exc:  # not built: the numpy reference runs
@@ -28,7 +33,7 @@ except ImportError as exc:  # not built: the numpy reference runs
 else:
     IMPORT_ERROR = None
 
-__all__ = ["ENV_VAR", "available", "status", "extension", "warn_missing"]
+__all__ = ["ENV_VAR", "available", "status", "extension", "warn_missing", "pack_constants", "constants"]
 
 ENV_VAR = "GOUGH_DK_KERNEL"
 """``GOUGH_DK_KERNEL=0`` (or ``off``, ``no``, ``false``) selects the numpy
@@ -74,3 +79,52 @@ def warn_missing() -> None:
             RuntimeWarning,
             stacklevel=3,
         )
+
+
+def _slices(entries) -> dict[str, slice]:
+    return {name: slice(off, off + n) for name, off, n in entries}
+
+
+_LAYOUT = _kernel.layout() if _kernel is not None else {}
+_C = _slices(_LAYOUT.get("constants", ()))
+_N_CONST = max((s.stop for s in _C.values()), default=0)
+
+
+def pack_constants(form: Formulation, krawczyk_steps: int) -> np.ndarray:
+    """The kernel's constants of one formulation, by the layout's names."""
+    robot = form.robot
+    qm, qr = form.quad_midrad
+    lin, eta, kappa = form.pose_coef
+    values = {
+        "coef": form.coef, "anchor": form.anchor, "anchor_lo": form.anchor_iv.lo, "anchor_hi": form.anchor_iv.hi,
+        "quad_mid": qm, "quad_rad": qr, "lipschitz": form.lipschitz, "residual": form.residual,
+        "offset_tol": form.offset_tol, "leg_offsets": robot.leg_offsets, "rho_cap": form.rho_cap,
+        "dist2_lo": form.dist2.lo, "dist2_hi": form.dist2.hi,
+        "leg_min": robot.leg_range[:, 0], "leg_max": robot.leg_range[:, 1],
+        "ref_points": form.ref_points, "ref_norms": form.ref_norms, "ref_spread": form.ref_spread,
+        "rot_rows": _ROT_ROWS, "frame_lo": form.platform_frame.lo, "frame_hi": form.platform_frame.hi,
+        "frame_float": form.platform_frame_float, "pose_lin_lo": lin.lo, "pose_lin_hi": lin.hi,
+        "pose_eta_lo": eta.lo, "pose_eta_hi": eta.hi, "pose_kappa_lo": kappa.lo, "pose_kappa_hi": kappa.hi,
+        "distance_form": float(form.distance_form), "krawczyk_steps": float(krawczyk_steps),
+    }
+    if set(values) != set(_C):
+        raise RuntimeError(f"kernel layout mismatch: {sorted(set(values) ^ set(_C))}")
+    packed = np.zeros(_N_CONST)
+    for name, s in _C.items():
+        v = np.asarray(values[name], dtype=float).ravel()
+        if v.size != s.stop - s.start:
+            raise RuntimeError(f"kernel layout mismatch: {name} has {v.size} values, the kernel expects {s.stop - s.start}")
+        packed[s] = v
+    packed.setflags(write=False)
+    return packed
+
+
+
+
+def constants(form: Formulation) -> np.ndarray:
+    """:func:`pack_constants` of ``form`` for the search's kernels (which
+    read no Krawczyk step count), packed once per formulation."""
+    c = form.__dict__.get("_kernel_constants")
+    if c is None:
+        c = form.__dict__.setdefault("_kernel_constants", pack_constants(form, 1))
+    return c

@@ -24,6 +24,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from . import native
 from . import rounding as rd
 from .bisection import bisect
 from .contractors import LinearFilter, box_empty, contract, shave
@@ -290,9 +291,29 @@ regular cube: tight enough for the continuation proof of
 robot at ±0.1 mm the spread, 2.8 mm, is within 10 % of the sampled one)."""
 
 
-def _krawczyk_batch(form: Formulation, rhs: Interval, lo: np.ndarray, hi: np.ndarray):
+def _krawczyk_batch(form: Formulation, rhs: Interval, lo: np.ndarray, hi: np.ndarray, deadline: float = np.inf):
     """Returns contracted ``(lo, hi)`` and a mask of boxes proved to hold
-    exactly one solution (with their ``K(X)``)."""
+    exactly one solution (with their ``K(X)``). Compiled when the extension
+    is built (``csrc/fastpath.c``, ``krawczyk_batch``, which leaves the boxes
+    it reaches after ``deadline`` as they are)."""
+    ext = native.extension()
+    if ext is not None:
+        return _krawczyk_compiled(ext, form, rhs, lo, hi, deadline)
+    return _krawczyk_numpy(form, rhs, lo, hi)
+
+
+def _krawczyk_compiled(ext, form: Formulation, rhs: Interval, lo, hi, deadline: float = np.inf):
+    """:func:`_krawczyk_numpy` in the extension."""
+    lo, hi = np.ascontiguousarray(lo, dtype=float), np.ascontiguousarray(hi, dtype=float)
+    klo, khi, unique = np.empty_like(lo), np.empty_like(hi), np.empty(len(lo), np.uint8)
+    left = deadline - time.perf_counter() if deadline != np.inf else np.inf
+    ext.krawczyk_batch(native.constants(form), np.ascontiguousarray(rhs.lo, dtype=float),
+                       np.ascontiguousarray(rhs.hi, dtype=float), lo, hi, klo, khi, unique, float(left))
+    return np.maximum(lo, klo), np.minimum(hi, khi), unique.astype(bool), Interval._raw(klo, khi)
+
+
+def _krawczyk_numpy(form: Formulation, rhs: Interval, lo: np.ndarray, hi: np.ndarray):
+    """:func:`_krawczyk_batch` in numpy."""
     box = Interval._raw(lo, hi)
     mid = box.mid()
     jac = form.jacobian(mid)
@@ -414,7 +435,7 @@ def _branch_and_prune(form, rhs, domain, found, filt, settings, deadline) -> Sea
                 break
         small = width <= s.krawczyk_width
         if small.any():
-            klo, khi, unique, kb = _krawczyk_batch(form, rhs, lo[small], hi[small])
+            klo, khi, unique, kb = _krawczyk_batch(form, rhs, lo[small], hi[small], deadline)
             idx = np.flatnonzero(small)
             for j in np.flatnonzero(unique):
                 b = Interval._raw(lo[idx[j]], hi[idx[j]])
@@ -568,7 +589,7 @@ def _solution_regions(form, rhs, domain, filt, precision, consistency, s, deadli
         small = width <= s.krawczyk_width
         if small.any():
             idx = np.flatnonzero(small)
-            klo, khi, ok, _ = _krawczyk_batch(form, rhs, lo[idx], hi[idx])
+            klo, khi, ok, _ = _krawczyk_batch(form, rhs, lo[idx], hi[idx], deadline)
             for j in np.flatnonzero(ok):
                 b = Interval._raw(lo[idx[j]], hi[idx[j]])
                 out.regions.append(Region(b, Interval._raw(klo[j], khi[j]), 1, Proof.KRAWCZYK))
@@ -601,7 +622,7 @@ def _solution_regions(form, rhs, domain, filt, precision, consistency, s, deadli
                 out.unfinished = True
                 klo, khi, proved = hlo, hhi, np.zeros(len(hlo), bool)
             else:
-                klo, khi, proved, _ = _krawczyk_batch(form, rhs, hlo, hhi)
+                klo, khi, proved, _ = _krawczyk_batch(form, rhs, hlo, hhi, deadline)
         for j in range(len(hlo)):
             b = Interval._raw(hlo[j], hhi[j])
             e = Interval._raw(klo[j], khi[j]) if proved[j] else None

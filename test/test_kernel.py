@@ -36,6 +36,7 @@ from scipy.spatial.transform import Rotation
 
 from gough_dk_ros import InputError, Pose, Verdict, default_robot, inverse_kinematics, kernel, make_pose, native
 from gough_dk_ros.contractors import _hc4, _hc4_compiled
+from gough_dk_ros.search import _krawczyk_compiled, _krawczyk_numpy
 from gough_dk_ros.existence import newton
 from gough_dk_ros.fastpath import Decision, certify_fast_path
 from gough_dk_ros.interval import Interval
@@ -95,7 +96,7 @@ def test_outward_steps_equal_nextafter_bit_for_bit() -> None:
 def test_layout_is_filled_by_name() -> None:
     s = DKSolver(default_robot(), compiled=True)
     names = [e[0] for e in kernel._LAYOUT["constants"]]
-    assert len(names) == len(set(names)) and s._compiled.constants.size == kernel._N_CONST
+    assert len(names) == len(set(names)) and s._compiled.constants.size == native._N_CONST
 
 
 @built
@@ -316,6 +317,37 @@ def test_compiled_hc4_equals_the_numpy_reference_on_random_boxes() -> None:
                 boxes += len(lo)
                 emptied += int((got[0] > got[1]).any(axis=1).sum())
     assert boxes > 20_000 and 0 < emptied < boxes, (boxes, emptied)
+
+
+@built
+def test_compiled_krawczyk_batch_matches_the_numpy_reference() -> None:
+    """The search's Krawczyk test: the same proofs on thousands of small
+    boxes near solutions (inside and beside them), and K(X) within the float
+    noise of the approximate inverse C (each K(X) is an enclosure for any C;
+    the two compute C in another order)."""
+    rng = np.random.default_rng(17)
+    boxes = proved = 0
+    for robot, home in _robots(rng):
+        form = DKSolver(robot, compiled=False).form
+        for _ in range(25):
+            truth, reads, errs, *_ = _draw(rng, robot, home)
+            try:
+                rhs = form.rhs(reads, errs)
+            except InputError:
+                continue
+            x = form.pose_to_x(truth)
+            w = 10 ** rng.uniform(-6, -1.5, (40, 1)) * rng.uniform(0.3, 1, (40, 9))
+            shift = rng.uniform(-1, 1, (40, 9)) * w * rng.choice([0.3, 1.5], (40, 1))
+            lo, hi = x - w + shift, x + w + shift
+            with np.errstate(all="ignore"):
+                want = _krawczyk_numpy(form, rhs, lo, hi)
+            got = _krawczyk_compiled(native._kernel, form, rhs, lo, hi)
+            assert np.array_equal(got[2], want[2]), robot.name
+            for g, w_ in ((got[3].lo, want[3].lo), (got[3].hi, want[3].hi), (got[0], want[0]), (got[1], want[1])):
+                assert (np.abs(g - w_) <= 1e-9 * (1 + np.abs(w_))).all() or np.array_equal(g, w_), robot.name
+            boxes += len(lo)
+            proved += int(want[2].sum())
+    assert boxes > 7000 and 0.05 * boxes < proved < 0.9 * boxes, (boxes, proved)
 
 
 # -- the fallback -------------------------------------------------------------------

@@ -13,19 +13,11 @@
 #define _POSIX_C_SOURCE 199309L /* clock_gettime under -std=c99 */
 #include "contract.h"
 
-#include <time.h>
-
+#include "clock.h"
 #include "rounding.h"
 
 static inline double np_max(double a, double b) { return (a >= b || a != a) ? a : b; }
 static inline double np_min(double a, double b) { return (a <= b || a != a) ? a : b; }
-
-static double now_s(void)
-{
-    struct timespec t;
-    clock_gettime(CLOCK_MONOTONIC, &t);
-    return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
-}
 
 /* contractors._hc4_pass on one box: writes the contracted box to nlo, nhi
  * (empty: +inf, -inf). Each equation is projected against the same box
@@ -131,7 +123,7 @@ static void hc4_pass(const Hc4System *s, const double *lo, const double *hi, dou
 
 void hc4(const Hc4System *s, double *lo, double *hi, long n, int passes, double tol, double seconds)
 {
-    const double deadline = now_s() + seconds;
+    const double deadline = monotonic_s() + seconds;
     for (long i = 0; i < n; i++) {
         double *l = lo + 9 * i, *h = hi + 9 * i;
         int empty = 0;
@@ -145,7 +137,7 @@ void hc4(const Hc4System *s, double *lo, double *hi, long n, int passes, double 
             continue;
         }
         for (int k = 0; k < passes; k++) {
-            if (k && now_s() > deadline)
+            if (k && monotonic_s() > deadline)
                 break;
             double nl[9], nh[9];
             hc4_pass(s, l, h, nl, nh);

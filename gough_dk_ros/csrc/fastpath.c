@@ -9,8 +9,10 @@
  * Sums may run in another order than numpy's; Lemmas 2 and 3 hold for any
  * order, so both versions are sound and agree to a few ulps.
  */
+#define _POSIX_C_SOURCE 199309L /* clock_gettime under -std=c99 */
 #include "fastpath.h"
 
+#include "clock.h"
 #include "interval.h"
 
 #define N 9 /* unknowns and equations (Merlet §4.2.1, eq. 3-5) */
@@ -853,4 +855,39 @@ int certify_fast_path(const KernelConstants *k, const KernelInputs *in, KernelOu
         return KERNEL_FALLBACK;
     out->orientation_bound[0] = orientation_bound(k, out->pose_orientation, rot_lo, rot_hi);
     return KERNEL_UNIQUE;
+}
+
+/* [search._krawczyk_batch] K(X) of n boxes (n, 9) at their midpoints, with C
+ * the float inverse of J(mid) (any C keeps K(X) an enclosure; where J(mid)
+ * is singular C = 0 and K(X) proves nothing). unique[i] = 1 when K(X) lies
+ * in the interior of X: exactly one solution in X (Krawczyk 1969, Neumaier
+ * 1990 Thm. 5.1.8; K(X) in int X also implies C and J(X) nonsingular). A box
+ * reached after `seconds` (or with a non-finite intermediate) gets K(X) =
+ * X and unique = 0. */
+void krawczyk_batch(const KernelConstants *k, const double rlo[N], const double rhi[N], const double *lo,
+                    const double *hi, long n, double *klo, double *khi, unsigned char *unique, double seconds)
+{
+    const double deadline = monotonic_s() + seconds;
+    for (long b = 0; b < n; b++) {
+        const double *bl = lo + N * b, *bh = hi + N * b;
+        double *kl = klo + N * b, *kh = khi + N * b;
+        double mid[N], p[27], j[N * N], c[N * N], plo[27], phi[27], cflo[N], cfhi[N];
+        int ok = monotonic_s() <= deadline;
+        if (ok) {
+            for (int i = 0; i < N; i++)
+                mid[i] = iv_mid(bl[i], bh[i]);
+            offsets(k, mid, p);
+            jacobian(k, p, j);
+            if (!inv9(j, c))
+                for (int i = 0; i < N * N; i++)
+                    c[i] = 0.0;
+            ok = c_times_f(k, rlo, rhi, mid, c, plo, phi, cflo, cfhi) && krawczyk(k, bl, bh, mid, c, cflo, cfhi, kl, kh);
+        }
+        if (!ok)
+            for (int i = 0; i < N; i++) {
+                kl[i] = bl[i];
+                kh[i] = bh[i];
+            }
+        unique[b] = ok && interior(kl, kh, bl, bh);
+    }
 }

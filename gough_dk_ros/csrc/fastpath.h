@@ -104,4 +104,10 @@ int certify_fast_path(const KernelConstants *k, const KernelInputs *in, KernelOu
  * returns 1 when converged. */
 int newton(const KernelConstants *k, const double target[9], double x[9], int max_iter, double tol);
 
+/* search._krawczyk_batch: K(X) of n boxes (n, 9) lo, hi, for the right-hand
+ * sides rlo, rhi (9,), into klo, khi (n, 9); unique (n,) is 1 where K(X) lies
+ * in the interior of X. Boxes reached after `seconds` are left as they are. */
+void krawczyk_batch(const KernelConstants *k, const double rlo[9], const double rhi[9], const double *lo,
+                    const double *hi, long n, double *klo, double *khi, unsigned char *unique, double seconds);
+
 #endif

@@ -121,6 +121,46 @@ done:
     return result;
 }
 
+/* krawczyk_batch(constants, rhs_lo, rhs_hi, lo, hi, klo, khi, unique, seconds):
+ * search._krawczyk_batch on the boxes (N, 9); unique is a uint8 array (N,). */
+static PyObject *py_krawczyk_batch(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    static const char *what[7] = {"constants", "rhs_lo", "rhs_hi", "lo", "hi", "klo", "khi"};
+    Py_buffer b[8];
+    int got = 0;
+    PyObject *result = NULL;
+    if (nargs != 9) {
+        PyErr_SetString(PyExc_TypeError, "krawczyk_batch(constants, rhs_lo, rhs_hi, lo, hi, klo, khi, unique, seconds)");
+        return NULL;
+    }
+    double seconds = PyFloat_AsDouble(args[8]);
+    if (PyErr_Occurred())
+        return NULL;
+    static const Py_ssize_t least[3] = {COUNT(KernelConstants), 9, 9};
+    for (; got < 7; got++)
+        if (!get_doubles(args[got], &b[got], got < 3 ? least[got] : 0, got >= 5, what[got]))
+            goto done;
+    if (PyObject_GetBuffer(args[7], &b[7], PyBUF_C_CONTIGUOUS | PyBUF_WRITABLE) < 0)
+        goto done;
+    got = 8;
+    Py_ssize_t cells = b[3].len / (Py_ssize_t)sizeof(double);
+    if (cells % 9 || b[4].len != b[3].len || b[5].len != b[3].len || b[6].len != b[3].len || b[7].itemsize != 1 ||
+        b[7].len != cells / 9) {
+        PyErr_SetString(PyExc_ValueError, "krawczyk_batch: expected boxes (N, 9), K bounds (N, 9) and uint8 flags (N,)");
+        goto done;
+    }
+    Py_BEGIN_ALLOW_THREADS
+    krawczyk_batch(b[0].buf, b[1].buf, b[2].buf, b[3].buf, b[4].buf, (long)(cells / 9), b[5].buf, b[6].buf, b[7].buf,
+                   seconds);
+    Py_END_ALLOW_THREADS
+    result = Py_None;
+    Py_INCREF(result);
+done:
+    while (got-- > 0)
+        PyBuffer_Release(&b[got]);
+    return result;
+}
+
 /* hull_groups(lo, hi, labels) -> groups: hulls._hull_groups on the boxes
  * (N, d) lo, hi; labels is an int64 array (N,). */
 static PyObject *py_hull_groups(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
@@ -250,6 +290,8 @@ static PyMethodDef methods[] = {
      "newton(constants, target, x) -> converged; x is updated in place"},
     {"hc4", (PyCFunction)(void (*)(void))py_hc4, METH_FASTCALL,
      "hc4(coef, anchor_lo, anchor_hi, rhs_lo, rhs_hi, lo, hi, unit, passes, tol, seconds): contract in place"},
+    {"krawczyk_batch", (PyCFunction)(void (*)(void))py_krawczyk_batch, METH_FASTCALL,
+     "krawczyk_batch(constants, rhs_lo, rhs_hi, lo, hi, klo, khi, unique, seconds)"},
     {"hull_groups", (PyCFunction)(void (*)(void))py_hull_groups, METH_FASTCALL,
      "hull_groups(lo, hi, labels) -> number of groups (labels filled in)"},
     {"outward", (PyCFunction)(void (*)(void))py_outward, METH_FASTCALL,
