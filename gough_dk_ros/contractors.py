@@ -247,6 +247,31 @@ def shared_contract(form: Formulation, rhs: Interval, lo: np.ndarray, hi: np.nda
     rows = form.shared_rows(rhs)
     if rows is None:
         return lo, hi
+    ext = native.extension()
+    if ext is not None:
+        return _shared_compiled(ext, form, rows, lo, hi)
+    return _shared_numpy(form, rows, lo, hi)
+
+
+def _shared_compiled(ext, form: Formulation, rows, lo, hi):
+    """:func:`_shared_numpy` in the extension (``csrc/contract.c``), on copies."""
+    k, pe, pf, r = rows
+    table = form.__dict__.get("_shared_table")
+    if table is None:
+        a = form.anchor_iv[:6]
+        table = form.__dict__.setdefault("_shared_table", (
+            np.ascontiguousarray(np.column_stack([k, pe, pf]), dtype=float),
+            np.ascontiguousarray(a.lo, dtype=float), np.ascontiguousarray(a.hi, dtype=float),
+        ))
+    idx, alo, ahi = table
+    lo = np.array(lo, dtype=float, order="C")
+    hi = np.array(hi, dtype=float, order="C")
+    ext.shared_contract(idx, np.ascontiguousarray(r.lo, dtype=float), np.ascontiguousarray(r.hi, dtype=float), alo, ahi, lo, hi)
+    return lo, hi
+
+
+def _shared_numpy(form: Formulation, rows, lo, hi):
+    """:func:`shared_contract` in numpy; ``rows`` from ``form.shared_rows``."""
     k, pe, pf, r = rows
     n = len(lo)
     a = form.anchor_iv[:6]

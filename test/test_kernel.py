@@ -35,7 +35,7 @@ from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 from gough_dk_ros import InputError, Pose, Verdict, default_robot, inverse_kinematics, kernel, make_pose, native
-from gough_dk_ros.contractors import _hc4, _hc4_compiled
+from gough_dk_ros.contractors import _hc4, _hc4_compiled, _shared_compiled, _shared_numpy
 from gough_dk_ros.search import _krawczyk_compiled, _krawczyk_numpy
 from gough_dk_ros.existence import newton
 from gough_dk_ros.fastpath import Decision, certify_fast_path
@@ -317,6 +317,38 @@ def test_compiled_hc4_equals_the_numpy_reference_on_random_boxes() -> None:
                 boxes += len(lo)
                 emptied += int((got[0] > got[1]).any(axis=1).sum())
     assert boxes > 20_000 and 0 < emptied < boxes, (boxes, emptied)
+
+
+@built
+def test_compiled_shared_point_contractor_matches_the_numpy_reference() -> None:
+    """contractors.shared_contract (the equations of legs sharing a point),
+    compiled, on thousands of boxes of every robot: the same operations in
+    the same order, so the same bounds up to the order numpy sums three
+    terms in (Lemma 2 holds for any order)."""
+    rng = np.random.default_rng(23)
+    boxes = moved = 0
+    for robot, home in _robots(rng):
+        form = DKSolver(robot, compiled=False).form
+        for _ in range(30):
+            truth, reads, errs, *_ = _draw(rng, robot, home)
+            try:
+                rows = form.shared_rows(form.rhs(reads, errs))
+            except InputError:
+                continue
+            if rows is None:
+                break
+            x = form.pose_to_x(truth)
+            w = 10 ** rng.uniform(-6, -0.5, (40, 1)) * rng.uniform(0.3, 1, (40, 9))
+            shift = rng.uniform(-1, 1, (40, 9)) * w * rng.choice([0.3, 1.5], (40, 1))
+            lo, hi = x - w + shift, x + w + shift
+            with np.errstate(all="ignore"):
+                want = _shared_numpy(form, rows, lo, hi)
+            got = _shared_compiled(native._kernel, form, rows, lo, hi)
+            for g, w_ in zip(got, want):
+                assert (np.abs(g - w_) <= TOL * (1 + np.abs(w_))).all() or np.array_equal(g, w_), robot.name
+            boxes += len(lo)
+            moved += int(((want[0] > lo) | (want[1] < hi)).any(axis=1).sum())
+    assert boxes > 5000 and moved > 0.1 * boxes, (boxes, moved)
 
 
 @built

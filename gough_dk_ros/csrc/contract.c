@@ -14,7 +14,7 @@
 #include "contract.h"
 
 #include "clock.h"
-#include "rounding.h"
+#include "interval.h"
 
 static inline double np_max(double a, double b) { return (a >= b || a != a) ? a : b; }
 static inline double np_min(double a, double b) { return (a <= b || a != a) ? a : b; }
@@ -158,4 +158,69 @@ void hc4(const Hc4System *s, double *lo, double *hi, long n, int passes, double 
                 break;
         }
     }
+}
+
+/* Interval.__mul__ by the point 2.0 or 0.5 (interval._mul_bounds' point
+ * path): both products, then one outward step each (Lemma 1). */
+static inline void times_point(double a, double lo, double hi, double *olo, double *ohi)
+{
+    double p1 = a * lo, p2 = a * hi;
+    *olo = rd_down(np_min(p1, p2));
+    *ohi = rd_up(np_max(p1, p2));
+}
+
+/* contractors.shared_contract on one box, the operations of the numpy
+ * version on Interval objects one by one (each op of interval.h is Lemma 1,
+ * the sum over c Lemma 2). Every row uses the box as it came in; the rows'
+ * results are intersected with it. */
+static void shared_one(const SharedSystem *s, double *lo, double *hi)
+{
+    double elo[27], ehi[27], nlo[9], nhi[9];
+    for (int i = 0; i < 18; i++) {
+        elo[i] = s->alo[i];
+        ehi[i] = s->ahi[i];
+    }
+    for (int i = 0; i < 9; i++) {
+        elo[18 + i] = lo[i];
+        ehi[18 + i] = hi[i];
+        nlo[i] = lo[i];
+        nhi[i] = hi[i];
+    }
+    for (int p = 0; p < s->count; p++) {
+        int k = (int)s->rows[3 * p], e = (int)s->rows[3 * p + 1], f = (int)s->rows[3 * p + 2];
+        double dlo[3], dhi[3], mlo[3], mhi[3], tlo[3], thi[3], slo, shi;
+        for (int c = 0; c < 3; c++) {
+            double blo, bhi, ulo, uhi;
+            iv_sub(elo[3 * f + c], ehi[3 * f + c], elo[3 * e + c], ehi[3 * e + c], &dlo[c], &dhi[c]); /* D */
+            iv_add(elo[3 * f + c], ehi[3 * f + c], elo[3 * e + c], ehi[3 * e + c], &mlo[c], &mhi[c]); /* S */
+            times_point(2.0, lo[3 * k + c], hi[3 * k + c], &blo, &bhi);                              /* 2 B_kc */
+            iv_sub(blo, bhi, mlo[c], mhi[c], &ulo, &uhi);
+            iv_mul(dlo[c], dhi[c], ulo, uhi, &tlo[c], &thi[c]);
+        }
+        rd_sum_bounds(tlo, thi, 3, 1, &slo, &shi);
+        for (int c = 0; c < 3; c++) {
+            double olo = rd_down(slo - tlo[c]), ohi = rd_up(shi - thi[c]); /* the other two terms */
+            int usable = (dlo[c] > 0.0 || dhi[c] < 0.0) && isfinite(olo) && isfinite(ohi);
+            if (!usable)
+                continue; /* numpy: no bound (-inf, inf) from this row */
+            double qlo, qhi, wlo, whi, xlo, xhi;
+            iv_sub(s->rlo[p], s->rhi[p], olo, ohi, &wlo, &whi); /* D_c u_c in r - the others */
+            if (!iv_div(wlo, whi, dlo[c], dhi[c], &qlo, &qhi)) /* 0 is not in D_c (usable) */
+                continue;
+            iv_add(qlo, qhi, mlo[c], mhi[c], &xlo, &xhi);
+            times_point(0.5, xlo, xhi, &xlo, &xhi); /* B_kc = (u_c + S_c) / 2 */
+            nlo[3 * k + c] = np_max(nlo[3 * k + c], xlo);
+            nhi[3 * k + c] = np_min(nhi[3 * k + c], xhi);
+        }
+    }
+    for (int i = 0; i < 9; i++) {
+        lo[i] = nlo[i];
+        hi[i] = nhi[i];
+    }
+}
+
+void shared_contract(const SharedSystem *s, double *lo, double *hi, long n)
+{
+    for (long i = 0; i < n; i++)
+        shared_one(s, lo + 9 * i, hi + 9 * i);
 }

@@ -25,4 +25,17 @@ typedef struct {
  * since the call. */
 void hc4(const Hc4System *sys, double *lo, double *hi, long n, int passes, double tol, double seconds);
 
+/* The equations of contractors.shared_contract: rows p < count of
+ * Formulation.shared_rows, sum_c D_c (2 B_kc - S_c) in r_p with D = P_f -
+ * P_e, S = P_f + P_e, the endpoints P numbered [A_0..A_5, B_r1, B_r2, B_r3]. */
+typedef struct {
+    int count;
+    const double *rows;       /* (count, 3): k, e, f as small integers */
+    const double *rlo, *rhi;  /* (count,) */
+    const double *alo, *ahi;  /* (6, 3) anchor boxes of the legs */
+} SharedSystem;
+
+/* contractors.shared_contract on n non-empty boxes, in place. */
+void shared_contract(const SharedSystem *sys, double *lo, double *hi, long n);
+
 #endif

@@ -121,6 +121,43 @@ done:
     return result;
 }
 
+/* shared_contract(rows, rhs_lo, rhs_hi, anchor_lo, anchor_hi, lo, hi):
+ * contractors.shared_contract on the boxes (N, 9), in place. */
+static PyObject *py_shared_contract(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    static const char *what[7] = {"rows", "rhs_lo", "rhs_hi", "anchor_lo", "anchor_hi", "lo", "hi"};
+    Py_buffer b[7];
+    int got = 0;
+    PyObject *result = NULL;
+    if (nargs != 7) {
+        PyErr_SetString(PyExc_TypeError, "shared_contract(rows, rhs_lo, rhs_hi, anchor_lo, anchor_hi, lo, hi)");
+        return NULL;
+    }
+    for (; got < 7; got++)
+        if (!get_doubles(args[got], &b[got], got == 3 || got == 4 ? 18 : 0, got >= 5, what[got]))
+            goto done;
+    Py_ssize_t count = b[1].len / (Py_ssize_t)sizeof(double), cells = b[5].len / (Py_ssize_t)sizeof(double);
+    int ok = b[0].len == 3 * b[1].len && b[2].len == b[1].len && b[6].len == b[5].len && cells % 9 == 0;
+    for (Py_ssize_t i = 0; ok && i < 3 * count; i++) { /* endpoint and point indices in range */
+        double v = ((const double *)b[0].buf)[i];
+        ok = v >= 0 && v < (i % 3 == 0 ? 3 : 9) && v == (double)(int)v;
+    }
+    if (!ok) {
+        PyErr_SetString(PyExc_ValueError, "shared_contract: expected rows (P, 3) of indices, rhs (P,), boxes (N, 9)");
+        goto done;
+    }
+    SharedSystem s = {(int)count, b[0].buf, b[1].buf, b[2].buf, b[3].buf, b[4].buf};
+    Py_BEGIN_ALLOW_THREADS
+    shared_contract(&s, b[5].buf, b[6].buf, (long)(cells / 9));
+    Py_END_ALLOW_THREADS
+    result = Py_None;
+    Py_INCREF(result);
+done:
+    while (got-- > 0)
+        PyBuffer_Release(&b[got]);
+    return result;
+}
+
 /* krawczyk_batch(constants, rhs_lo, rhs_hi, lo, hi, klo, khi, unique, seconds):
  * search._krawczyk_batch on the boxes (N, 9); unique is a uint8 array (N,). */
 static PyObject *py_krawczyk_batch(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
@@ -290,6 +327,8 @@ static PyMethodDef methods[] = {
      "newton(constants, target, x) -> converged; x is updated in place"},
     {"hc4", (PyCFunction)(void (*)(void))py_hc4, METH_FASTCALL,
      "hc4(coef, anchor_lo, anchor_hi, rhs_lo, rhs_hi, lo, hi, unit, passes, tol, seconds): contract in place"},
+    {"shared_contract", (PyCFunction)(void (*)(void))py_shared_contract, METH_FASTCALL,
+     "shared_contract(rows, rhs_lo, rhs_hi, anchor_lo, anchor_hi, lo, hi): contract in place"},
     {"krawczyk_batch", (PyCFunction)(void (*)(void))py_krawczyk_batch, METH_FASTCALL,
      "krawczyk_batch(constants, rhs_lo, rhs_hi, lo, hi, klo, khi, unique, seconds)"},
     {"hull_groups", (PyCFunction)(void (*)(void))py_hull_groups, METH_FASTCALL,
