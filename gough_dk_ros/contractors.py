@@ -219,7 +219,7 @@ def linear_contract(filt: LinearFilter, lo: np.ndarray, hi: np.ndarray):
     a = filt.a[None]  # (1, m, 9)
     x = Interval._raw(lo[:, None, :], hi[:, None, :])
     t = Interval._raw(a, a) * x  # (N, m, 9)
-    tot_hi = rd.upper_bound(t.hi, axis=-1)  # upper bound of a . x
+    _, tot_hi = rd.sum_bounds(t.lo, t.hi, axis=-1)  # upper bound of a . x (Lemma 2, terms of any sign)
     # a_j x_j >= b - sum_{i != j} max(a_i x_i)
     rest = rd.up(tot_hi[..., None] - t.hi)  # upper bound of the others (>= exact)
     need = rd.down(filt.b_prune[None, :, None] - rest)

@@ -49,32 +49,30 @@
 
 /* Lemma 1: the next double above x (numpy.nextafter(x, +inf)), by its bit
  * pattern: for a finite non-zero double, the neighbour away from (towards)
- * zero is the integer one above (below) its magnitude's pattern. */
+ * zero is the integer one above (below) its magnitude's pattern. Written
+ * without branches on the sign (selects, not jumps: the signs of bounds are
+ * unpredictable); +-0 goes to the smallest subnormal, NaN and +inf stay. */
 static inline double rd_up(double x)
 {
     uint64_t b;
-    if (x != x || x == RD_INF)
-        return x;
-    if (x == 0.0)
-        return RD_ETA;
+    double y;
     memcpy(&b, &x, sizeof b);
-    b = x > 0.0 ? b + 1 : b - 1;
-    memcpy(&x, &b, sizeof b);
-    return x;
+    b = b + 1 - ((b >> 63) << 1); /* +1 on the pattern of a positive x, -1 on a negative one */
+    memcpy(&y, &b, sizeof b);
+    y = x == 0.0 ? RD_ETA : y;
+    return (x != x || x == RD_INF) ? x : y;
 }
 
 /* Lemma 1: the next double below x (numpy.nextafter(x, -inf)). */
 static inline double rd_down(double x)
 {
     uint64_t b;
-    if (x != x || x == -RD_INF)
-        return x;
-    if (x == 0.0)
-        return -RD_ETA;
+    double y;
     memcpy(&b, &x, sizeof b);
-    b = x > 0.0 ? b - 1 : b + 1;
-    memcpy(&x, &b, sizeof b);
-    return x;
+    b = b - 1 + ((b >> 63) << 1);
+    memcpy(&y, &b, sizeof b);
+    y = x == 0.0 ? -RD_ETA : y;
+    return (x != x || x == -RD_INF) ? x : y;
 }
 
 /* a * b with 0 * inf = 0 (IEEE 1788 set semantics; inputs are never NaN). */

@@ -1,0 +1,116 @@
+"""The contractors never lose a solution: checked against exact solutions
+(Fractions) on every robot, through the dispatching functions, so that the
+compiled and the numpy paths are each tested by the suite's two passes."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from fractions import Fraction
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from gough_dk_ros import default_robot, make_pose
+from gough_dk_ros.contractors import LinearFilter, contract, linear_contract, shave
+from gough_dk_ros.interval import Interval
+from gough_dk_ros.robot import PLANAR_66_POSE, canonical_triangle, grandon_321, planar_66_instance, random_planar_robot
+from gough_dk_ros.robot import Robot
+from gough_dk_ros.solver import DKSolver
+
+
+def _exact_values(coef, anchors, x) -> np.ndarray:
+    """sum_c (sum_k coef_ek x_kc - a_ec)^2 for each row, in Fractions, then
+    the two doubles around each (an enclosure of the exact value)."""
+    xs = [Fraction(v) for v in x]
+    out = []
+    for c_e, a_e in zip(coef, anchors):
+        u = [sum(Fraction(c_e[k]) * xs[3 * k + j] for k in range(3)) - Fraction(a_e[j]) for j in range(3)]
+        out.append(float(sum(t * t for t in u)))
+    v = np.array(out)
+    return np.nextafter(v, -np.inf), np.nextafter(v, np.inf)
+
+
+def _exact_problem(form, x):
+    """A formulation and right-hand sides of which ``x`` is an exact
+    solution: anchors at the lower ends of their boxes (inside them), the
+    nine right-hand sides and the redundant distances enclosing the exact
+    values at ``x``."""
+    coef, anchors = form.hc4_coef, form.hc4_anchor_iv.lo
+    lo, hi = _exact_values(coef, anchors, x)
+    exact = dataclasses.replace(form, extra_dist2=Interval._raw(lo[9:], hi[9:]))
+    return exact, Interval._raw(lo[:9], hi[:9])
+
+
+def _cases():
+    d = default_robot()
+    tol = np.full((6, 3), 3e-5)
+    uncertain = dataclasses.replace(d, base_tolerance=tol, platform_tolerance=tol, name="uncertain")
+    rng = np.random.default_rng(4)
+    base = [[0, 0, 0], [0.9841, 0, 0], [0.4036, 1.1498, 0], [1.7279, 1.2767, 0.0284], [1.5687, 1.2051, 0.1097], [0.8738, 0.4086, 0.1524]]
+    tri = canonical_triangle(1.1017852420638357, 1.2608187346756694, 1.174983375089277)
+    r321 = Robot(architecture="3-2-1", base_points=base, platform_points=tri[[0, 0, 0, 1, 1, 2]],
+                 leg_range=[[0.05, 4.0]] * 6, sensor_error=[1e-5] * 6, name="321_points")
+    return [
+        (d, make_pose([0.01, 0, 0.52])), (uncertain, make_pose([0, 0.01, 0.515])),
+        (planar_66_instance(), make_pose(*PLANAR_66_POSE)), (random_planar_robot(rng), make_pose([0, 0, 0.65])),
+        (r321, make_pose([0.5, 0.5, 1.0])), (grandon_321(), make_pose([0.6, 0.5, 0.9])),
+    ]
+
+
+@pytest.mark.parametrize("robot,pose", _cases(), ids=lambda v: getattr(v, "name", ""))
+def test_contract_and_shave_keep_an_exact_solution(robot, pose) -> None:
+    """``contract`` (the shared-point equations, HC4, the linear filters) and
+    ``shave`` (3B) on random boxes around an exact solution: it stays in
+    every contracted box."""
+    rng = np.random.default_rng(8)
+    solver = DKSolver(robot)
+    form = solver.form
+    for trial in range(40):
+        x = form.pose_to_x(make_pose(pose.position + rng.uniform(-0.02, 0.02, 3), pose.orientation))
+        exact, rhs = _exact_problem(form, x)
+        filt = solver.filters(rhs, above_base=True, joint_limits=False)
+        keep = filt.size == 0 or (filt.a @ x >= filt.b_prune + 1e-9).all()  # the filter's own margin aside
+        w = 10 ** rng.uniform(-7, -1, (30, 1)) * rng.uniform(0.1, 1, (30, 9))
+        lo = x - w * rng.uniform(0, 1, (30, 9))
+        hi = x + w * rng.uniform(0, 1, (30, 9))
+        for passes, tol in ((2, 0.0), (20, 1e-3)):
+            clo, chi = contract(exact, rhs, lo, hi, filt if keep else None, passes, tol)
+            assert ((clo <= x) & (x <= chi)).all(), (robot.name, trial)
+        if trial % 10 == 0:
+            slo, shi = shave(exact, rhs, lo[:3], hi[:3], filt if keep else None)
+            assert ((slo <= x) & (x <= shi)).all(), (robot.name, trial)
+
+
+def test_linear_contract_keeps_a_point_of_a_cancelling_sum() -> None:
+    """a . x summed with cancellation: the float sum of the terms' upper
+    bounds (1.0e14 apart) fell below the exact sum and a point on the
+    constraint was dropped. Lemma 2 needs the sum of the magnitudes."""
+    x = np.array([0.23643249400513433, 0.9009273926518706, -71168077456073.25, 897298894274.4877, -37633709597902.91,
+                  -153347102.0548487, 6554051876408.835, -18160.172726167744, 991873.7534611899])
+    exact = sum(Fraction(v) for v in x)
+    b = float(exact)
+    if Fraction(b) > exact:
+        b = math.nextafter(b, -math.inf)
+    filt = LinearFilter(np.ones((1, 9)), np.array([b]), np.array([b]), ("sum",))
+    lo, hi = linear_contract(filt, x[None], x[None])
+    assert ((lo <= x) & (x <= hi)).all()
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    x=st.lists(st.floats(-1e15, 1e15, allow_nan=False), min_size=9, max_size=9),
+    a=st.lists(st.sampled_from([-2.0, -1.0, -0.5, 0.0, 0.3, 1.0, 3.0]), min_size=9, max_size=9),
+    w=st.floats(0.0, 10.0),
+)
+def test_linear_contract_keeps_every_point_that_satisfies_the_constraint(x, a, w) -> None:
+    x, a = np.array(x), np.array(a)
+    exact = sum(Fraction(p) * Fraction(q) for p, q in zip(a, x))
+    b = float(exact)
+    if Fraction(b) > exact:
+        b = math.nextafter(b, -math.inf)
+    filt = LinearFilter(a[None], np.array([b]), np.array([b]), ("c",))
+    lo, hi = linear_contract(filt, (x - w)[None], (x + w)[None])
+    assert ((lo <= x) & (x <= hi)).all()
