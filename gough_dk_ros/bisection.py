@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import native
 from .formulation import Formulation
 from .interval import Interval
 
@@ -18,7 +19,24 @@ __all__ = ["choose_variable", "bisect"]
 
 
 def choose_variable(form: Formulation, lo: np.ndarray, hi: np.ndarray, depth: np.ndarray, rounds: int) -> np.ndarray:
-    """Index (N,) of the variable to split in each box (N, 9)."""
+    """Index (N,) of the variable to split in each box (N, 9); compiled
+    when the extension is built (``csrc/fastpath.c``)."""
+    ext = native.extension()
+    if ext is not None:
+        return _choose_compiled(ext, form, lo, hi, depth, rounds)
+    return _choose_numpy(form, lo, hi, depth, rounds)
+
+
+def _choose_compiled(ext, form: Formulation, lo, hi, depth, rounds: int) -> np.ndarray:
+    """:func:`_choose_numpy` in the extension."""
+    choice = np.empty(len(lo))
+    ext.choose_variable(native.constants(form), np.ascontiguousarray(lo, dtype=float), np.ascontiguousarray(hi, dtype=float),
+                        np.ascontiguousarray(depth, dtype=float), int(rounds), choice)
+    return choice.astype(np.intp)
+
+
+def _choose_numpy(form: Formulation, lo, hi, depth, rounds: int) -> np.ndarray:
+    """:func:`choose_variable` in numpy."""
     w = hi - lo
     jmag = form.jacobian_enclosure(Interval._raw(lo, hi)).mag()  # (N, 9, 9)
     smear = jmag.max(axis=1) * w

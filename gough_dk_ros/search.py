@@ -68,7 +68,12 @@ class SearchSettings:
         binds first.
     batch: 2048 boxes a round: large enough that numpy's per-call overhead is
         amortised, small enough to stay in cache.
-    hc4_passes: 2 (see :func:`~gough_dk_ros.contractors.hc4`).
+    hc4_passes, hc4_tol: at most 8 passes for point problems
+        (:func:`branch_and_prune`), a box stopping once no width shrank by
+        3 % in a pass. Compiled, a pass costs about 6 µs a box, and the
+        planar 6-6 ``solve_all`` takes 2,055 boxes against 4,837 with 2
+        passes, in less time (with numpy a pass cost 50 µs and 2 paid
+        best). :func:`solution_regions` keeps 2 (``_REGION_HC4_PASSES``).
     krawczyk_width: 0.02 m; above it ``C J(X)`` is too far from the identity
         for Krawczyk to prove anything, so it would only cost time.
     min_width, min_width_error_ratio: 1e-9 m and 0.1. A box narrower than
@@ -97,7 +102,8 @@ class SearchSettings:
 
     max_boxes: int = 2_000_000
     batch: int = 2048
-    hc4_passes: int = 2
+    hc4_passes: int = 8
+    hc4_tol: float = 0.03
     krawczyk_width: float = 0.02
     min_width: float = 1e-9
     min_width_error_ratio: float = 0.1
@@ -411,7 +417,7 @@ def _branch_and_prune(form, rhs, domain, found, filt, settings, deadline) -> Sea
         if found or out.unproved:
             keep = _cut(found + out.unproved, lo, hi)
             lo, hi, depth, tried = lo[keep], hi[keep], depth[keep], tried[keep]
-        lo, hi = _filter(form, rhs, lo, hi, filt, s.consistency, s.hc4_passes, in_loop=True, deadline=deadline)
+        lo, hi = _filter(form, rhs, lo, hi, filt, s.consistency, s.hc4_passes, in_loop=True, deadline=deadline, tol=s.hc4_tol)
         keep = ~box_empty(lo, hi)
         lo, hi, depth, tried = lo[keep], hi[keep], depth[keep], tried[keep]
         if not len(lo):
@@ -553,11 +559,18 @@ On the planar 6-6 instance full 3B per box costs 16 s for 15 boxes, this
 3.5 s for about 300, plain 2B 0.9 s for about 4,800."""
 
 
-def _filter(form, rhs, lo, hi, filt, consistency, passes, in_loop=False, deadline=np.inf):
+_REGION_HC4_PASSES = 2
+"""HC4 passes in :func:`solution_regions`' loop. Its leaves only make the
+hulls, which then get 3B; on Grandon et al.'s example the leaves of 4
+passes give a selected hull 1.2 % wider than Table 2's 3B row in y3, those
+of 2 passes 1.0 %."""
+
+
+def _filter(form, rhs, lo, hi, filt, consistency, passes, in_loop=False, deadline=np.inf, tol=0.0):
     if consistency == "3B":
         kw = dict(_SHAVE_IN_LOOP, passes=passes) if in_loop else {}
         return shave(form, rhs, lo, hi, filt, deadline=deadline, **kw)
-    return contract(form, rhs, lo, hi, filt, passes)
+    return contract(form, rhs, lo, hi, filt, passes, tol, deadline)
 
 
 def _solution_regions(form, rhs, domain, filt, precision, consistency, s, deadline) -> RegionOutcome:
@@ -580,7 +593,7 @@ def _solution_regions(form, rhs, domain, filt, precision, consistency, s, deadli
             rest_lo, rest_hi = [lo] + stack_lo, [hi] + stack_hi
             break
         out.boxes += len(lo)
-        lo, hi = contract(form, rhs, lo, hi, filt, s.hc4_passes, deadline=deadline)
+        lo, hi = contract(form, rhs, lo, hi, filt, _REGION_HC4_PASSES, deadline=deadline)
         keep = ~box_empty(lo, hi)
         lo, hi, depth = lo[keep], hi[keep], depth[keep]
         if not len(lo):
@@ -615,7 +628,7 @@ def _solution_regions(form, rhs, domain, filt, precision, consistency, s, deadli
         proved = np.zeros(len(hlo), bool)
         klo, khi = hlo, hhi
         if not out.timed_out:  # all hulls in one batch
-            hlo, hhi = _filter(form, rhs, hlo, hhi, filt, consistency, s.hc4_passes, deadline=deadline)
+            hlo, hhi = _filter(form, rhs, hlo, hhi, filt, consistency, _REGION_HC4_PASSES, deadline=deadline)
             keep = ~box_empty(hlo, hhi)
             hlo, hhi, sizes = hlo[keep], hhi[keep], [n for n, k in zip(sizes, keep) if k]
             if time.perf_counter() > deadline:

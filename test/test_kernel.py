@@ -35,6 +35,7 @@ from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 from gough_dk_ros import InputError, Pose, Verdict, default_robot, inverse_kinematics, kernel, make_pose, native
+from gough_dk_ros.bisection import _choose_compiled, _choose_numpy
 from gough_dk_ros.contractors import _hc4, _hc4_compiled, _shared_compiled, _shared_numpy
 from gough_dk_ros.search import _krawczyk_compiled, _krawczyk_numpy
 from gough_dk_ros.existence import newton
@@ -380,6 +381,27 @@ def test_compiled_krawczyk_batch_matches_the_numpy_reference() -> None:
             boxes += len(lo)
             proved += int(want[2].sum())
     assert boxes > 7000 and 0.05 * boxes < proved < 0.9 * boxes, (boxes, proved)
+
+
+@built
+def test_compiled_bisection_choice_matches_the_numpy_reference() -> None:
+    """The smear choice (float, but it shapes the search): the same variable
+    on thousands of boxes of every robot, thin and wide, at every depth."""
+    rng = np.random.default_rng(29)
+    boxes = 0
+    chosen = collections.Counter()
+    for robot, home in _robots(rng):
+        form = DKSolver(robot, compiled=False).form
+        for _ in range(25):
+            x = form.pose_to_x(_draw(rng, robot, home)[0])
+            w = 10 ** rng.uniform(-6, 0, (40, 1)) * rng.uniform(0.01, 1, (40, 9))
+            lo, hi = x - w, x + w * rng.uniform(0.5, 1, (40, 9))
+            depth = rng.integers(0, 12, 40)
+            want = _choose_numpy(form, lo, hi, depth, 4)
+            assert np.array_equal(_choose_compiled(native._kernel, form, lo, hi, depth, 4), want), robot.name
+            boxes += len(lo)
+            chosen.update(want.tolist())
+    assert boxes >= 8000 and len(chosen) == 9, chosen
 
 
 # -- the fallback -------------------------------------------------------------------

@@ -282,7 +282,7 @@ def test_bad_center_raises(default_solver: DKSolver) -> None:
 def test_search_defaults_are_pinned() -> None:
     """Docstrings give each default a reason; this keeps code and docs in step."""
     s = SearchSettings()
-    assert (s.batch, s.hc4_passes, s.krawczyk_width, s.min_width, s.smear_rounds) == (2048, 2, 0.02, 1e-9, 4)
+    assert (s.batch, s.hc4_passes, s.hc4_tol, s.krawczyk_width, s.min_width, s.smear_rounds) == (2048, 8, 0.03, 0.02, 1e-9, 4)
     assert (s.newton_width, s.newton_ratio, s.max_boxes, s.min_width_error_ratio) == (0.1, 8.0, 2_000_000, 0.1)
     import inspect
 

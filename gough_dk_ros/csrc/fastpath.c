@@ -891,3 +891,37 @@ void krawczyk_batch(const KernelConstants *k, const double rlo[N], const double 
         unique[b] = ok && interior(kl, kh, bl, bh);
     }
 }
+
+/* [bisection.choose_variable] the variable to split in each of n boxes:
+ * the largest smear max_e |J_ej(X)| w_j (Kearfott and Manuel 1990; Merlet
+ * §3.4), or the widest variable every rounds-th split (depth % rounds ==
+ * rounds - 1) or when the smear's choice is under 1e-3 of the largest
+ * width. Float choices only: no bound depends on them. */
+void choose_variable(const KernelConstants *k, const double *lo, const double *hi, const double *depth, long n,
+                     int rounds, double *choice)
+{
+    for (long b = 0; b < n; b++) {
+        const double *bl = lo + N * b, *bh = hi + N * b;
+        double plo[27], phi[27], jlo[N * N], jhi[N * N], w[N];
+        offsets_enclosure(k, bl, bh, plo, phi);
+        jacobian_enclosure(k, plo, phi, jlo, jhi);
+        int best = 0, widest = 0;
+        double best_s = -1.0;
+        for (int j = 0; j < N; j++) {
+            w[j] = bh[j] - bl[j];
+            double m = 0.0;
+            for (int e = 0; e < N; e++)
+                m = rd_max(m, iv_mag(jlo[e * N + j], jhi[e * N + j]));
+            double smear = m * w[j];
+            if (smear > best_s || (smear != smear && best_s == best_s)) { /* numpy.argmax: the first maximum, NaN first */
+                best_s = smear;
+                best = j;
+            }
+            if (w[j] > w[widest])
+                widest = j;
+        }
+        long d = (long)depth[b];
+        int use_widest = d % rounds == rounds - 1 || w[best] <= 1e-3 * w[widest];
+        choice[b] = use_widest ? widest : best;
+    }
+}

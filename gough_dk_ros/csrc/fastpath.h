@@ -110,4 +110,9 @@ int newton(const KernelConstants *k, const double target[9], double x[9], int ma
 void krawczyk_batch(const KernelConstants *k, const double rlo[9], const double rhi[9], const double *lo,
                     const double *hi, long n, double *klo, double *khi, unsigned char *unique, double seconds);
 
+/* bisection.choose_variable on n boxes (n, 9) with their depths (n,);
+ * choice (n,) gets each box's variable index. */
+void choose_variable(const KernelConstants *k, const double *lo, const double *hi, const double *depth, long n,
+                     int rounds, double *choice);
+
 #endif

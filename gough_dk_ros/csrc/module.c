@@ -198,6 +198,41 @@ done:
     return result;
 }
 
+/* choose_variable(constants, lo, hi, depth, rounds, choice): bisection's
+ * choice for the boxes (N, 9); depth and choice are float64 arrays (N,). */
+static PyObject *py_choose_variable(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    static const char *what[5] = {"constants", "lo", "hi", "depth", "choice"};
+    static const int arg[5] = {0, 1, 2, 3, 5};
+    Py_buffer b[5];
+    int got = 0;
+    PyObject *result = NULL;
+    if (nargs != 6) {
+        PyErr_SetString(PyExc_TypeError, "choose_variable(constants, lo, hi, depth, rounds, choice)");
+        return NULL;
+    }
+    long rounds = PyLong_AsLong(args[4]);
+    if (PyErr_Occurred())
+        return NULL;
+    for (; got < 5; got++)
+        if (!get_doubles(args[arg[got]], &b[got], got == 0 ? COUNT(KernelConstants) : 0, got == 4, what[got]))
+            goto done;
+    Py_ssize_t cells = b[1].len / (Py_ssize_t)sizeof(double);
+    if (cells % 9 || b[2].len != b[1].len || b[3].len * 9 != b[1].len || b[4].len != b[3].len || rounds < 1) {
+        PyErr_SetString(PyExc_ValueError, "choose_variable: expected boxes (N, 9), depth and choice (N,), rounds >= 1");
+        goto done;
+    }
+    Py_BEGIN_ALLOW_THREADS
+    choose_variable(b[0].buf, b[1].buf, b[2].buf, b[3].buf, (long)(cells / 9), (int)rounds, b[4].buf);
+    Py_END_ALLOW_THREADS
+    result = Py_None;
+    Py_INCREF(result);
+done:
+    while (got-- > 0)
+        PyBuffer_Release(&b[got]);
+    return result;
+}
+
 /* hull_groups(lo, hi, labels) -> groups: hulls._hull_groups on the boxes
  * (N, d) lo, hi; labels is an int64 array (N,). */
 static PyObject *py_hull_groups(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
@@ -331,6 +366,8 @@ static PyMethodDef methods[] = {
      "shared_contract(rows, rhs_lo, rhs_hi, anchor_lo, anchor_hi, lo, hi): contract in place"},
     {"krawczyk_batch", (PyCFunction)(void (*)(void))py_krawczyk_batch, METH_FASTCALL,
      "krawczyk_batch(constants, rhs_lo, rhs_hi, lo, hi, klo, khi, unique, seconds)"},
+    {"choose_variable", (PyCFunction)(void (*)(void))py_choose_variable, METH_FASTCALL,
+     "choose_variable(constants, lo, hi, depth, rounds, choice)"},
     {"hull_groups", (PyCFunction)(void (*)(void))py_hull_groups, METH_FASTCALL,
      "hull_groups(lo, hi, labels) -> number of groups (labels filled in)"},
     {"outward", (PyCFunction)(void (*)(void))py_outward, METH_FASTCALL,
