@@ -17,6 +17,8 @@ purpose (the test suite runs once each way).
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import os
 import warnings
 
@@ -33,7 +35,7 @@ except ImportError as exc:  # not built: the numpy reference runs
 else:
     IMPORT_ERROR = None
 
-__all__ = ["ENV_VAR", "available", "status", "extension", "warn_missing", "pack_constants", "constants"]
+__all__ = ["ENV_VAR", "available", "status", "extension", "reference_only", "warn_missing", "pack_constants", "constants"]
 
 ENV_VAR = "GOUGH_DK_KERNEL"
 """``GOUGH_DK_KERNEL=0`` (or ``off``, ``no``, ``false``) selects the numpy
@@ -50,10 +52,30 @@ def available() -> bool:
     return _kernel is not None and not disabled()
 
 
+_REFERENCE = contextvars.ContextVar("gough_dk_reference_only", default=False)
+
+
 def extension():
     """The extension module when it runs, else None (read at each call, so
-    that ``GOUGH_DK_KERNEL`` can change in a running process)."""
-    return _kernel if _kernel is not None and not disabled() else None
+    that ``GOUGH_DK_KERNEL`` can change in a running process, and inside
+    :func:`reference_only`)."""
+    if _kernel is None or _REFERENCE.get() or disabled():
+        return None
+    return _kernel
+
+
+@contextlib.contextmanager
+def reference_only(on: bool = True):
+    """Within the block (when ``on``), this thread or task runs the numpy
+    reference: ``DKSolver(compiled=False)`` uses it for its searches."""
+    if not on:
+        yield
+        return
+    token = _REFERENCE.set(True)
+    try:
+        yield
+    finally:
+        _REFERENCE.reset(token)
 
 
 def status() -> str:

@@ -36,7 +36,7 @@ from .results import Certificate, Proof
 
 __all__ = [
     "SearchSettings", "Found", "SearchOutcome", "branch_and_prune", "Region", "RegionOutcome", "solution_regions",
-    "continuation_proof", "check_consistency", "CONSISTENCIES", "DEFAULT_REGION_PRECISION",
+    "continuation_proof", "tighten_region", "check_consistency", "CONSISTENCIES", "DEFAULT_REGION_PRECISION",
 ]
 
 CONSISTENCIES = ("2B", "3B")
@@ -673,6 +673,40 @@ def _regular(form: Formulation, box: Interval) -> bool:
 
 
 _EYE9 = np.eye(9)
+
+
+def tighten_region(form: Formulation, rhs: Interval, box: Interval, deadline: float = np.inf) -> tuple[np.ndarray, np.ndarray]:
+    """A tighter enclosure of the solutions in ``box`` (one (9,) box; every
+    member's solution in it, as after :func:`continuation_proof`): 2B to its
+    fixed point, then Krawczyk steps ``X := X ∩ K(X)`` (parametric over the
+    anchor and right-hand-side boxes: every solution in ``X`` lies in
+    ``K(X)`` for any matrix C, Neumaier 1990 Thm. 5.1.7) while they shrink
+    a width by 1 %, then coarse 3B (:data:`_SHAVE_IN_LOOP`). Every step
+    keeps every solution, so a step cut short by ``deadline`` only leaves
+    the box wider. Returns ``(lo, hi)`` (1, 9), empty only if ``box`` holds
+    no solution.
+
+    On the default robot at ±0.1 mm this takes about 4 ms and narrows the
+    z-coordinates of the continuation cube 2.5-fold (to 1.35 times the
+    model's linearised inner hull); x and y stay at about 1.5 times, where
+    2B, Krawczyk and 3B on one box all stall (49,000 boxes of 1 mm still
+    leave 1.45 times)."""
+    lo, hi = contract(form, rhs, box.lo[None], box.hi[None], None, 20, 1e-3, deadline)
+    for _ in range(_TIGHTEN_KRAWCZYK_STEPS):
+        if box_empty(lo, hi).any() or time.perf_counter() > deadline:
+            return lo, hi
+        w = hi - lo
+        lo, hi, _, _ = _krawczyk_batch(form, rhs, lo, hi, deadline)
+        if not ((w - (hi - lo)) > 0.01 * w).any():
+            break
+    if box_empty(lo, hi).any():
+        return lo, hi
+    return shave(form, rhs, lo, hi, None, deadline=deadline, passes=8, **_SHAVE_IN_LOOP)
+
+
+_TIGHTEN_KRAWCZYK_STEPS = 8
+"""At most 8 Krawczyk steps in :func:`tighten_region` (on the ±0.1 mm region
+they stop gaining 1 % after 4)."""
 
 
 def continuation_proof(form: Formulation, rhs: Interval, box: Interval) -> bool:

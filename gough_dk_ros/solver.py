@@ -14,7 +14,7 @@ import time
 
 import numpy as np
 
-from . import kernel
+from . import kernel, native
 from . import rounding as rd
 from .contractors import LinearFilter
 from .errors import InputError
@@ -24,10 +24,9 @@ from .interval import Interval
 from .kinematics import Pose, cos_enclosure, make_pose
 from .results import CertifyResult, Proof, RegionStatus, RegionsResult, SolutionRegion, SolveAllResult, Verdict
 from .robot import Robot, default_robot
-from .contractors import contract
 from .search import (
     DEFAULT_REGION_PRECISION, Found, SearchSettings, branch_and_prune, check_consistency, continuation_proof,
-    solution_regions,
+    solution_regions, tighten_region,
 )
 
 __all__ = [
@@ -44,13 +43,14 @@ real-time, and the reference instance needs about a second."""
 
 
 def _quiet(method):
-    """Run ``method`` with numpy's floating-point warnings off: infinite
-    bounds and ``0 * inf`` are handled explicitly by the interval layer."""
+    """Run ``method`` with numpy's floating-point warnings off (infinite
+    bounds and ``0 * inf`` are handled explicitly by the interval layer),
+    and on the numpy reference throughout for ``DKSolver(compiled=False)``."""
 
     @functools.wraps(method)
-    def wrapper(*args, **kwargs):
-        with np.errstate(all="ignore"):
-            return method(*args, **kwargs)
+    def wrapper(self, *args, **kwargs):
+        with np.errstate(all="ignore"), native.reference_only(self._reference):
+            return method(self, *args, **kwargs)
 
     return wrapper
 
@@ -62,10 +62,11 @@ class DKSolver:
     ----------
     robot: the model; default the embedded robot.
     settings: branch-and-prune settings (:class:`SearchSettings`).
-    compiled: run certify's fast path in the compiled kernel
-        (:mod:`gough_dk_ros.kernel`). None (default): when it is built and
-        not disabled by ``GOUGH_DK_KERNEL=0``; False: the numpy reference;
-        True: the kernel, or :class:`RuntimeError` when it is not built.
+    compiled: run the compiled kernel (:mod:`gough_dk_ros.native`): certify's
+        fast path and the search's contractors. None (default): when it is
+        built and not disabled by ``GOUGH_DK_KERNEL=0``; False: the numpy
+        reference throughout; True: the kernel, or :class:`RuntimeError`
+        when it is not built.
     """
 
     def __init__(self, robot: Robot | None = None, settings: SearchSettings = SearchSettings(), *,
@@ -81,6 +82,7 @@ class DKSolver:
         self._offsets = self.robot.leg_offsets.tolist()
         self._sensor_error = np.asarray(self.robot.sensor_error, dtype=float)
         self._compiled = None
+        self._reference = compiled is False  # the searches too run numpy
         if compiled is None:
             self._compiled = kernel.compiled_fast_path(self.form, self._krawczyk_steps)
         elif compiled:
@@ -191,6 +193,7 @@ class DKSolver:
         with np.errstate(all="ignore"):
             return self._search(t0, budget, rhs, box, pre, proofs, done)
 
+    @_quiet
     def _search(self, t0, budget, rhs, box, pre, proofs, done) -> CertifyResult:
         """certify's branch-and-prune over the ball, when the fast path did not decide."""
         deadline = t0 + budget
@@ -239,7 +242,7 @@ class DKSolver:
         is empty), so :func:`~gough_dk_ros.search.continuation_proof` (a
         regular Jacobian on ``U``, one member certified in it) gives exactly
         one solution in ``U`` for every geometry and length vector. Its
-        enclosure is ``U`` contracted by 2B to its fixed point."""
+        enclosure is ``U`` tightened by :func:`~gough_dk_ros.search.tighten_region`."""
         if out.timed_out or out.unresolved or out.ambiguous or straddle or inside or len(out.unproved) != 1:
             return None
         if time.perf_counter() > deadline:  # the proof below takes milliseconds: none after the deadline
@@ -247,7 +250,7 @@ class DKSolver:
         (u,) = out.unproved[0].regions
         if not (bool(u.interior(box).all()) and continuation_proof(self.form, rhs, u)):
             return None
-        lo, hi = contract(self.form, rhs, u.lo[None], u.hi[None], None, 20, 1e-3)
+        lo, hi = tighten_region(self.form, rhs, u, deadline)
         if bool((lo > hi).any()):
             return None  # cannot happen after a certified member solution; refuse rather than guess
         e = Interval._raw(lo[0], hi[0])

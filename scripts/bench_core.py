@@ -2,7 +2,8 @@
 """Benchmark of the certified core (a table, not a test).
 
 Measures, in one run on this machine, for the compiled kernel and for the
-numpy reference path side by side:
+numpy reference path (``DKSolver(compiled=False)``: fast path and search)
+side by side:
 
 1. ``certify`` over a 1 kHz trajectory (ball: 2 mm, 2 mrad), against a
    plain Newton from the same centre in the same language (the 9-variable
@@ -14,7 +15,7 @@ numpy reference path side by side:
 3. ``certify`` for balls of ±5, ±20 and ±50 mm around the true pose (box of
    half-width r on every reference-point coordinate: ``linear_radius = r``,
    ``angular_radius = 0``), the setting of the IBEX reference;
-4. ``solve_all`` with the platform above the base;
+4. ``solve_all`` with the platform above the base (compiled path);
 5. the first certify in a new process, import included;
 
 on the default robot and on the planar 6-6 reference instance, and prints
@@ -47,7 +48,14 @@ HEXAPOD_NEWTON_S = 3.8e-6
 """A C++ Newton direct kinematics (hexapod_kinematics), uncertified, from a
 ±1 cm guess, measured on this machine (seconds)."""
 
-TARGETS = {"cpu_p50": 60e-6, "cpu_p99": 150e-6, "kernel_p50": 30e-6, "ratio": 10.0, "first": 50e-3}
+TARGETS = {"cpu_p50": 60e-6, "cpu_p99": 150e-6, "kernel_p50": 30e-6, "ratio": 10.0, "first": 50e-3,
+           "ball_20": 1e-3, "ball_50": 2e-3, "solve_all_planar": 0.2, "solve_all_default": 0.5, "box_ratio": 1.5}
+"""The targets of the fast path (trajectory, ±5 mm, first certify) and of
+the search (±20 and ±50 mm on planar_66, solve_all; boxes at most 1.5 times
+IBEX's cells)."""
+
+IBEX_CELLS = 2171
+"""IBEX's cells for the planar 6-6 solve_all (measured with the times above)."""
 
 
 def trajectory(home, n: int, rate_hz: float = 1000.0):
@@ -238,7 +246,7 @@ def main(argv=None) -> int:
     for name in robots:
         s = results[name]["solve_all"]
         print(f"| {name} | {s['cpu']:.3f} s | {s['wall']:.3f} s | {s['solutions']} | {s['complete']} | {s['boxes']} |")
-    print(f"| IBEX (planar_66) | | {IBEX['solve_all']:.3f} s | 4 | True | 2171 cells |")
+    print(f"| IBEX (planar_66) | | {IBEX['solve_all']:.3f} s | 4 | True | {IBEX_CELLS} cells |")
 
     best = "compiled" if "compiled" in paths else "numpy"
     checks = []
@@ -255,6 +263,16 @@ def main(argv=None) -> int:
         if "kernel_cpu_p50" in t:
             checks.append((f"kernel alone CPU p50 <= 30 µs ({name})", t["kernel_cpu_p50"], TARGETS["kernel_p50"], us))
     checks.append(("first certify in a new process, import included, <= 50 ms", first["time"], TARGETS["first"], ms))
+    p66 = results["planar_66"]
+    checks += [
+        ("certify ±20 mm CPU p50 <= 1 ms (planar_66)", p66[f"{best}_ball_20"]["cpu_p50"], TARGETS["ball_20"], ms),
+        ("certify ±50 mm CPU p50 <= 2 ms (planar_66)", p66[f"{best}_ball_50"]["cpu_p50"], TARGETS["ball_50"], ms),
+        ("solve_all CPU <= 0.2 s (planar_66)", p66["solve_all"]["cpu"], TARGETS["solve_all_planar"], lambda v: f"{v:.3f} s"),
+        (f"solve_all boxes <= 1.5 x IBEX's {IBEX_CELLS} cells (planar_66)", p66["solve_all"]["boxes"] / IBEX_CELLS,
+         TARGETS["box_ratio"], lambda v: f"{v * IBEX_CELLS:.0f} ({v:.2f} x)"),
+        ("solve_all CPU <= 0.5 s (default)", results["default"]["solve_all"]["cpu"], TARGETS["solve_all_default"],
+         lambda v: f"{v:.3f} s"),
+    ]
     print(f"\n#### targets ({best} path)\n")
     print("| target | measured | met |")
     print("|---|---|---|")

@@ -645,10 +645,6 @@ def test_batched_matmul_n99_n99(n, seed, kind, rnd):
     assert_encloses(r, lo, hi)
 
 
-def _batched_exact_matvec(a_pts, b_pts):
-    return np.stack([np.matmul(a_pts[k], b_pts[k]) for k in range(len(a_pts))])
-
-
 @pytest.mark.parametrize("n", [1, 2, 9])
 @settings(max_examples=10, **SETTINGS)
 @given(seed=st.integers(0, 2**32), kind=st.sampled_from(KINDS), rnd=RANDOMS)

@@ -487,3 +487,23 @@ def test_a_huge_error_is_refused_without_a_numpy_warning(solver) -> None:
         with pytest.raises(InputError):
             solver.certify(inverse_kinematics(solver.robot, pose), errors, center=pose, linear_radius=1e-3,
                            angular_radius=1e-3, budget_s=0.05)
+
+
+class _Untouchable:
+    """Stands in for the extension: any use fails the test."""
+
+    def __getattr__(self, name):
+        raise AssertionError(f"the compiled kernel was used ({name}) by a numpy-reference solver")
+
+
+def test_compiled_false_runs_the_numpy_reference_throughout(monkeypatch) -> None:
+    """DKSolver(compiled=False): the fast path and the searches (certify's,
+    solve_all's, solve_regions') all run numpy, whatever is built."""
+    s = DKSolver(planar_66_instance(), compiled=False)
+    monkeypatch.setattr(native, "_kernel", _Untouchable())
+    truth = make_pose(*PLANAR_66_POSE)
+    lengths = inverse_kinematics(s.robot, truth)
+    res = s.certify(lengths, center=truth, linear_radius=0.05, angular_radius=0.0, budget_s=10)
+    assert res.status is Verdict.UNIQUE and res.boxes > 10
+    assert len(s.solve_all(lengths, above_base=True, budget_s=60).solutions) == 4
+    assert DKSolver(grandon_321(), compiled=False).solve_regions(GRANDON_321_READINGS, budget_s=60).regions

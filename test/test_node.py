@@ -545,6 +545,7 @@ def test_a_future_stamp_does_not_disable_the_node(ros) -> None:
         assert r.success, r.message
         rig.send_pose(moving(2))
         assert spin_until(rig.ex, lambda: len(rig.poses) >= n + 2), rig.dk.tracker.stats.last_message
+        assert rig.wait_stop(False)  # the release arrived too (topics arrive in no common order)
         assert all(ad.stamp_to_ns(p.header.stamp) < rig.now() + 10**9 for p in rig.poses)  # nothing stamped in the future
 
 
