@@ -38,6 +38,7 @@ from scipy.spatial.transform import Rotation
 
 from gough_dk_ros import Proof, RegionStatus, Robot, Verdict, default_robot, inverse_kinematics, make_pose
 from gough_dk_ros.contractors import shave
+from gough_dk_ros.existence import newton
 from gough_dk_ros.kinematics import platform_points_in_base
 from gough_dk_ros.robot import GRANDON_321_READINGS, grandon_321
 from gough_dk_ros.solver import DEFAULT_REGION_PRECISION, DKSolver
@@ -143,6 +144,41 @@ def shave_only(robot: Robot, region, reps: int) -> dict:
             slo, shi = shave(s.form, rhs, lo[None], hi[None])
         times.append(time.perf_counter() - t0)
     return {"time": float(np.median(times)), "precision": 0.5 * (shi[0] - slo[0])}
+
+
+def fine_regions(robot: Robot, precision: float) -> dict:
+    """``solve_regions`` (3B) at a fine precision: the leaves multiply (about
+    400,000 boxes at 0.01 m), which the hulls' grouping must absorb."""
+    t0 = time.perf_counter()
+    res = DKSolver(robot).solve_regions(READINGS, precision=precision, budget_s=120)
+    return {"precision": precision, "time": time.perf_counter() - t0, "res": res}
+
+
+def model_inner_hull(solver: DKSolver, readings, centre) -> np.ndarray:
+    """Half-widths (9,) of an inner estimate of the model's solution set
+    around ``centre``: the anchors and right-hand sides vary in their boxes;
+    for each coordinate the two members at the vertices that the
+    linearisation says are extreme are solved exactly (Newton), so every
+    half-width is reached by a member: an inner bound, up to the curvature
+    of the set at that scale."""
+    form = solver.form
+    rhs = form.rhs(np.asarray(readings, float), solver.robot.sensor_error)
+    a_mid, a_rad = 0.5 * (form.anchor_iv.lo + form.anchor_iv.hi), 0.5 * (form.anchor_iv.hi - form.anchor_iv.lo)
+    r_mid, r_rad = 0.5 * (rhs.lo + rhs.hi), 0.5 * (rhs.hi - rhs.lo)
+    x_start = form.pose_to_x(centre)
+
+    def member(u):  # u (36,) in [-1, 1]: 27 anchor coordinates, then the 9 right-hand sides
+        x, ok = newton(dataclasses.replace(form, anchor=a_mid + u[:27].reshape(9, 3) * a_rad), r_mid + u[27:] * r_rad,
+                       x_start, max_iter=40)
+        return x if ok else np.full(9, np.nan)
+
+    x0, eps = member(np.zeros(36)), 1e-6
+    slopes = np.array([(member(np.eye(36)[k] * eps) - x0) / eps for k in range(36)])  # (36, 9)
+    out = np.zeros(9)
+    for c in range(9):
+        for sign in (1.0, -1.0):
+            out[c] = max(out[c], abs(member(sign * np.sign(slopes[:, c]))[c] - x0[c]))
+    return out
 
 
 # -- The inner estimate and the containment check ----------------------------
@@ -592,6 +628,19 @@ def doc_gough(doc, gough: dict, cfg: dict, failures: list[str]) -> None:
                          f3(half(res.position_bounds) / MM) if u else "—", f"{res.orientation_bound * 1e3:.3g}" if u else "—",
                          f"{res.time_s * 1e3:.2f} ms", res.boxes))
     doc.table(("tolerance", "pose", "verdict", "position half-widths x, y, z (mm)", "orientation bound (mrad)", "time", "boxes"), rows)
+    doc("### The certified region at home against the model's inner hull")
+    doc("The B-point enclosure of the certify at home (above) beside an inner estimate of the model's solution set "
+        "(anchors and right-hand sides in their boxes; for each coordinate the two members the linearisation says are "
+        "extreme, solved exactly): half-widths in mm, and their ratio (1 would be the tightest possible enclosure).")
+    rows = []
+    for tol, g in gough.items():
+        res = g["poses"][0]
+        if "inner" not in g or res.status is not Verdict.UNIQUE:
+            continue
+        bp = res.solutions[0].bpoints
+        ours, inner = 0.5 * (bp.hi - bp.lo).ravel(), g["inner"]
+        rows.append((f"±{tol * 1e3:g} mm", f3(ours / MM), f3(inner / MM), f3(ours / inner), f"{float(np.max(ours / inner)):.2f}"))
+    doc.table(("tolerance", "certified (mm)", "model inner hull (mm)", "ratio", "max ratio"), rows)
     doc(f"### Tracking at 1 kHz ({cfg['track_n']} samples, the bench_core trajectory: ±2 cm, ±0.05 rad)")
     doc(f"Lengths from a *true* geometry drawn once inside the tolerance boxes, plus uniform noise within ±5 µm; "
         f"each sample certified around the previous estimate with linear_radius = {TRACK_V:g} m/s·dt + {LIN_MARGIN:g} + "
@@ -622,7 +671,7 @@ def doc_gough(doc, gough: dict, cfg: dict, failures: list[str]) -> None:
                  for tol, g in gough.items() if g["sound"]["viol_pos"] or g["sound"]["viol_b"]]
 
 
-def where_we_stand(runs, inner, ours, step, gough, bench_json, empty) -> list[str]:
+def where_we_stand(runs, inner, ours, step, gough, bench_json, empty, fine=None) -> list[str]:
     """The plain list of where we are against the papers and targets."""
     stand = []
     if empty:
@@ -644,7 +693,19 @@ def where_we_stand(runs, inner, ours, step, gough, bench_json, empty) -> list[st
         stand.append(f"Time, 3B: {t3:.3f} s for the whole problem (search and all {len(runs['3B']['res'].regions)} regions) vs the "
                      f"paper's {PAPER_3B_TIME} s for one selected solution; the 3B step alone on the selected branch's box "
                      f"(like for like): {step['time']:.3f} s, " + ("**slower** than" if step["time"] > PAPER_3B_TIME else "faster than")
-                     + f" the paper's {PAPER_3B_TIME} s (its hardware of 2006; here {os.cpu_count()} CPUs).")
+                     + f" the paper's {PAPER_3B_TIME} s (its hardware of 2006; here {os.cpu_count()} CPUs). Targets: the 3B step "
+                     f"≤ 0.05 s ({'met' if step['time'] <= 0.05 else '**not met**'}), the whole problem ≤ 0.3 s "
+                     f"({'met' if t3 <= 0.3 else '**not met**'}).")
+    if fine:
+        fr = fine["res"]
+        stand.append(f"solve_regions at precision {fine['precision']:g} m: {fine['time']:.1f} s, {fr.boxes} boxes, "
+                     f"{len(fr.regions)} regions ({fr.reason}); target under 10 s " + ("met." if fine["time"] < 10 else "**not met**."))
+    g1 = gough.get(1e-4, {})
+    if "inner" in g1 and g1["poses"][0].status is Verdict.UNIQUE:
+        bp = g1["poses"][0].solutions[0].bpoints
+        ratio = float(np.max(0.5 * (bp.hi - bp.lo).ravel() / g1["inner"]))
+        stand.append(f"Gough ±0.1 mm at home: the certified B-point region is at most {ratio:.2f} times the model's inner "
+                     "hull (section 6); target 1.3 " + ("met." if ratio <= 1.3 else "**not met**."))
     res3 = runs["3B"]["res"]
     over = [g.precision / union_hw(inner, bs) for g, bs in zip(res3.regions, inner["per"]["3B"]["branches"]) if bs]
     if over:
@@ -697,6 +758,10 @@ def measure(cfg: dict, rng, skip_bench_core: bool, failures: list[str]) -> dict:
         m["sel_region"] = {c: int(np.argmax(inner["per"][c]["counts"][:, sel])) for c in ("3B", "2B")}
         log(f"selected: branch {sel}, regions {m['sel_region']}; 3B step alone on its 2B hull ...")
         m["step"] = shave_only(m["robot"], runs["2B"]["res"].regions[m["sel_region"]["2B"]], cfg["shave_reps"])
+    m["fine"] = None
+    if not cfg["quick"]:
+        log("grandon_321(): solve_regions at precision 0.01 m ...")
+        m["fine"] = fine_regions(m["robot"], 0.01)
     r0, m["gough"] = default_robot(), {}
     poses = [HOME] + [random_pose(rng) for _ in range(4)]
     for tol in (0.0, 5e-5, 1e-4):
@@ -706,6 +771,8 @@ def measure(cfg: dict, rng, skip_bench_core: bool, failures: list[str]) -> dict:
         m["gough"][tol] = {"poses": [certify_reset(solver, inverse_kinematics(r0, pose), pose) for pose in poses],
                            "track": gough_tracking(solver, truth_r, cfg["track_n"], rng, budget=0.05),
                            "sound": gough_soundness(solver, r0, tol, cfg["sound_n"], rng)}
+        if tol > 0:
+            m["gough"][tol]["inner"] = model_inner_hull(solver, inverse_kinematics(r0, HOME), HOME)
     m["bench_text"], m["bench_json"] = "", None
     if not skip_bench_core:
         log("scripts/bench_core.py " + " ".join(cfg["bench_core"]) + " ...")
@@ -759,7 +826,7 @@ def write_doc(m: dict, images: list, cfg: dict, args, failures: list[str]) -> Do
     else:
         doc("Skipped (`--skip-bench-core`)." if args.skip_bench_core else "bench_core.py printed nothing.")
     doc("## Where we stand")
-    doc("\n".join(f"- {s}" for s in where_we_stand(runs, inner, ours, m["step"], m["gough"], m["bench_json"], empty)))
+    doc("\n".join(f"- {s}" for s in where_we_stand(runs, inner, ours, m["step"], m["gough"], m["bench_json"], empty, m["fine"])))
     return doc
 
 
@@ -776,7 +843,7 @@ def main(argv=None) -> int:
     cfg = {
         "reps": 1 if q else 5, "shave_reps": 3 if q else 7, "check_n": 10_000 if q else 100_000,
         "vertices": 4096 if q else True, "random": 20_000 if q else 200_000, "track_n": 100 if q else 500, "sound_n": 40 if q else 200,
-        "bench_core": ["--samples", "50", "--reps", "1"] if q else ["--samples", "300", "--reps", "3"],
+        "bench_core": ["--samples", "50", "--reps", "1"] if q else ["--samples", "300", "--reps", "3"], "quick": q,
     }
     for d in (args.img_dir, os.path.dirname(os.path.abspath(args.out))):
         os.makedirs(d, exist_ok=True)
