@@ -4,7 +4,8 @@ Each round takes a batch of boxes and applies, vectorised:
 
 1. cutting by the uniqueness regions of the solutions already certified
    (Merlet §3.3): a box inside one is dropped, a box that sticks out of one
-   along a single axis is cut to the part outside;
+   along a single axis is cut to the part outside, and a box that holds the
+   solution's point is carved into the slabs outside the region;
 2. HC4 (2B) contraction and the linear filters; an empty box holds no
    solution;
 3. the Krawczyk operator on boxes narrower than ``krawczyk_width``:
@@ -13,6 +14,12 @@ Each round takes a batch of boxes and applies, vectorised:
    polished and certified (existence box, inflated uniqueness cube);
 4. bisection of the rest (:mod:`gough_dk_ros.bisection`); a box narrower
    than ``min_width`` is left unresolved, and so the search is incomplete.
+
+Between 2 and 3, boxes narrower than ``newton_width`` run batched Newton
+probes, whose converged points go to the existence tests. HC4, Krawczyk,
+the probes and the bisection choice run compiled when the extension is
+built (:mod:`~gough_dk_ros.native`); the functions here are their numpy
+references.
 
 A box without a certificate is never reported as a solution.
 """
@@ -233,23 +240,54 @@ def _cut(found: list, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     return keep
 
 
+def _carve(found: list, lo: np.ndarray, hi: np.ndarray, *extra: np.ndarray):
+    """Replace each box that holds a known solution's point by the slabs of
+    the box outside that solution's largest uniqueness region, at most two
+    an axis: along axis ``i`` the parts below and above the region, within
+    the region's range on the axes before ``i``. Such a box can never be
+    excluded, and bisection would otherwise split it about nine times before
+    :func:`_cut` removes it; the part inside the region holds no other
+    solution (Merlet §3.3). Returns ``(lo, hi, *extra)``, the rows of
+    ``extra`` (per-box data) repeated for the slabs."""
+    hit = np.zeros(len(lo), bool)
+    slabs, rows = [], []
+    for f in found:
+        reg = max(f.regions, key=lambda r: float(np.min(r.hi - r.lo)))
+        if not ((reg.lo <= f.x) & (f.x <= reg.hi)).all():
+            continue
+        inside = ((lo <= f.x) & (f.x <= hi)).all(axis=1) & ~hit
+        for b in np.flatnonzero(inside):  # the box meets the region (at f.x) on every axis
+            hit[b] = True
+            blo, bhi = lo[b].copy(), hi[b].copy()
+            for i in range(9):
+                if blo[i] < reg.lo[i]:
+                    s_hi = bhi.copy()
+                    s_hi[i] = reg.lo[i]
+                    slabs.append((blo.copy(), s_hi))
+                if bhi[i] > reg.hi[i]:
+                    s_lo = blo.copy()
+                    s_lo[i] = reg.hi[i]
+                    slabs.append((s_lo, bhi.copy()))
+                blo[i], bhi[i] = max(blo[i], reg.lo[i]), min(bhi[i], reg.hi[i])
+            rows += [b] * (len(slabs) - len(rows))
+    if not hit.any():
+        return (lo, hi, *extra)
+    keep = np.flatnonzero(~hit)
+    rows = np.array(rows, int)
+    new_lo = np.array([s[0] for s in slabs]).reshape(-1, 9)
+    new_hi = np.array([s[1] for s in slabs]).reshape(-1, 9)
+    return (np.concatenate([lo[keep], new_lo]), np.concatenate([hi[keep], new_hi]),
+            *(np.concatenate([e[keep], e[rows]]) for e in extra))
+
+
 def _newton_probe(form, rhs, target, found, lo, hi, out, iters: int = 6, deadline: float = np.inf) -> None:
     """Batched Newton from the box midpoints; each converged point that lies
     in its box and in no known uniqueness region goes to the existence tests
     (:func:`~gough_dk_ros.existence.analyse`) and, when certified, joins
     ``found``. No point is analysed after ``deadline`` (the search then
     stops as timed out, so nothing is missed)."""
-    x = 0.5 * lo + 0.5 * hi
-    with np.errstate(all="ignore"):
-        for _ in range(iters):
-            jac = form.jacobian(x)
-            ok = np.isfinite(jac).all(axis=(1, 2)) & (np.abs(np.linalg.det(jac)) > 1e-12)
-            if not ok.any():
-                return
-            dx = np.zeros_like(x)
-            dx[ok] = np.linalg.solve(jac[ok], (form.g(x[ok]) - target)[..., None])[..., 0]
-            x = np.where(ok[:, None], x - dx, np.nan)
-        conv = np.isfinite(x).all(axis=1) & (np.abs(dx).max(axis=1) <= 1e-10)
+    ext = native.extension()
+    x, conv = _probe_compiled(ext, form, target, lo, hi, iters) if ext is not None else _probe_numpy(form, target, lo, hi, iters)
     pad = hi - lo
     conv &= ((x >= lo - pad) & (x <= hi + pad)).all(axis=1)
     pts = x[conv]
@@ -286,6 +324,33 @@ def _newton_probe(form, rhs, target, found, lo, hi, out, iters: int = 6, deadlin
             if form.uncertain_geometry and 0.0 < _REGION_CUBE * spread < a.uniqueness_radius:
                 r = _REGION_CUBE * spread
             out.unproved.append(Unproved([Interval._raw(xp - r, xp + r)], xp))
+
+
+def _probe_numpy(form, target, lo, hi, iters: int):
+    """Newton from the box midpoints, ``iters`` steps: ``(x, conv)``, conv
+    where every step had a finite Jacobian with ``|det| > 1e-12`` and the
+    last moved no coordinate by more than 1e-10 (float estimates)."""
+    with np.errstate(all="ignore"):
+        x = 0.5 * lo + 0.5 * hi
+        for _ in range(iters):
+            jac = form.jacobian(x)
+            ok = np.isfinite(jac).all(axis=(1, 2)) & (np.abs(np.linalg.det(jac)) > 1e-12)
+            if not ok.any():
+                return x, np.zeros(len(x), bool)
+            dx = np.zeros_like(x)
+            dx[ok] = np.linalg.solve(jac[ok], (form.g(x[ok]) - target)[..., None])[..., 0]
+            x = np.where(ok[:, None], x - dx, np.nan)
+        return x, np.isfinite(x).all(axis=1) & (np.abs(dx).max(axis=1) <= 1e-10)
+
+
+def _probe_compiled(ext, form, target, lo, hi, iters: int):
+    """:func:`_probe_numpy` in the extension (``csrc/fastpath.c``,
+    ``newton_probe``; Gaussian elimination where numpy calls LAPACK, so the
+    points agree to the float noise of the solve)."""
+    lo, hi = np.ascontiguousarray(lo, dtype=float), np.ascontiguousarray(hi, dtype=float)
+    x, conv = np.empty_like(lo), np.empty(len(lo), np.uint8)
+    ext.newton_probe(native.constants(form), np.ascontiguousarray(target, dtype=float), lo, hi, int(iters), x, conv)
+    return x, conv.astype(bool)
 
 
 _REGION_CUBE = 1.5
@@ -417,6 +482,7 @@ def _branch_and_prune(form, rhs, domain, found, filt, settings, deadline) -> Sea
         if found or out.unproved:
             keep = _cut(found + out.unproved, lo, hi)
             lo, hi, depth, tried = lo[keep], hi[keep], depth[keep], tried[keep]
+            lo, hi, depth, tried = _carve(found + out.unproved, lo, hi, depth, tried)
         lo, hi = _filter(form, rhs, lo, hi, filt, s.consistency, s.hc4_passes, in_loop=True, deadline=deadline, tol=s.hc4_tol)
         keep = ~box_empty(lo, hi)
         lo, hi, depth, tried = lo[keep], hi[keep], depth[keep], tried[keep]

@@ -37,7 +37,7 @@ from scipy.spatial.transform import Rotation
 from gough_dk_ros import InputError, Pose, Verdict, default_robot, inverse_kinematics, kernel, make_pose, native
 from gough_dk_ros.bisection import _choose_compiled, _choose_numpy
 from gough_dk_ros.contractors import _hc4, _hc4_compiled, _shared_compiled, _shared_numpy
-from gough_dk_ros.search import _krawczyk_compiled, _krawczyk_numpy
+from gough_dk_ros.search import _krawczyk_compiled, _krawczyk_numpy, _probe_compiled, _probe_numpy
 from gough_dk_ros.existence import newton
 from gough_dk_ros.fastpath import Decision, certify_fast_path
 from gough_dk_ros.interval import Interval
@@ -109,6 +109,22 @@ def test_bad_buffers_are_refused() -> None:
         kernel._kernel.certify_fast_path(s._compiled.constants, np.zeros(21, np.float32), np.zeros(400))
     with pytest.raises(TypeError):
         kernel._kernel.certify_fast_path(s._compiled.constants, np.zeros(21))
+    # the batch calls: wrong shapes, a wrong flag type, a count out of range
+    k, t, box, x, conv = s._compiled.constants, np.zeros(9), np.zeros((2, 9)), np.zeros((2, 9)), np.zeros(2, np.uint8)
+    probe = kernel._kernel.newton_probe
+    with pytest.raises(ValueError, match="newton_probe"):
+        probe(k, t, box, np.zeros((3, 9)), 6, x, conv)
+    with pytest.raises(ValueError, match="iters"):
+        probe(k, t, box, box, 0, x, conv)
+    with pytest.raises(ValueError, match="conv: expected a uint8"):
+        probe(k, t, box, box, 6, x, np.zeros(2))
+    with pytest.raises(ValueError, match="target"):
+        probe(k, np.zeros(3), box, box, 6, x, conv)
+    with pytest.raises(ValueError, match="krawczyk_batch"):
+        kernel._kernel.krawczyk_batch(k, t, t, box, box, x, x, np.zeros(3, np.uint8), 1.0)
+    with pytest.raises(ValueError, match="choose_variable"):
+        kernel._kernel.choose_variable(k, box, box, np.zeros(2), 0, np.zeros(2))
+    probe(k, t, box, box, 6, x, conv)  # and the right call runs
 
 
 # -- random cases ---------------------------------------------------------------------
@@ -381,6 +397,41 @@ def test_compiled_krawczyk_batch_matches_the_numpy_reference() -> None:
             boxes += len(lo)
             proved += int(want[2].sum())
     assert boxes > 7000 and 0.05 * boxes < proved < 0.9 * boxes, (boxes, proved)
+
+
+@built
+def test_compiled_newton_probe_matches_the_numpy_reference() -> None:
+    """The search's batched Newton probes (float estimates that seed the
+    existence tests): on thousands of boxes of every robot, near solutions
+    and far from them, the same boxes converge, to the same points within
+    the float noise of the two solves (elimination against LAPACK)."""
+    rng = np.random.default_rng(31)
+    boxes = converged = differ = 0
+    for robot, home in _robots(rng):
+        form = DKSolver(robot, compiled=False).form
+        for _ in range(25):
+            truth, reads, errs, *_ = _draw(rng, robot, home)
+            try:
+                target = form.rhs(reads, errs).mid()
+            except InputError:
+                continue
+            x = form.pose_to_x(truth)
+            w = 10 ** rng.uniform(-6, -0.7, (40, 1)) * rng.uniform(0.3, 1, (40, 9))
+            shift = rng.uniform(-1, 1, (40, 9)) * w * rng.choice([0.3, 1.5, 4.0], (40, 1))
+            lo, hi = x - w + shift, x + w + shift
+            lo[0], hi[0] = -np.inf, np.inf  # a midpoint that is not finite
+            lo[1], hi[1] = x - 1e300, x + 1e300
+            for iters in (2, 6):
+                xn, cn = _probe_numpy(form, target, lo, hi, iters)
+                xc, cc = _probe_compiled(native._kernel, form, target, lo, hi, iters)
+                both = cn & cc
+                assert (np.abs(xc[both] - xn[both]) <= 1e-8 * (1 + np.abs(xn[both]))).all(), robot.name
+                assert not (cn[:2] | cc[:2]).any(), robot.name
+                boxes += len(lo)
+                converged += int(both.sum())
+                differ += int((cn != cc).sum())
+    # a flag may differ only where the last step sits at the 1e-10 threshold
+    assert boxes > 14_000 and 0.3 * boxes < converged < 0.9 * boxes and differ <= 0.002 * boxes, (boxes, converged, differ)
 
 
 @built

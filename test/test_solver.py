@@ -22,7 +22,8 @@ from gough_dk_ros import InputError, Proof, Verdict, default_robot, inverse_kine
 from gough_dk_ros.existence import analyse, newton
 from gough_dk_ros.kinematics import quat_to_matrix, rotation_angle
 from gough_dk_ros.robot import PLANAR_66_POSE, planar_66_instance, random_planar_robot
-from gough_dk_ros.search import SearchSettings
+from gough_dk_ros.interval import Interval
+from gough_dk_ros.search import SearchSettings, Unproved, _carve
 from gough_dk_ros.solver import DKSolver
 
 
@@ -274,6 +275,38 @@ def test_bad_center_raises(default_solver: DKSolver) -> None:
         make_pose([0, 0, 0.5], [0, 0, 0, 0])
     with pytest.raises(InputError, match="finite"):
         make_pose([0, float("nan"), 0.5])
+
+
+def test_carving_a_known_solution_keeps_every_point_outside_its_region() -> None:
+    """search._carve: the slabs and the region cover each box that holds the
+    solution's point (points sampled on a grid that includes every bound),
+    no slab reaches into the region's interior, and boxes without the point
+    pass unchanged with their per-box data."""
+    rng = np.random.default_rng(41)
+    for _ in range(200):
+        x = rng.uniform(-1, 1, 9)
+        r = rng.uniform(0.01, 0.5)
+        reg = Interval._raw(x - r * rng.uniform(0.2, 1, 9), x + r * rng.uniform(0.2, 1, 9))
+        found = [Unproved([Interval._raw(x - 1e-3, x + 1e-3), reg], x)]
+        w = rng.uniform(0.01, 1.0, (4, 9))
+        lo = x - w * rng.uniform(0, 1, (4, 9))
+        hi = lo + w
+        lo[3] = x + 0.1  # a box beside the point
+        tag = np.arange(4.0)
+        clo, chi, ctag = _carve(found, lo, hi, tag)
+        assert list(ctag[: (ctag == 3).sum()]) == [3.0] and np.array_equal(clo[0], lo[3])
+        slabs = ctag != 3
+        assert 1 <= slabs.sum() <= 3 * 18
+        strict = (clo[slabs] > reg.lo) & (chi[slabs] < reg.hi)
+        assert not strict.all(axis=1).any()  # no slab reaches inside the region on every axis
+        for b in range(3):
+            grid = np.array([rng.choice([lo[b, i], hi[b, i], reg.lo[i], reg.hi[i], rng.uniform(lo[b, i], hi[b, i])], 64)
+                             for i in range(9)]).T
+            grid = grid[((grid >= lo[b]) & (grid <= hi[b])).all(axis=1)]
+            mine = ctag == b
+            in_slab = ((grid[:, None] >= clo[mine]) & (grid[:, None] <= chi[mine])).all(axis=2).any(axis=1)
+            in_reg = ((grid >= reg.lo) & (grid <= reg.hi)).all(axis=1)
+            assert (in_slab | in_reg).all()
 
 
 # -- settings and layering ----------------------------------------------------------

@@ -45,33 +45,60 @@ static void swap_rows(double *a, int i, int j, int width)
     }
 }
 
-/* Solve a x = b in place by Gaussian elimination with partial pivoting;
- * returns 0 when a pivot is exactly zero. */
-static int solve9(double a[N * N], double b[N])
+/* Forward elimination with partial pivoting on a, in place, applied to b
+ * too when b is not NULL; *det (when not NULL) gets the determinant, the
+ * product of the pivots signed by the row swaps. Returns 0 when a pivot is
+ * exactly zero (then *det = 0). */
+static int eliminate(double a[N * N], double *b, double *det)
 {
+    double d = 1.0;
     for (int c = 0; c < N; c++) {
         int p = pivot_row(a, c);
-        if (p < 0)
+        if (p < 0) {
+            if (det)
+                *det = 0.0;
             return 0;
+        }
         if (p != c) {
             swap_rows(a, c, p, N);
-            swap_rows(b, c, p, 1);
+            if (b)
+                swap_rows(b, c, p, 1);
+            d = -d;
         }
+        d *= a[c * N + c];
         for (int r = c + 1; r < N; r++) {
             double f = a[r * N + c] / a[c * N + c];
             if (f == 0.0)
                 continue;
             for (int j = c; j < N; j++)
                 a[r * N + j] -= f * a[c * N + j];
-            b[r] -= f * b[c];
+            if (b)
+                b[r] -= f * b[c];
         }
     }
+    if (det)
+        *det = d;
+    return 1;
+}
+
+/* Back substitution on the upper triangle that eliminate left in a. */
+static void back_substitute(const double a[N * N], double b[N])
+{
     for (int r = N - 1; r >= 0; r--) {
         double s = b[r];
         for (int j = r + 1; j < N; j++)
             s -= a[r * N + j] * b[j];
         b[r] = s / a[r * N + r];
     }
+}
+
+/* Solve a x = b in place by Gaussian elimination with partial pivoting;
+ * returns 0 when a pivot is exactly zero. */
+static int solve9(double a[N * N], double b[N])
+{
+    if (!eliminate(a, b, NULL))
+        return 0;
+    back_substitute(a, b);
     return 1;
 }
 
@@ -138,6 +165,13 @@ static void jacobian(const KernelConstants *k, const double p[27], double j[N * 
                 j[e * N + 3 * r + c] = 2.0 * k->coef[e * 3 + r] * p[e * 3 + c];
 }
 
+/* [Formulation.g] minus the target: |P_e|^2 - target_e. */
+static void residual(const double p[27], const double target[N], double r[N])
+{
+    for (int e = 0; e < N; e++)
+        r[e] = (p[e * 3] * p[e * 3] + p[e * 3 + 1] * p[e * 3 + 1] + p[e * 3 + 2] * p[e * 3 + 2]) - target[e];
+}
+
 /* [existence.newton] (NEWTON_STALL: existence.NEWTON_STALL) */
 #define NEWTON_STALL 1e-9
 int newton(const KernelConstants *k, const double target[N], double x[N], int max_iter, double tol)
@@ -150,8 +184,7 @@ int newton(const KernelConstants *k, const double target[N], double x[N], int ma
     for (int it = 0; it < max_iter; it++) {
         offsets(k, x, p);
         jacobian(k, p, j);
-        for (int e = 0; e < N; e++)
-            dx[e] = (p[e * 3] * p[e * 3] + p[e * 3 + 1] * p[e * 3 + 1] + p[e * 3 + 2] * p[e * 3 + 2]) - target[e];
+        residual(p, target, dx);
         if (!solve9(j, dx))
             return 0;
         double step = 0.0;
@@ -166,6 +199,44 @@ int newton(const KernelConstants *k, const double target[N], double x[N], int ma
         prev = step;
     }
     return 0;
+}
+
+/* [search._probe_numpy] Newton from the midpoint of each of the n boxes, for
+ * `iters` steps, into x (n, 9); conv[b] = 1 when every step had a finite
+ * Jacobian with |det| > PROBE_DET and the last moved no coordinate by more
+ * than PROBE_STEP. Estimates only: existence.analyse proves or refuses each
+ * point it is handed. */
+#define PROBE_DET 1e-12
+#define PROBE_STEP 1e-10
+void newton_probe(const KernelConstants *k, const double target[N], const double *lo, const double *hi, long n,
+                  int iters, double *x_out, unsigned char *conv)
+{
+    for (long b = 0; b < n; b++) {
+        double *x = x_out + N * b, p[27], j[N * N], dx[N];
+        for (int i = 0; i < N; i++)
+            x[i] = 0.5 * lo[N * b + i] + 0.5 * hi[N * b + i];
+        int ok = 1;
+        double step = RD_INF;
+        for (int it = 0; it < iters && ok; it++) {
+            offsets(k, x, p);
+            jacobian(k, p, j);
+            double det;
+            for (int i = 0; i < N * N; i++)
+                ok &= isfinite(j[i]) != 0;
+            residual(p, target, dx);
+            ok = ok && eliminate(j, dx, &det) && fabs(det) > PROBE_DET;
+            if (ok)
+                back_substitute(j, dx);
+            step = 0.0;
+            for (int i = 0; ok && i < N; i++) {
+                x[i] -= dx[i];
+                step = fabs(dx[i]) > step || dx[i] != dx[i] ? fabs(dx[i]) : step;
+            }
+        }
+        for (int i = 0; ok && i < N; i++)
+            ok = isfinite(x[i]) != 0;
+        conv[b] = ok && step <= PROBE_STEP;
+    }
 }
 
 /* -------------------------------------------------------------------------

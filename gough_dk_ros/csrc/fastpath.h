@@ -104,6 +104,11 @@ int certify_fast_path(const KernelConstants *k, const KernelInputs *in, KernelOu
  * returns 1 when converged. */
 int newton(const KernelConstants *k, const double target[9], double x[9], int max_iter, double tol);
 
+/* search._probe_numpy: Newton from the midpoints of n boxes (n, 9), iters
+ * steps, into x (n, 9); conv (n,) is 1 where it converged. */
+void newton_probe(const KernelConstants *k, const double target[9], const double *lo, const double *hi, long n,
+                  int iters, double *x, unsigned char *conv);
+
 /* search._krawczyk_batch: K(X) of n boxes (n, 9) lo, hi, for the right-hand
  * sides rlo, rhi (9,), into klo, khi (n, 9); unique (n,) is 1 where K(X) lies
  * in the interior of X. Boxes reached after `seconds` are left as they are. */

@@ -81,14 +81,65 @@ static PyObject *py_newton(PyObject *self, PyObject *const *args, Py_ssize_t nar
     return PyBool_FromLong(ok);
 }
 
+/* A buffer argument of a batch call: its position, its name, at least
+ * `least` float64 values (0: any), writable; or (`flags`) a writable uint8
+ * array. */
+typedef struct {
+    int arg;
+    const char *name;
+    Py_ssize_t least;
+    int writable, flags;
+} BufferSpec;
+
+static void release_buffers(Py_buffer *b, int n)
+{
+    while (n-- > 0)
+        PyBuffer_Release(&b[n]);
+}
+
+/* b[i] for each of the n specs; on a refusal the error is set, the buffers
+ * already taken are released, and 0 returned. */
+static int get_buffers(PyObject *const *args, const BufferSpec *spec, int n, Py_buffer *b)
+{
+    for (int i = 0; i < n; i++) {
+        int ok;
+        if (!spec[i].flags) {
+            ok = get_doubles(args[spec[i].arg], &b[i], spec[i].least, spec[i].writable, spec[i].name);
+        } else {
+            ok = PyObject_GetBuffer(args[spec[i].arg], &b[i], PyBUF_C_CONTIGUOUS | PyBUF_WRITABLE) == 0;
+            if (ok && b[i].itemsize != 1) {
+                PyErr_Format(PyExc_ValueError, "%s: expected a uint8 array", spec[i].name);
+                PyBuffer_Release(&b[i]);
+                ok = 0;
+            }
+        }
+        if (!ok) {
+            release_buffers(b, i);
+            return 0;
+        }
+    }
+    return 1;
+}
+
+#define DOUBLES(b) ((b).len / (Py_ssize_t)sizeof(double))
+
+/* Set a ValueError, release the n buffers, return NULL. */
+static PyObject *refuse(Py_buffer *b, int n, const char *message)
+{
+    PyErr_SetString(PyExc_ValueError, message);
+    release_buffers(b, n);
+    return NULL;
+}
+
 /* hc4(coef, anchor_lo, anchor_hi, rhs_lo, rhs_hi, lo, hi, unit, passes, tol,
  * seconds): contractors.hc4 on the boxes (N, 9) lo, hi, in place. */
 static PyObject *py_hc4(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
 {
-    static const char *what[7] = {"coef", "anchor_lo", "anchor_hi", "rhs_lo", "rhs_hi", "lo", "hi"};
+    static const BufferSpec spec[7] = {
+        {0, "coef", 0, 0, 0}, {1, "anchor_lo", 0, 0, 0}, {2, "anchor_hi", 0, 0, 0}, {3, "rhs_lo", 0, 0, 0},
+        {4, "rhs_hi", 0, 0, 0}, {5, "lo", 0, 1, 0}, {6, "hi", 0, 1, 0},
+    };
     Py_buffer b[7];
-    int got = 0;
-    PyObject *result = NULL;
     if (nargs != 11) {
         PyErr_SetString(PyExc_TypeError, "hc4(coef, anchor_lo, anchor_hi, rhs_lo, rhs_hi, lo, hi, unit, passes, tol, seconds)");
         return NULL;
@@ -96,141 +147,131 @@ static PyObject *py_hc4(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
     int unit = PyObject_IsTrue(args[7]);
     long passes = PyLong_AsLong(args[8]);
     double tol = PyFloat_AsDouble(args[9]), seconds = PyFloat_AsDouble(args[10]);
-    if (unit < 0 || PyErr_Occurred())
+    if (unit < 0 || PyErr_Occurred() || !get_buffers(args, spec, 7, b))
         return NULL;
-    for (; got < 7; got++)
-        if (!get_doubles(args[got], &b[got], 0, got >= 5, what[got]))
-            goto done;
-    Py_ssize_t m = b[3].len / (Py_ssize_t)sizeof(double), cells = b[5].len / (Py_ssize_t)sizeof(double);
+    Py_ssize_t m = DOUBLES(b[3]), cells = DOUBLES(b[5]);
     int sizes_ok = b[4].len == b[3].len && b[6].len == b[5].len && cells % 9 == 0 && m <= 1000;
     for (int i = 0; i < 3; i++)
         sizes_ok = sizes_ok && b[i].len == 3 * b[3].len;
-    if (!sizes_ok || passes < 0 || passes > 1000000) {
-        PyErr_SetString(PyExc_ValueError, "hc4: expected coef and anchors (m, 3), rhs (m,), boxes (N, 9) and 0 <= passes");
-        goto done;
-    }
+    if (!sizes_ok || passes < 0 || passes > 1000000)
+        return refuse(b, 7, "hc4: expected coef and anchors (m, 3), rhs (m,), boxes (N, 9) and 0 <= passes");
     Hc4System s = {(int)m, unit, b[0].buf, b[1].buf, b[2].buf, b[3].buf, b[4].buf};
     Py_BEGIN_ALLOW_THREADS
     hc4(&s, b[5].buf, b[6].buf, (long)(cells / 9), (int)passes, tol, seconds);
     Py_END_ALLOW_THREADS
-    result = Py_None;
-    Py_INCREF(result);
-done:
-    while (got-- > 0)
-        PyBuffer_Release(&b[got]);
-    return result;
+    release_buffers(b, 7);
+    Py_RETURN_NONE;
 }
 
 /* shared_contract(rows, rhs_lo, rhs_hi, anchor_lo, anchor_hi, lo, hi):
  * contractors.shared_contract on the boxes (N, 9), in place. */
 static PyObject *py_shared_contract(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
 {
-    static const char *what[7] = {"rows", "rhs_lo", "rhs_hi", "anchor_lo", "anchor_hi", "lo", "hi"};
+    static const BufferSpec spec[7] = {
+        {0, "rows", 0, 0, 0}, {1, "rhs_lo", 0, 0, 0}, {2, "rhs_hi", 0, 0, 0}, {3, "anchor_lo", 18, 0, 0},
+        {4, "anchor_hi", 18, 0, 0}, {5, "lo", 0, 1, 0}, {6, "hi", 0, 1, 0},
+    };
     Py_buffer b[7];
-    int got = 0;
-    PyObject *result = NULL;
     if (nargs != 7) {
         PyErr_SetString(PyExc_TypeError, "shared_contract(rows, rhs_lo, rhs_hi, anchor_lo, anchor_hi, lo, hi)");
         return NULL;
     }
-    for (; got < 7; got++)
-        if (!get_doubles(args[got], &b[got], got == 3 || got == 4 ? 18 : 0, got >= 5, what[got]))
-            goto done;
-    Py_ssize_t count = b[1].len / (Py_ssize_t)sizeof(double), cells = b[5].len / (Py_ssize_t)sizeof(double);
+    if (!get_buffers(args, spec, 7, b))
+        return NULL;
+    Py_ssize_t count = DOUBLES(b[1]), cells = DOUBLES(b[5]);
     int ok = b[0].len == 3 * b[1].len && b[2].len == b[1].len && b[6].len == b[5].len && cells % 9 == 0;
     for (Py_ssize_t i = 0; ok && i < 3 * count; i++) { /* endpoint and point indices in range */
         double v = ((const double *)b[0].buf)[i];
         ok = v >= 0 && v < (i % 3 == 0 ? 3 : 9) && v == (double)(int)v;
     }
-    if (!ok) {
-        PyErr_SetString(PyExc_ValueError, "shared_contract: expected rows (P, 3) of indices, rhs (P,), boxes (N, 9)");
-        goto done;
-    }
+    if (!ok)
+        return refuse(b, 7, "shared_contract: expected rows (P, 3) of indices, rhs (P,), boxes (N, 9)");
     SharedSystem s = {(int)count, b[0].buf, b[1].buf, b[2].buf, b[3].buf, b[4].buf};
     Py_BEGIN_ALLOW_THREADS
     shared_contract(&s, b[5].buf, b[6].buf, (long)(cells / 9));
     Py_END_ALLOW_THREADS
-    result = Py_None;
-    Py_INCREF(result);
-done:
-    while (got-- > 0)
-        PyBuffer_Release(&b[got]);
-    return result;
+    release_buffers(b, 7);
+    Py_RETURN_NONE;
 }
 
 /* krawczyk_batch(constants, rhs_lo, rhs_hi, lo, hi, klo, khi, unique, seconds):
  * search._krawczyk_batch on the boxes (N, 9); unique is a uint8 array (N,). */
 static PyObject *py_krawczyk_batch(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
 {
-    static const char *what[7] = {"constants", "rhs_lo", "rhs_hi", "lo", "hi", "klo", "khi"};
+    static const BufferSpec spec[8] = {
+        {0, "constants", COUNT(KernelConstants), 0, 0}, {1, "rhs_lo", 9, 0, 0}, {2, "rhs_hi", 9, 0, 0},
+        {3, "lo", 0, 0, 0}, {4, "hi", 0, 0, 0}, {5, "klo", 0, 1, 0}, {6, "khi", 0, 1, 0}, {7, "unique", 0, 1, 1},
+    };
     Py_buffer b[8];
-    int got = 0;
-    PyObject *result = NULL;
     if (nargs != 9) {
         PyErr_SetString(PyExc_TypeError, "krawczyk_batch(constants, rhs_lo, rhs_hi, lo, hi, klo, khi, unique, seconds)");
         return NULL;
     }
     double seconds = PyFloat_AsDouble(args[8]);
-    if (PyErr_Occurred())
+    if (PyErr_Occurred() || !get_buffers(args, spec, 8, b))
         return NULL;
-    static const Py_ssize_t least[3] = {COUNT(KernelConstants), 9, 9};
-    for (; got < 7; got++)
-        if (!get_doubles(args[got], &b[got], got < 3 ? least[got] : 0, got >= 5, what[got]))
-            goto done;
-    if (PyObject_GetBuffer(args[7], &b[7], PyBUF_C_CONTIGUOUS | PyBUF_WRITABLE) < 0)
-        goto done;
-    got = 8;
-    Py_ssize_t cells = b[3].len / (Py_ssize_t)sizeof(double);
-    if (cells % 9 || b[4].len != b[3].len || b[5].len != b[3].len || b[6].len != b[3].len || b[7].itemsize != 1 ||
-        b[7].len != cells / 9) {
-        PyErr_SetString(PyExc_ValueError, "krawczyk_batch: expected boxes (N, 9), K bounds (N, 9) and uint8 flags (N,)");
-        goto done;
-    }
+    Py_ssize_t cells = DOUBLES(b[3]);
+    if (cells % 9 || b[4].len != b[3].len || b[5].len != b[3].len || b[6].len != b[3].len || b[7].len != cells / 9)
+        return refuse(b, 8, "krawczyk_batch: expected boxes (N, 9), K bounds (N, 9) and uint8 flags (N,)");
     Py_BEGIN_ALLOW_THREADS
     krawczyk_batch(b[0].buf, b[1].buf, b[2].buf, b[3].buf, b[4].buf, (long)(cells / 9), b[5].buf, b[6].buf, b[7].buf,
                    seconds);
     Py_END_ALLOW_THREADS
-    result = Py_None;
-    Py_INCREF(result);
-done:
-    while (got-- > 0)
-        PyBuffer_Release(&b[got]);
-    return result;
+    release_buffers(b, 8);
+    Py_RETURN_NONE;
+}
+
+/* newton_probe(constants, target, lo, hi, iters, x, conv): search's Newton
+ * probes from the midpoints of the boxes (N, 9); x (N, 9) float64 and conv
+ * (N,) uint8 are filled. */
+static PyObject *py_newton_probe(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    static const BufferSpec spec[6] = {
+        {0, "constants", COUNT(KernelConstants), 0, 0}, {1, "target", 9, 0, 0}, {2, "lo", 0, 0, 0},
+        {3, "hi", 0, 0, 0}, {5, "x", 0, 1, 0}, {6, "conv", 0, 1, 1},
+    };
+    Py_buffer b[6];
+    if (nargs != 7) {
+        PyErr_SetString(PyExc_TypeError, "newton_probe(constants, target, lo, hi, iters, x, conv)");
+        return NULL;
+    }
+    long iters = PyLong_AsLong(args[4]);
+    if (PyErr_Occurred() || !get_buffers(args, spec, 6, b))
+        return NULL;
+    Py_ssize_t cells = DOUBLES(b[2]);
+    if (cells % 9 || b[3].len != b[2].len || b[4].len != b[2].len || b[5].len != cells / 9 || iters < 1 || iters > 100)
+        return refuse(b, 6, "newton_probe: expected boxes (N, 9), x (N, 9), uint8 flags (N,) and 1 <= iters <= 100");
+    Py_BEGIN_ALLOW_THREADS
+    newton_probe(b[0].buf, b[1].buf, b[2].buf, b[3].buf, (long)(cells / 9), (int)iters, b[4].buf, b[5].buf);
+    Py_END_ALLOW_THREADS
+    release_buffers(b, 6);
+    Py_RETURN_NONE;
 }
 
 /* choose_variable(constants, lo, hi, depth, rounds, choice): bisection's
  * choice for the boxes (N, 9); depth and choice are float64 arrays (N,). */
 static PyObject *py_choose_variable(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
 {
-    static const char *what[5] = {"constants", "lo", "hi", "depth", "choice"};
-    static const int arg[5] = {0, 1, 2, 3, 5};
+    static const BufferSpec spec[5] = {
+        {0, "constants", COUNT(KernelConstants), 0, 0}, {1, "lo", 0, 0, 0}, {2, "hi", 0, 0, 0},
+        {3, "depth", 0, 0, 0}, {5, "choice", 0, 1, 0},
+    };
     Py_buffer b[5];
-    int got = 0;
-    PyObject *result = NULL;
     if (nargs != 6) {
         PyErr_SetString(PyExc_TypeError, "choose_variable(constants, lo, hi, depth, rounds, choice)");
         return NULL;
     }
     long rounds = PyLong_AsLong(args[4]);
-    if (PyErr_Occurred())
+    if (PyErr_Occurred() || !get_buffers(args, spec, 5, b))
         return NULL;
-    for (; got < 5; got++)
-        if (!get_doubles(args[arg[got]], &b[got], got == 0 ? COUNT(KernelConstants) : 0, got == 4, what[got]))
-            goto done;
-    Py_ssize_t cells = b[1].len / (Py_ssize_t)sizeof(double);
-    if (cells % 9 || b[2].len != b[1].len || b[3].len * 9 != b[1].len || b[4].len != b[3].len || rounds < 1) {
-        PyErr_SetString(PyExc_ValueError, "choose_variable: expected boxes (N, 9), depth and choice (N,), rounds >= 1");
-        goto done;
-    }
+    Py_ssize_t cells = DOUBLES(b[1]);
+    if (cells % 9 || b[2].len != b[1].len || b[3].len * 9 != b[1].len || b[4].len != b[3].len || rounds < 1)
+        return refuse(b, 5, "choose_variable: expected boxes (N, 9), depth and choice (N,), rounds >= 1");
     Py_BEGIN_ALLOW_THREADS
     choose_variable(b[0].buf, b[1].buf, b[2].buf, b[3].buf, (long)(cells / 9), (int)rounds, b[4].buf);
     Py_END_ALLOW_THREADS
-    result = Py_None;
-    Py_INCREF(result);
-done:
-    while (got-- > 0)
-        PyBuffer_Release(&b[got]);
-    return result;
+    release_buffers(b, 5);
+    Py_RETURN_NONE;
 }
 
 /* hull_groups(lo, hi, labels) -> groups: hulls._hull_groups on the boxes
@@ -366,6 +407,8 @@ static PyMethodDef methods[] = {
      "shared_contract(rows, rhs_lo, rhs_hi, anchor_lo, anchor_hi, lo, hi): contract in place"},
     {"krawczyk_batch", (PyCFunction)(void (*)(void))py_krawczyk_batch, METH_FASTCALL,
      "krawczyk_batch(constants, rhs_lo, rhs_hi, lo, hi, klo, khi, unique, seconds)"},
+    {"newton_probe", (PyCFunction)(void (*)(void))py_newton_probe, METH_FASTCALL,
+     "newton_probe(constants, target, lo, hi, iters, x, conv)"},
     {"choose_variable", (PyCFunction)(void (*)(void))py_choose_variable, METH_FASTCALL,
      "choose_variable(constants, lo, hi, depth, rounds, choice)"},
     {"hull_groups", (PyCFunction)(void (*)(void))py_hull_groups, METH_FASTCALL,
