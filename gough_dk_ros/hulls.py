@@ -4,7 +4,7 @@ merged until they are pairwise disjoint.
 Grandon, Daney and Papegay (§4.1) enclose each solution region by the
 "convex hull of the connected boxes". Hulls of two components can overlap;
 such regions cannot be told apart, and the proof by continuation
-(:func:`~gough_dk_ros.search.continuation_proof`) needs isolated boxes. So
+(:func:`~gough_dk_ros.regions.continuation_proof`) needs isolated boxes. So
 two components whose hulls overlap are merged, until no two hulls overlap.
 The result is unique (the finest grouping of the components with pairwise
 disjoint hulls); where the component hulls are disjoint it is the

@@ -1,6 +1,10 @@
 """Branch-and-prune over batches of boxes (Merlet §3, §4.2).
 
-Each round takes a batch of boxes and applies, vectorised:
+One loop, :func:`prune`, serves both searches; what ends a box is the
+search's strategy (:class:`Ends`): :class:`PointEnds` here for
+:func:`branch_and_prune` (certify and solve_all), and
+:class:`~gough_dk_ros.regions.RegionEnds` for the solution regions. For the
+point search each round takes a batch of boxes and applies, vectorised:
 
 1. cutting by the uniqueness regions of the solutions already certified
    (Merlet §3.3): a box inside one is dropped, a box that sticks out of one
@@ -8,18 +12,18 @@ Each round takes a batch of boxes and applies, vectorised:
    solution's point is carved into the slabs outside the region;
 2. HC4 (2B) contraction and the linear filters; an empty box holds no
    solution;
-3. the Krawczyk operator on boxes narrower than ``krawczyk_width``:
+3. batched Newton probes on boxes narrower than ``newton_width``, whose
+   converged points go to the existence tests;
+4. the Krawczyk operator on boxes narrower than ``krawczyk_width``:
    ``X ∩ K(X)`` empty excludes the box (interval Newton exclusion),
    ``K(X)`` inside ``X`` proves exactly one solution in ``X``, which is then
    polished and certified (existence box, inflated uniqueness cube);
-4. bisection of the rest (:mod:`gough_dk_ros.bisection`); a box narrower
+5. bisection of the rest (:mod:`gough_dk_ros.bisection`); a box narrower
    than ``min_width`` is left unresolved, and so the search is incomplete.
 
-Between 2 and 3, boxes narrower than ``newton_width`` run batched Newton
-probes, whose converged points go to the existence tests. HC4, Krawczyk,
-the probes and the bisection choice run compiled when the extension is
-built (:mod:`~gough_dk_ros.native`); the functions here are their numpy
-references.
+HC4, Krawczyk, the probes and the bisection choice run compiled when the
+extension is built (:mod:`~gough_dk_ros.native`); the functions here are
+their numpy references.
 
 A box without a certificate is never reported as a solution.
 """
@@ -27,7 +31,7 @@ A box without a certificate is never reported as a solution.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -37,26 +41,16 @@ from .bisection import bisect
 from .contractors import LinearFilter, box_empty, contract, shave
 from .existence import analyse, krawczyk, newton, tighten
 from .formulation import Formulation
-from .hulls import hull_groups
 from .interval import Interval
 from .results import Certificate, Proof
 
 __all__ = [
-    "SearchSettings", "Found", "SearchOutcome", "branch_and_prune", "Region", "RegionOutcome", "solution_regions",
-    "continuation_proof", "tighten_region", "check_consistency", "CONSISTENCIES", "DEFAULT_REGION_PRECISION",
+    "SearchSettings", "Found", "Unproved", "SearchOutcome", "Boxes", "Ends", "PointEnds", "prune", "branch_and_prune",
+    "check_consistency", "CONSISTENCIES",
 ]
 
 CONSISTENCIES = ("2B", "3B")
 """The filtering levels: HC4 with the shared-point equations, or 3B on top."""
-
-DEFAULT_REGION_PRECISION = 0.05
-"""Default ``precision`` (m) of :func:`solution_regions` (and of
-:meth:`~gough_dk_ros.solver.DKSolver.solve_regions`): leaves of 5 cm separate
-solutions farther apart than that; closer ones merge into one region that is
-then not PROVED (never silently). Grandon et al. used 10 mm on a robot twice
-as large; at 10 mm the example needs several times more boxes for the same
-hulls (splitting "does not enhance the sharpness", §5)."""
-
 
 def check_consistency(value, error: type[Exception] = ValueError) -> str:
     """``value`` if it is one of :data:`CONSISTENCIES`, else raise ``error``."""
@@ -408,32 +402,73 @@ def _krawczyk_numpy(form: Formulation, rhs: Interval, lo: np.ndarray, hi: np.nda
     return nlo, nhi, unique, k
 
 
-def branch_and_prune(
-    form: Formulation,
-    rhs: Interval,
-    domain: Interval,
-    *,
-    found: list[Found] | None = None,
-    filt: LinearFilter | None = None,
-    settings: SearchSettings = SearchSettings(),
-    deadline: float = np.inf,
-) -> SearchOutcome:
-    """Find and certify every solution of the system in ``domain`` (9,).
-
-    ``found`` may hold solutions certified beforehand (their regions cut
-    the search). ``deadline`` is a ``time.perf_counter()`` value; when it
-    passes, the remaining boxes are unresolved and ``timed_out`` is set.
-    """
-    with np.errstate(all="ignore"):  # inf bounds are handled explicitly
-        return _branch_and_prune(form, rhs, domain, found, filt, settings, deadline)
+_SHAVE_IN_LOOP = dict(restarts=0, min_slice_ratio=1.0 / 16, max_rounds=8)
+"""3B inside the branch-and-prune loop: one pass of coarse slices (1/16 of
+the width, 8 rounds) with the loop's HC4 passes; bisection does the rest.
+On the planar 6-6 instance full 3B per box costs 16 s for 15 boxes, this
+3.5 s for about 300, plain 2B 0.9 s for about 4,800."""
 
 
-def _give_up(out: SearchOutcome, lo, hi, stack_lo, stack_hi) -> None:
-    """The deadline passed: every box not yet resolved is unresolved."""
-    out.timed_out = True
-    out.unresolved.extend(Interval._raw(l_, h_) for l_, h_ in zip(lo, hi))
-    for l2, h2 in zip(stack_lo, stack_hi):
-        out.unresolved.extend(Interval._raw(l_, h_) for l_, h_ in zip(l2, h2))
+def _filter(form, rhs, lo, hi, filt, consistency, passes, in_loop=False, deadline=np.inf, tol=0.0):
+    if consistency == "3B":
+        kw = dict(_SHAVE_IN_LOOP, passes=passes) if in_loop else {}
+        return shave(form, rhs, lo, hi, filt, deadline=deadline, **kw)
+    return contract(form, rhs, lo, hi, filt, passes, tol, deadline)
+
+
+
+@dataclass
+class Boxes:
+    """A batch of boxes ``[lo, hi]`` (N, 9) with what the loop keeps per
+    box: ``depth`` (bisections so far, for the bisection rule) and
+    ``tried`` (the width at the last Newton probe)."""
+
+    lo: np.ndarray
+    hi: np.ndarray
+    depth: np.ndarray
+    tried: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.lo)
+
+    def take(self, rows) -> "Boxes":
+        return Boxes(self.lo[rows], self.hi[rows], self.depth[rows], self.tried[rows])
+
+    def width(self) -> np.ndarray:
+        return (self.hi - self.lo).max(axis=1)
+
+
+class Ends:
+    """What ends a box in :func:`prune`: the search's strategy. The point
+    search (:class:`PointEnds`) and the region search
+    (:class:`~gough_dk_ros.regions.RegionEnds`) fill these in."""
+
+    krawczyk_contracts = True
+    """Whether ``X ∩ K(X)`` replaces each box Krawczyk is tried on."""
+
+    leaf_width = 0.0
+    """Boxes no wider than this are leaves (:meth:`leaves`)."""
+
+    def filter(self, b: Boxes) -> Boxes:
+        """Contract the boxes (a box may come out empty)."""
+        raise NotImplementedError
+
+    def probe(self, b: Boxes) -> Boxes:
+        """Look for solutions in the filtered boxes; return those still open."""
+        return b
+
+    def proved(self, lo: np.ndarray, hi: np.ndarray, k: Interval) -> None:
+        """Boxes ``[lo, hi]`` that hold exactly one solution, in ``k = K(X)``."""
+        raise NotImplementedError
+
+    def leaves(self, b: Boxes) -> None:
+        """Boxes no wider than :attr:`leaf_width`."""
+        raise NotImplementedError
+
+    def give_up(self, b: Boxes, stack: list[Boxes]) -> None:
+        """The deadline passed (or the box limit was reached) with these
+        boxes open."""
+        raise NotImplementedError
 
 
 _ROUND_S_PER_BOX = 2e-5
@@ -450,380 +485,143 @@ def _batch_size(batch: int, deadline: float, now: float, per_box: float) -> int:
     return int(min(batch, max(1, (deadline - now) / per_box)))
 
 
-def _branch_and_prune(form, rhs, domain, found, filt, settings, deadline) -> SearchOutcome:
-    found = list(found or [])
-    out = SearchOutcome(found)
-    lo = domain.lo[None].copy()
-    hi = domain.hi[None].copy()
-    depth = np.zeros(1, int)
-    tried = np.full(1, np.inf)  # width at the last Newton attempt
-    stack_lo, stack_hi, stack_d, stack_t = [lo], [hi], [depth], [tried]
-    s = settings
-    target = rhs.mid()
-    leg_rad = float(np.max(rd.sqrt_up(rhs.hi[:6]) - np.sqrt(np.maximum(rhs.lo[:6], 0.0)))) / 2
-    min_width = max(s.min_width, s.min_width_error_ratio * leg_rad)
+def prune(form: Formulation, rhs: Interval, domain: Interval, ends: Ends, s: SearchSettings, deadline: float) -> int:
+    """The branch-and-prune loop of both searches (Merlet §3; Grandon,
+    Daney, Papegay algorithm 4), on batches of boxes, depth first. A round
+    filters its batch (``ends.filter``), drops the empty boxes, probes
+    (``ends.probe``), tries Krawczyk on the boxes narrower than
+    ``s.krawczyk_width`` (proofs go to ``ends.proved``), hands the boxes no
+    wider than ``ends.leaf_width`` to ``ends.leaves`` and bisects the rest.
+    Past ``deadline`` (checked between phases; each phase is sound to skip)
+    or ``s.max_boxes`` the open boxes go to ``ends.give_up``. Returns the
+    number of boxes processed."""
+    stack = [Boxes(domain.lo[None].copy(), domain.hi[None].copy(), np.zeros(1, int), np.full(1, np.inf))]
+    boxes = 0
     per_box = _ROUND_S_PER_BOX
     late = lambda: time.perf_counter() > deadline  # noqa: E731
-    while stack_lo:
-        lo, hi, depth, tried = stack_lo.pop(), stack_hi.pop(), stack_d.pop(), stack_t.pop()
+    while stack:
+        b = stack.pop()
         t_round = time.perf_counter()
         batch = _batch_size(s.batch, deadline, t_round, per_box)
-        if len(lo) > batch:  # split the batch, keep the rest for later
-            stack_lo.append(lo[batch:])
-            stack_hi.append(hi[batch:])
-            stack_d.append(depth[batch:])
-            stack_t.append(tried[batch:])
-            lo, hi, depth, tried = lo[:batch], hi[:batch], depth[:batch], tried[:batch]
-        if t_round > deadline or out.boxes >= s.max_boxes:
-            _give_up(out, lo, hi, stack_lo, stack_hi)
+        if len(b) > batch:  # split the batch, keep the rest for later
+            stack.append(b.take(slice(batch, None)))
+            b = b.take(slice(batch))
+        if t_round > deadline or boxes >= s.max_boxes:
+            ends.give_up(b, stack)
             break
-        out.boxes += len(lo)
-        lo, hi = lo.copy(), hi.copy()
-        if found or out.unproved:
-            keep = _cut(found + out.unproved, lo, hi)
-            lo, hi, depth, tried = lo[keep], hi[keep], depth[keep], tried[keep]
-            lo, hi, depth, tried = _carve(found + out.unproved, lo, hi, depth, tried)
-        lo, hi = _filter(form, rhs, lo, hi, filt, s.consistency, s.hc4_passes, in_loop=True, deadline=deadline, tol=s.hc4_tol)
-        keep = ~box_empty(lo, hi)
-        lo, hi, depth, tried = lo[keep], hi[keep], depth[keep], tried[keep]
-        if not len(lo):
+        boxes += len(b)
+        b = ends.filter(Boxes(b.lo.copy(), b.hi.copy(), b.depth, b.tried))
+        b = b.take(~box_empty(b.lo, b.hi))
+        if not len(b):
             continue
-        if late():  # each phase below is sound to skip: the boxes are then unresolved
-            _give_up(out, lo, hi, stack_lo, stack_hi)
+        if late():
+            ends.give_up(b, stack)
             break
-        width = (hi - lo).max(axis=1)
-        probe = (width <= s.newton_width) & (width * s.newton_ratio <= tried)
-        if probe.any():
-            n_before = len(found) + len(out.unproved)
-            _newton_probe(form, rhs, target, found, lo[probe], hi[probe], out, deadline=deadline)
-            tried[probe] = width[probe]
-            if len(found) + len(out.unproved) > n_before:
-                keep = _cut(found + out.unproved, lo, hi)
-                lo, hi, depth, tried, width = lo[keep], hi[keep], depth[keep], tried[keep], width[keep]
-                if not len(lo):
-                    continue
-            if late():
-                _give_up(out, lo, hi, stack_lo, stack_hi)
-                break
-        small = width <= s.krawczyk_width
+        b = ends.probe(b)
+        if not len(b):
+            continue
+        if late():
+            ends.give_up(b, stack)
+            break
+        small = b.width() <= s.krawczyk_width
         if small.any():
-            klo, khi, unique, kb = _krawczyk_batch(form, rhs, lo[small], hi[small], deadline)
             idx = np.flatnonzero(small)
-            for j in np.flatnonzero(unique):
-                b = Interval._raw(lo[idx[j]], hi[idx[j]])
-                f = _certify_box(form, rhs, b, kb[j])
-                status = register(form, rhs, found, f)
-                if status == "ambiguous":
-                    out.ambiguous += 1
-            done = np.zeros(len(lo), bool)
+            klo, khi, unique, k = _krawczyk_batch(form, rhs, b.lo[idx], b.hi[idx], deadline)
+            if unique.any():
+                ends.proved(b.lo[idx[unique]], b.hi[idx[unique]], Interval._raw(k.lo[unique], k.hi[unique]))
+            done = np.zeros(len(b), bool)
             done[idx[unique]] = True
-            lo[idx], hi[idx] = klo, khi
-            done |= box_empty(lo, hi)
-            lo, hi, depth, tried = lo[~done], hi[~done], depth[~done], tried[~done]
-            if not len(lo):
+            if ends.krawczyk_contracts:
+                b.lo[idx], b.hi[idx] = klo, khi
+                done |= box_empty(b.lo, b.hi)
+            b = b.take(~done)
+            if not len(b):
                 continue
-        width = (hi - lo).max(axis=1)
-        tiny = width <= min_width
-        if tiny.any():
-            out.unresolved.extend(Interval._raw(l_, h_) for l_, h_ in zip(lo[tiny], hi[tiny]))
-            lo, hi, depth, tried = lo[~tiny], hi[~tiny], depth[~tiny], tried[~tiny]
-            if not len(lo):
+        leaf = b.width() <= ends.leaf_width
+        if leaf.any():
+            ends.leaves(b.take(leaf))
+            b = b.take(~leaf)
+            if not len(b):
                 continue
-        llo, lhi, rlo, rhi = bisect(form, lo, hi, depth, s.smear_rounds)
-        stack_lo.append(np.concatenate([llo, rlo]))
-        stack_hi.append(np.concatenate([lhi, rhi]))
-        stack_d.append(np.concatenate([depth + 1, depth + 1]))
-        stack_t.append(np.concatenate([tried, tried]))
+        llo, lhi, rlo, rhi = bisect(form, b.lo, b.hi, b.depth, s.smear_rounds)
+        stack.append(Boxes(np.concatenate([llo, rlo]), np.concatenate([lhi, rhi]),
+                           np.concatenate([b.depth + 1, b.depth + 1]), np.concatenate([b.tried, b.tried])))
         # the measured cost per box of this round (the round's fixed cost included)
         per_box = max(_ROUND_S_PER_BOX, (time.perf_counter() - t_round) / max(1, len(llo)))
-    out.found = found
-    return out
+    return boxes
 
 
+class PointEnds(Ends):
+    """:func:`branch_and_prune`'s strategy: known solutions cut and carve
+    the boxes, Newton probes find the solutions, a Krawczyk proof certifies
+    one (:func:`register`), and a box narrower than the settings' minimum
+    width is left unresolved."""
 
-# --------------------------------------------------------------------------- #
-# Solution regions under uncertain geometry
-# --------------------------------------------------------------------------- #
-@dataclass
-class Region:
-    """A box enclosing part or all of a solution region (Merlet §4.2.4).
+    def __init__(self, form, rhs, found, filt, s: SearchSettings, deadline):
+        self.form, self.rhs, self.filt, self.s, self.deadline = form, rhs, filt, s, deadline
+        self.out = SearchOutcome(list(found or []))
+        self.target = rhs.mid()
+        leg_rad = float(np.max(rd.sqrt_up(rhs.hi[:6]) - np.sqrt(np.maximum(rhs.lo[:6], 0.0)))) / 2
+        self.leaf_width = max(s.min_width, s.min_width_error_ratio * leg_rad)
 
-    ``proof`` set (``KRAWCZYK``: ``K(box)`` in the interior of ``box``;
-    ``CONTINUATION``: :func:`_prove_by_continuation`): for every geometry
-    and length vector in the boxes exactly one solution lies in ``box``, and
-    it lies in ``existence``. ``proof`` None: the box only encloses
-    solutions (if any): "region enclosed, existence not proved".
-    """
+    def _known(self) -> list:
+        return self.out.found + self.out.unproved
 
-    box: Interval
-    existence: Interval | None
-    leaves: int
-    proof: Proof | None = None
+    def filter(self, b: Boxes) -> Boxes:
+        s = self.s
+        if self._known():
+            b = b.take(_cut(self._known(), b.lo, b.hi))
+            b = Boxes(*_carve(self._known(), b.lo, b.hi, b.depth, b.tried))
+        lo, hi = _filter(self.form, self.rhs, b.lo, b.hi, self.filt, s.consistency, s.hc4_passes, in_loop=True,
+                         deadline=self.deadline, tol=s.hc4_tol)
+        return Boxes(lo, hi, b.depth, b.tried)
 
-    @property
-    def proved(self) -> bool:
-        return self.proof is not None
+    def probe(self, b: Boxes) -> Boxes:
+        s, out = self.s, self.out
+        width = b.width()
+        probe = (width <= s.newton_width) & (width * s.newton_ratio <= b.tried)
+        if not probe.any():
+            return b
+        n_before = len(self._known())
+        _newton_probe(self.form, self.rhs, self.target, out.found, b.lo[probe], b.hi[probe], out,
+                      deadline=self.deadline)
+        b.tried[probe] = width[probe]
+        if len(self._known()) > n_before:
+            b = b.take(_cut(self._known(), b.lo, b.hi))
+        return b
+
+    def proved(self, lo, hi, k: Interval) -> None:
+        for j in range(len(lo)):
+            f = _certify_box(self.form, self.rhs, Interval._raw(lo[j], hi[j]), Interval._raw(k.lo[j], k.hi[j]))
+            if register(self.form, self.rhs, self.out.found, f) == "ambiguous":
+                self.out.ambiguous += 1
+
+    def leaves(self, b: Boxes) -> None:
+        self.out.unresolved.extend(Interval._raw(l_, h_) for l_, h_ in zip(b.lo, b.hi))
+
+    def give_up(self, b: Boxes, stack: list[Boxes]) -> None:
+        self.out.timed_out = True
+        for x in [b, *stack]:
+            self.leaves(x)
 
 
-@dataclass
-class RegionOutcome:
-    """``timed_out``: the search itself ran out of time (the remaining boxes
-    are regions, so nothing is lost, but coarse); ``unfinished``: the
-    search completed but the budget ran out while filtering or proving the
-    hulls, so some regions are wider than they could be, or ENCLOSED where
-    a proof might have succeeded."""
-
-    regions: list[Region]
-    boxes: int = 0
-    timed_out: bool = False
-    unfinished: bool = False
-
-    @property
-    def complete(self) -> bool:
-        return not self.timed_out
-
-
-def solution_regions(
+def branch_and_prune(
     form: Formulation,
     rhs: Interval,
     domain: Interval,
     *,
+    found: list[Found] | None = None,
     filt: LinearFilter | None = None,
-    precision: float = DEFAULT_REGION_PRECISION,
-    consistency: str = "3B",
     settings: SearchSettings = SearchSettings(),
     deadline: float = np.inf,
-) -> RegionOutcome:
-    """Enclose every solution region in ``domain`` (Grandon, Daney,
-    Papegay §4.1–4.2, algorithm 4, with our certification on top).
+) -> SearchOutcome:
+    """Find and certify every solution of the system in ``domain`` (9,).
 
-    Branch-and-prune with 2B filtering (:func:`contract`); a box is a leaf
-    when parametric Krawczyk proves it holds exactly one solution per
-    geometry, or when it is narrower than ``precision`` (the paper used
-    10 mm to separate solutions; the hulls below do the sharpening, §5:
-    "splitting ... does not enhance the sharpness"). With ``consistency =
-    "3B"`` the hulls get 3B (:func:`shave`). Unproved leaves are merged into
-    the hulls of their connected components ("convex hull of the connected
-    boxes", §4.1), and components whose hulls overlap into one, so that the
-    hulls are pairwise disjoint (:func:`~gough_dk_ros.hulls.hull_groups`);
-    each hull is filtered again with ``consistency`` and
-    gets one more Krawczyk attempt (parametric: ``J`` and ``F`` enclose every
-    geometry in the boxes), then :func:`_prove_by_continuation`. No box is dropped
-    unless a contractor proved it empty, so the regions enclose every
-    solution of every geometry in the boxes; on timeout the remaining boxes
-    become unproved regions and the outcome is incomplete.
+    ``found`` may hold solutions certified beforehand (their regions cut
+    the search). ``deadline`` is a ``time.perf_counter()`` value; when it
+    passes, the remaining boxes are unresolved and ``timed_out`` is set.
     """
-    check_consistency(consistency)
-    with np.errstate(all="ignore"):
-        return _solution_regions(form, rhs, domain, filt, float(precision), consistency, settings, deadline)
-
-
-_SHAVE_IN_LOOP = dict(restarts=0, min_slice_ratio=1.0 / 16, max_rounds=8)
-"""3B inside the branch-and-prune loop: one pass of coarse slices (1/16 of
-the width, 8 rounds) with the loop's HC4 passes; bisection does the rest.
-On the planar 6-6 instance full 3B per box costs 16 s for 15 boxes, this
-3.5 s for about 300, plain 2B 0.9 s for about 4,800."""
-
-
-_REGION_HC4_PASSES = 2
-"""HC4 passes in :func:`solution_regions`' loop. Its leaves only make the
-hulls, which then get 3B; on Grandon et al.'s example the leaves of 4
-passes give a selected hull 1.2 % wider than Table 2's 3B row in y3, those
-of 2 passes 1.0 %."""
-
-
-def _filter(form, rhs, lo, hi, filt, consistency, passes, in_loop=False, deadline=np.inf, tol=0.0):
-    if consistency == "3B":
-        kw = dict(_SHAVE_IN_LOOP, passes=passes) if in_loop else {}
-        return shave(form, rhs, lo, hi, filt, deadline=deadline, **kw)
-    return contract(form, rhs, lo, hi, filt, passes, tol, deadline)
-
-
-def _solution_regions(form, rhs, domain, filt, precision, consistency, s, deadline) -> RegionOutcome:
-    out = RegionOutcome([])
-    stack_lo, stack_hi, stack_d = [domain.lo[None].copy()], [domain.hi[None].copy()], [np.zeros(1, int)]
-    leaf_lo, leaf_hi = [], []
-    rest_lo, rest_hi = [], []  # boxes left unexplored by a timeout
-    per_box = _ROUND_S_PER_BOX
-    while stack_lo:
-        lo, hi, depth = stack_lo.pop(), stack_hi.pop(), stack_d.pop()
-        t_round = time.perf_counter()
-        batch = _batch_size(s.batch, deadline, t_round, per_box)
-        if len(lo) > batch:
-            stack_lo.append(lo[batch:])
-            stack_hi.append(hi[batch:])
-            stack_d.append(depth[batch:])
-            lo, hi, depth = lo[:batch], hi[:batch], depth[:batch]
-        if t_round > deadline or out.boxes >= s.max_boxes:
-            out.timed_out = True
-            rest_lo, rest_hi = [lo] + stack_lo, [hi] + stack_hi
-            break
-        out.boxes += len(lo)
-        lo, hi = contract(form, rhs, lo, hi, filt, _REGION_HC4_PASSES, deadline=deadline)
-        keep = ~box_empty(lo, hi)
-        lo, hi, depth = lo[keep], hi[keep], depth[keep]
-        if not len(lo):
-            continue
-        width = (hi - lo).max(axis=1)
-        small = width <= s.krawczyk_width
-        if small.any():
-            idx = np.flatnonzero(small)
-            klo, khi, ok, _ = _krawczyk_batch(form, rhs, lo[idx], hi[idx], deadline)
-            for j in np.flatnonzero(ok):
-                b = Interval._raw(lo[idx[j]], hi[idx[j]])
-                out.regions.append(Region(b, Interval._raw(klo[j], khi[j]), 1, Proof.KRAWCZYK))
-            done = np.zeros(len(lo), bool)
-            done[idx[ok]] = True
-            lo, hi, depth, width = lo[~done], hi[~done], depth[~done], width[~done]
-        leaf = width <= precision
-        if leaf.any():
-            leaf_lo.append(lo[leaf])
-            leaf_hi.append(hi[leaf])
-            lo, hi, depth = lo[~leaf], hi[~leaf], depth[~leaf]
-        if not len(lo):
-            continue
-        llo, lhi, rlo, rhi = bisect(form, lo, hi, depth, s.smear_rounds)
-        stack_lo.append(np.concatenate([llo, rlo]))
-        stack_hi.append(np.concatenate([lhi, rhi]))
-        stack_d.append(np.concatenate([depth + 1, depth + 1]))
-        per_box = max(_ROUND_S_PER_BOX, (time.perf_counter() - t_round) / max(1, len(llo)))
-    if leaf_lo:
-        lo, hi = np.concatenate(leaf_lo), np.concatenate(leaf_hi)
-        labels, hlo, hhi = hull_groups(lo, hi)
-        sizes = list(np.bincount(labels))
-        proved = np.zeros(len(hlo), bool)
-        klo, khi = hlo, hhi
-        if not out.timed_out:  # all hulls in one batch
-            hlo, hhi = _filter(form, rhs, hlo, hhi, filt, consistency, _REGION_HC4_PASSES, deadline=deadline)
-            keep = ~box_empty(hlo, hhi)
-            hlo, hhi, sizes = hlo[keep], hhi[keep], [n for n, k in zip(sizes, keep) if k]
-            if time.perf_counter() > deadline:
-                out.unfinished = True
-                klo, khi, proved = hlo, hhi, np.zeros(len(hlo), bool)
-            else:
-                klo, khi, proved, _ = _krawczyk_batch(form, rhs, hlo, hhi, deadline)
-        for j in range(len(hlo)):
-            b = Interval._raw(hlo[j], hhi[j])
-            e = Interval._raw(klo[j], khi[j]) if proved[j] else None
-            out.regions.append(Region(b, e, sizes[j], Proof.KRAWCZYK if proved[j] else None))
-    rest = [b for b in rest_lo if len(b)]
-    if rest:  # unexplored: one region, their hull (coarse, but it loses nothing and costs no time)
-        rlo, rhi = np.concatenate(rest), np.concatenate([b for b in rest_hi if len(b)])
-        out.regions.append(Region(Interval._raw(rlo.min(axis=0), rhi.max(axis=0)), None, len(rlo)))
-    if not out.timed_out and (filt is None or filt.size == 0):
-        if not _prove_by_continuation(form, rhs, out.regions, deadline):
-            out.unfinished = True
-    return out
-
-
-def _regular(form: Formulation, box: Interval) -> bool:
-    """Every matrix of the interval Jacobian over ``box`` (every geometry in
-    the anchor boxes) is nonsingular: ``rho(|I - C J(box)|) < 1``, shown by
-    a positive ``v`` with ``|I - C J| v < v`` (Collatz–Wielandt bound of
-    the Perron root; ``|I - C A| <= M`` gives ``rho(I - C A) < 1``, so ``C A``
-    is regular for every ``A`` in ``J(box)``)."""
-    try:
-        c = np.linalg.inv(form.jacobian(box.mid()))
-    except np.linalg.LinAlgError:
-        return False
-    if not np.isfinite(c).all():
-        return False
-    m = (_EYE9 - c @ form.jacobian_enclosure(box)).mag()
-    if not np.isfinite(m).all():
-        return False
-    w, vecs = np.linalg.eig(m)
-    v = np.abs(np.real(vecs[:, int(np.argmax(np.abs(w)))])) + 1e-3  # Perron vector estimate, kept > 0
-    v = v / v.max()
-    mv = rd.upper_bound(rd.mul_up(m, v[None, :]), axis=-1)
-    return bool((mv < v).all())
-
-
-_EYE9 = np.eye(9)
-
-
-def tighten_region(form: Formulation, rhs: Interval, box: Interval, deadline: float = np.inf) -> tuple[np.ndarray, np.ndarray]:
-    """A tighter enclosure of the solutions in ``box`` (one (9,) box; every
-    member's solution in it, as after :func:`continuation_proof`): 2B to its
-    fixed point, then Krawczyk steps ``X := X ∩ K(X)`` (parametric over the
-    anchor and right-hand-side boxes: every solution in ``X`` lies in
-    ``K(X)`` for any matrix C, Neumaier 1990 Thm. 5.1.7) while they shrink
-    a width by 1 %, then coarse 3B (:data:`_SHAVE_IN_LOOP`). Every step
-    keeps every solution, so a step cut short by ``deadline`` only leaves
-    the box wider. Returns ``(lo, hi)`` (1, 9), empty only if ``box`` holds
-    no solution.
-
-    On the default robot at ±0.1 mm this takes about 4 ms and narrows the
-    z-coordinates of the continuation cube 2.5-fold (to 1.35 times the
-    model's linearised inner hull); x and y stay at about 1.5 times, where
-    2B, Krawczyk and 3B on one box all stall (49,000 boxes of 1 mm still
-    leave 1.45 times)."""
-    lo, hi = contract(form, rhs, box.lo[None], box.hi[None], None, 20, 1e-3, deadline)
-    for _ in range(_TIGHTEN_KRAWCZYK_STEPS):
-        if box_empty(lo, hi).any() or time.perf_counter() > deadline:
-            return lo, hi
-        w = hi - lo
-        lo, hi, _, _ = _krawczyk_batch(form, rhs, lo, hi, deadline)
-        if not ((w - (hi - lo)) > 0.01 * w).any():
-            break
-    if box_empty(lo, hi).any():
-        return lo, hi
-    return shave(form, rhs, lo, hi, None, deadline=deadline, passes=8, **_SHAVE_IN_LOOP)
-
-
-_TIGHTEN_KRAWCZYK_STEPS = 8
-"""At most 8 Krawczyk steps in :func:`tighten_region` (on the ±0.1 mm region
-they stop gaining 1 % after 4)."""
-
-
-def continuation_proof(form: Formulation, rhs: Interval, box: Interval) -> bool:
-    """Conditions 2 and 3 of :func:`_prove_by_continuation` on ``box``: the
-    Jacobian is regular on it for every member of the family, and the
-    member at the midpoints (anchors and ``rhs``) has a certified solution
-    in it. The caller supplies condition 1 (no solution of any member can
-    leave the box: the rest of a connected search domain is excluded)."""
-    if not _regular(form, box):
-        return False
-    a = form.anchor_iv.mid()
-    extra = np.zeros((len(form.hc4_coef) - len(a), 3))
-    point = replace(
-        form, anchor=a, anchor_iv=Interval._raw(a, a), hc4_anchor_iv=Interval._raw(np.vstack([a, extra]), np.vstack([a, extra]))
-    )
-    t = rhs.mid()
-    x, ok = newton(point, t, box.mid())
-    if not ok or not box.contains(x).all():
-        return False
-    an = analyse(point, Interval._raw(t, t), x)
-    return an.existence is not None and bool(an.existence.subset(box).all())
-
-
-def _prove_by_continuation(form: Formulation, rhs: Interval, regions: list[Region], deadline: float = np.inf) -> bool:
-    """Prove unproved regions by continuation (a certificate that needs no
-    small box, unlike Krawczyk):
-
-    1. the search was complete, so every solution of every member of the
-       family (anchors in their boxes, right-hand sides in ``rhs``) lies in
-       some region box, and the boxes are pairwise disjoint;
-    2. the Jacobian is regular on the region box for every member
-       (:func:`_regular`); for a quadratic system ``F(x) - F(y) =
-       J((x + y) / 2)(x - y)``, so each member has at most one solution in it;
-    3. one member (anchor midpoints, ``rhs`` midpoint) has a solution in it,
-       certified by Kantorovich/Krawczyk.
-
-    By the implicit function theorem (2) the set of members with a solution
-    in the box is open, by compactness closed; solutions cannot jump to
-    another box (1); the family's box is connected, so with (3) every
-    member has exactly one solution in the region box.
-
-    Returns False when ``deadline`` passed before every region was tried.
-    """
-    boxes = [g.box for g in regions]
-    for i, g in enumerate(regions):
-        if g.proved:
-            continue
-        if time.perf_counter() > deadline:
-            return False
-        if any(not bool(g.box.intersect(b).is_empty().any()) for j, b in enumerate(boxes) if j != i):
-            continue  # not isolated
-        if continuation_proof(form, rhs, g.box):
-            g.existence, g.proof = g.box, Proof.CONTINUATION
-    return True
+    ends = PointEnds(form, rhs, found, filt, settings, deadline)
+    with np.errstate(all="ignore"):  # inf bounds are handled explicitly
+        ends.out.boxes = prune(form, rhs, domain, ends, settings, deadline)
+    return ends.out

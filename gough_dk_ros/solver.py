@@ -24,10 +24,8 @@ from .interval import Interval
 from .kinematics import Pose, cos_enclosure, make_pose
 from .results import CertifyResult, Proof, RegionStatus, RegionsResult, SolutionRegion, SolveAllResult, Verdict
 from .robot import Robot, default_robot
-from .search import (
-    DEFAULT_REGION_PRECISION, Found, SearchSettings, branch_and_prune, check_consistency, continuation_proof,
-    solution_regions, tighten_region,
-)
+from .regions import DEFAULT_REGION_PRECISION, continuation_proof, solution_regions, tighten_region
+from .search import Found, SearchSettings, branch_and_prune, check_consistency
 
 __all__ = [
     "DKSolver", "certify", "solve_all", "DEFAULT_CERTIFY_BUDGET_S", "DEFAULT_SOLVE_ALL_BUDGET_S", "DEFAULT_REGION_PRECISION",
@@ -239,10 +237,10 @@ class DKSolver:
         """UNIQUE when the search left exactly one unproved cube ``U``
         strictly inside the ball's box and excluded everything else: no
         solution of any member can leave ``U`` (the rest of the connected box
-        is empty), so :func:`~gough_dk_ros.search.continuation_proof` (a
+        is empty), so :func:`~gough_dk_ros.regions.continuation_proof` (a
         regular Jacobian on ``U``, one member certified in it) gives exactly
         one solution in ``U`` for every geometry and length vector. Its
-        enclosure is ``U`` tightened by :func:`~gough_dk_ros.search.tighten_region`."""
+        enclosure is ``U`` tightened by :func:`~gough_dk_ros.regions.tighten_region`."""
         if out.timed_out or out.unresolved or out.ambiguous or straddle or inside or len(out.unproved) != 1:
             return None
         if time.perf_counter() > deadline:  # the proof below takes milliseconds: none after the deadline

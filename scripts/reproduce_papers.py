@@ -140,7 +140,7 @@ def shave_only(robot: Robot, region, reps: int) -> dict:
     rhs = s.form.rhs(READINGS, robot.sensor_error)
     for _ in range(reps):
         t0 = time.perf_counter()
-        with np.errstate(all="ignore"):  # as in search.solution_regions
+        with np.errstate(all="ignore"):  # as in regions.solution_regions
             slo, shi = shave(s.form, rhs, lo[None], hi[None])
         times.append(time.perf_counter() - t0)
     return {"time": float(np.median(times)), "precision": 0.5 * (shi[0] - slo[0])}
@@ -551,7 +551,7 @@ def doc_regions(doc, runs: dict, inner: dict, cfg: dict, sel_region: dict) -> No
         f"{n_enc} ENCLOSED (region enclosed, existence not proved). The regions span every geometry in the boxes (1 mm on "
         "the base points, 10 mm on the lengths, 1 mm on the distances): parametric Krawczyk cannot prove existence over "
         "boxes this wide (the Krawczyk image of each region box, tens of mm wide, is not inside it). The continuation "
-        "proof (`search._prove_by_continuation`) needs no small box: the search was complete and the region boxes are "
+        "proof (`regions._prove_by_continuation`) needs no small box: the search was complete and the region boxes are "
         "pairwise disjoint, the Jacobian is regular on the region box for every geometry (Perron root of |I - C J| below 1), "
         "and one member of the family has a certified solution in it; so every geometry has exactly one solution in it. "
         "The region where branches 6 and 7 meet holds a singularity and stays ENCLOSED. The enclosures are sound (section 5).")

@@ -1,0 +1,301 @@
+"""Solution regions under uncertain geometry (Merlet §4.2.4; Grandon, Daney,
+Papegay §4): the branch-and-prune loop of :mod:`~gough_dk_ros.search` with
+its region strategy (:class:`RegionEnds`), the hulls of the connected
+leaves filtered again and proved by Krawczyk or by continuation
+(:func:`continuation_proof`), and :func:`tighten_region` for the regions
+that continuation proves.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from . import rounding as rd
+from .contractors import LinearFilter, box_empty, contract, shave
+from .existence import analyse, newton
+from .formulation import Formulation
+from .hulls import hull_groups
+from .interval import Interval
+from .results import Proof
+from .search import (
+    _SHAVE_IN_LOOP, Boxes, Ends, SearchSettings, _filter, _krawczyk_batch, check_consistency, prune,
+)
+
+__all__ = [
+    "Region", "RegionOutcome", "RegionEnds", "solution_regions", "continuation_proof", "tighten_region",
+    "DEFAULT_REGION_PRECISION",
+]
+
+DEFAULT_REGION_PRECISION = 0.05
+"""Default ``precision`` (m) of :func:`solution_regions` (and of
+:meth:`~gough_dk_ros.solver.DKSolver.solve_regions`): leaves of 5 cm separate
+solutions farther apart than that; closer ones merge into one region that is
+then not PROVED (never silently). Grandon et al. used 10 mm on a robot twice
+as large; at 10 mm the example needs several times more boxes for the same
+hulls (splitting "does not enhance the sharpness", §5)."""
+
+
+@dataclass
+class Region:
+    """A box enclosing part or all of a solution region (Merlet §4.2.4).
+
+    ``proof`` set (``KRAWCZYK``: ``K(box)`` in the interior of ``box``;
+    ``CONTINUATION``: :func:`_prove_by_continuation`): for every geometry
+    and length vector in the boxes exactly one solution lies in ``box``, and
+    it lies in ``existence``. ``proof`` None: the box only encloses
+    solutions (if any): "region enclosed, existence not proved".
+    """
+
+    box: Interval
+    existence: Interval | None
+    leaves: int
+    proof: Proof | None = None
+
+    @property
+    def proved(self) -> bool:
+        return self.proof is not None
+
+
+@dataclass
+class RegionOutcome:
+    """``timed_out``: the search itself ran out of time (the remaining boxes
+    are regions, so nothing is lost, but coarse); ``unfinished``: the
+    search completed but the budget ran out while filtering or proving the
+    hulls, so some regions are wider than they could be, or ENCLOSED where
+    a proof might have succeeded."""
+
+    regions: list[Region]
+    boxes: int = 0
+    timed_out: bool = False
+    unfinished: bool = False
+
+    @property
+    def complete(self) -> bool:
+        return not self.timed_out
+
+
+def solution_regions(
+    form: Formulation,
+    rhs: Interval,
+    domain: Interval,
+    *,
+    filt: LinearFilter | None = None,
+    precision: float = DEFAULT_REGION_PRECISION,
+    consistency: str = "3B",
+    settings: SearchSettings = SearchSettings(),
+    deadline: float = np.inf,
+) -> RegionOutcome:
+    """Enclose every solution region in ``domain`` (Grandon, Daney,
+    Papegay §4.1–4.2, algorithm 4, with our certification on top).
+
+    Branch-and-prune with 2B filtering (:func:`contract`); a box is a leaf
+    when parametric Krawczyk proves it holds exactly one solution per
+    geometry, or when it is narrower than ``precision`` (the paper used
+    10 mm to separate solutions; the hulls below do the sharpening, §5:
+    "splitting ... does not enhance the sharpness"). With ``consistency =
+    "3B"`` the hulls get 3B (:func:`shave`). Unproved leaves are merged into
+    the hulls of their connected components ("convex hull of the connected
+    boxes", §4.1), and components whose hulls overlap into one, so that the
+    hulls are pairwise disjoint (:func:`~gough_dk_ros.hulls.hull_groups`);
+    each hull is filtered again with ``consistency`` and
+    gets one more Krawczyk attempt (parametric: ``J`` and ``F`` enclose every
+    geometry in the boxes), then :func:`_prove_by_continuation`. No box is dropped
+    unless a contractor proved it empty, so the regions enclose every
+    solution of every geometry in the boxes; on timeout the remaining boxes
+    become unproved regions and the outcome is incomplete.
+    """
+    check_consistency(consistency)
+    with np.errstate(all="ignore"):
+        return _solution_regions(form, rhs, domain, filt, float(precision), consistency, settings, deadline)
+
+
+_REGION_HC4_PASSES = 2
+"""HC4 passes in :func:`solution_regions`' loop. Its leaves only make the
+hulls, which then get 3B; on Grandon et al.'s example the leaves of 4
+passes give a selected hull 1.2 % wider than Table 2's 3B row in y3, those
+of 2 passes 1.0 %."""
+
+
+class RegionEnds(Ends):
+    """:func:`solution_regions`' strategy: 2B filtering, a Krawczyk proof
+    makes a region (the boxes stay as they are: parametric Krawczyk only
+    proves), a box no wider than ``precision`` is a leaf for the hulls,
+    and on timeout the open boxes are kept for one coarse region."""
+
+    krawczyk_contracts = False
+
+    def __init__(self, form, rhs, filt, precision: float, deadline: float):
+        self.form, self.rhs, self.filt, self.deadline = form, rhs, filt, deadline
+        self.leaf_width = precision
+        self.out = RegionOutcome([])
+        self.leaf_lo: list[np.ndarray] = []
+        self.leaf_hi: list[np.ndarray] = []
+        self.rest: list[Boxes] = []
+
+    def filter(self, b: Boxes) -> Boxes:
+        lo, hi = contract(self.form, self.rhs, b.lo, b.hi, self.filt, _REGION_HC4_PASSES, deadline=self.deadline)
+        return Boxes(lo, hi, b.depth, b.tried)
+
+    def proved(self, lo, hi, k: Interval) -> None:
+        for j in range(len(lo)):
+            self.out.regions.append(
+                Region(Interval._raw(lo[j], hi[j]), Interval._raw(k.lo[j], k.hi[j]), 1, Proof.KRAWCZYK))
+
+    def leaves(self, b: Boxes) -> None:
+        self.leaf_lo.append(b.lo)
+        self.leaf_hi.append(b.hi)
+
+    def give_up(self, b: Boxes, stack: list[Boxes]) -> None:
+        self.out.timed_out = True
+        self.rest = [b, *stack]
+
+
+def _solution_regions(form, rhs, domain, filt, precision, consistency, s, deadline) -> RegionOutcome:
+    ends = RegionEnds(form, rhs, filt, precision, deadline)
+    out = ends.out
+    out.boxes = prune(form, rhs, domain, ends, s, deadline)
+    leaf_lo, leaf_hi = ends.leaf_lo, ends.leaf_hi
+    rest_lo, rest_hi = [b.lo for b in ends.rest], [b.hi for b in ends.rest]
+    if leaf_lo:
+        lo, hi = np.concatenate(leaf_lo), np.concatenate(leaf_hi)
+        labels, hlo, hhi = hull_groups(lo, hi)
+        sizes = list(np.bincount(labels))
+        proved = np.zeros(len(hlo), bool)
+        klo, khi = hlo, hhi
+        if not out.timed_out:  # all hulls in one batch
+            hlo, hhi = _filter(form, rhs, hlo, hhi, filt, consistency, _REGION_HC4_PASSES, deadline=deadline)
+            keep = ~box_empty(hlo, hhi)
+            hlo, hhi, sizes = hlo[keep], hhi[keep], [n for n, k in zip(sizes, keep) if k]
+            if time.perf_counter() > deadline:
+                out.unfinished = True
+                klo, khi, proved = hlo, hhi, np.zeros(len(hlo), bool)
+            else:
+                klo, khi, proved, _ = _krawczyk_batch(form, rhs, hlo, hhi, deadline)
+        for j in range(len(hlo)):
+            b = Interval._raw(hlo[j], hhi[j])
+            e = Interval._raw(klo[j], khi[j]) if proved[j] else None
+            out.regions.append(Region(b, e, sizes[j], Proof.KRAWCZYK if proved[j] else None))
+    rest = [b for b in rest_lo if len(b)]
+    if rest:  # unexplored: one region, their hull (coarse, but it loses nothing and costs no time)
+        rlo, rhi = np.concatenate(rest), np.concatenate([b for b in rest_hi if len(b)])
+        out.regions.append(Region(Interval._raw(rlo.min(axis=0), rhi.max(axis=0)), None, len(rlo)))
+    if not out.timed_out and (filt is None or filt.size == 0):
+        if not _prove_by_continuation(form, rhs, out.regions, deadline):
+            out.unfinished = True
+    return out
+
+
+def _regular(form: Formulation, box: Interval) -> bool:
+    """Every matrix of the interval Jacobian over ``box`` (every geometry in
+    the anchor boxes) is nonsingular: ``rho(|I - C J(box)|) < 1``, shown by
+    a positive ``v`` with ``|I - C J| v < v`` (Collatz–Wielandt bound of
+    the Perron root; ``|I - C A| <= M`` gives ``rho(I - C A) < 1``, so ``C A``
+    is regular for every ``A`` in ``J(box)``)."""
+    try:
+        c = np.linalg.inv(form.jacobian(box.mid()))
+    except np.linalg.LinAlgError:
+        return False
+    if not np.isfinite(c).all():
+        return False
+    m = (_EYE9 - c @ form.jacobian_enclosure(box)).mag()
+    if not np.isfinite(m).all():
+        return False
+    w, vecs = np.linalg.eig(m)
+    v = np.abs(np.real(vecs[:, int(np.argmax(np.abs(w)))])) + 1e-3  # Perron vector estimate, kept > 0
+    v = v / v.max()
+    mv = rd.upper_bound(rd.mul_up(m, v[None, :]), axis=-1)
+    return bool((mv < v).all())
+
+
+_EYE9 = np.eye(9)
+
+
+def tighten_region(form: Formulation, rhs: Interval, box: Interval, deadline: float = np.inf) -> tuple[np.ndarray, np.ndarray]:
+    """A tighter enclosure of the solutions in ``box`` (one (9,) box; every
+    member's solution in it, as after :func:`continuation_proof`): 2B to its
+    fixed point, then Krawczyk steps ``X := X ∩ K(X)`` (parametric over the
+    anchor and right-hand-side boxes: every solution in ``X`` lies in
+    ``K(X)`` for any matrix C, Neumaier 1990 Thm. 5.1.7) while they shrink
+    a width by 1 %, then coarse 3B (:data:`_SHAVE_IN_LOOP`). Every step
+    keeps every solution, so a step cut short by ``deadline`` only leaves
+    the box wider. Returns ``(lo, hi)`` (1, 9), empty only if ``box`` holds
+    no solution.
+
+    On the default robot at ±0.1 mm this takes about 4 ms and narrows the
+    z-coordinates of the continuation cube 2.5-fold (to 1.35 times the
+    model's linearised inner hull); x and y stay at about 1.5 times, where
+    2B, Krawczyk and 3B on one box all stall (49,000 boxes of 1 mm still
+    leave 1.45 times)."""
+    lo, hi = contract(form, rhs, box.lo[None], box.hi[None], None, 20, 1e-3, deadline)
+    for _ in range(_TIGHTEN_KRAWCZYK_STEPS):
+        if box_empty(lo, hi).any() or time.perf_counter() > deadline:
+            return lo, hi
+        w = hi - lo
+        lo, hi, _, _ = _krawczyk_batch(form, rhs, lo, hi, deadline)
+        if not ((w - (hi - lo)) > 0.01 * w).any():
+            break
+    if box_empty(lo, hi).any():
+        return lo, hi
+    return shave(form, rhs, lo, hi, None, deadline=deadline, passes=8, **_SHAVE_IN_LOOP)
+
+
+_TIGHTEN_KRAWCZYK_STEPS = 8
+"""At most 8 Krawczyk steps in :func:`tighten_region` (on the ±0.1 mm region
+they stop gaining 1 % after 4)."""
+
+
+def continuation_proof(form: Formulation, rhs: Interval, box: Interval) -> bool:
+    """Conditions 2 and 3 of :func:`_prove_by_continuation` on ``box``: the
+    Jacobian is regular on it for every member of the family, and the
+    member at the midpoints (anchors and ``rhs``) has a certified solution
+    in it. The caller supplies condition 1 (no solution of any member can
+    leave the box: the rest of a connected search domain is excluded)."""
+    if not _regular(form, box):
+        return False
+    a = form.anchor_iv.mid()
+    extra = np.zeros((len(form.hc4_coef) - len(a), 3))
+    point = replace(
+        form, anchor=a, anchor_iv=Interval._raw(a, a), hc4_anchor_iv=Interval._raw(np.vstack([a, extra]), np.vstack([a, extra]))
+    )
+    t = rhs.mid()
+    x, ok = newton(point, t, box.mid())
+    if not ok or not box.contains(x).all():
+        return False
+    an = analyse(point, Interval._raw(t, t), x)
+    return an.existence is not None and bool(an.existence.subset(box).all())
+
+
+def _prove_by_continuation(form: Formulation, rhs: Interval, regions: list[Region], deadline: float = np.inf) -> bool:
+    """Prove unproved regions by continuation (a certificate that needs no
+    small box, unlike Krawczyk):
+
+    1. the search was complete, so every solution of every member of the
+       family (anchors in their boxes, right-hand sides in ``rhs``) lies in
+       some region box, and the boxes are pairwise disjoint;
+    2. the Jacobian is regular on the region box for every member
+       (:func:`_regular`); for a quadratic system ``F(x) - F(y) =
+       J((x + y) / 2)(x - y)``, so each member has at most one solution in it;
+    3. one member (anchor midpoints, ``rhs`` midpoint) has a solution in it,
+       certified by Kantorovich/Krawczyk.
+
+    By the implicit function theorem (2) the set of members with a solution
+    in the box is open, by compactness closed; solutions cannot jump to
+    another box (1); the family's box is connected, so with (3) every
+    member has exactly one solution in the region box.
+
+    Returns False when ``deadline`` passed before every region was tried.
+    """
+    boxes = [g.box for g in regions]
+    for i, g in enumerate(regions):
+        if g.proved:
+            continue
+        if time.perf_counter() > deadline:
+            return False
+        if any(not bool(g.box.intersect(b).is_empty().any()) for j, b in enumerate(boxes) if j != i):
+            continue  # not isolated
+        if continuation_proof(form, rhs, g.box):
+            g.existence, g.proof = g.box, Proof.CONTINUATION
+    return True
