@@ -75,7 +75,9 @@ def hc4(
     a third rarely pays for itself inside branch-and-prune. ``tol > 0``
     stops early once no width shrank by more than ``tol`` of itself in a
     pass (used by :func:`shave`, which wants the fixed point). No pass
-    starts after ``deadline`` (every pass's result is sound).
+    after the first starts after ``deadline`` (every pass's result is
+    sound); compiled, the check is per box, and the boxes reached after
+    ``deadline`` are left as they are.
     """
     r = form.hc4_rhs(rhs)
     ext = native.extension()

@@ -281,7 +281,10 @@ def _newton_probe(form, rhs, target, found, lo, hi, out, iters: int = 6, deadlin
     ``found``. No point is analysed after ``deadline`` (the search then
     stops as timed out, so nothing is missed)."""
     ext = native.extension()
-    x, conv = _probe_compiled(ext, form, target, lo, hi, iters) if ext is not None else _probe_numpy(form, target, lo, hi, iters)
+    if ext is not None:
+        x, conv = _probe_compiled(ext, form, target, lo, hi, iters, deadline)
+    else:
+        x, conv = _probe_numpy(form, target, lo, hi, iters)
     pad = hi - lo
     conv &= ((x >= lo - pad) & (x <= hi + pad)).all(axis=1)
     pts = x[conv]
@@ -337,13 +340,16 @@ def _probe_numpy(form, target, lo, hi, iters: int):
         return x, np.isfinite(x).all(axis=1) & (np.abs(dx).max(axis=1) <= 1e-10)
 
 
-def _probe_compiled(ext, form, target, lo, hi, iters: int):
+def _probe_compiled(ext, form, target, lo, hi, iters: int, deadline: float = np.inf):
     """:func:`_probe_numpy` in the extension (``csrc/fastpath.c``,
     ``newton_probe``; Gaussian elimination where numpy calls LAPACK, so the
-    points agree to the float noise of the solve)."""
+    points agree to the float noise of the solve). A box reached after
+    ``deadline`` is not probed."""
     lo, hi = np.ascontiguousarray(lo, dtype=float), np.ascontiguousarray(hi, dtype=float)
     x, conv = np.empty_like(lo), np.empty(len(lo), np.uint8)
-    ext.newton_probe(native.constants(form), np.ascontiguousarray(target, dtype=float), lo, hi, int(iters), x, conv)
+    left = deadline - time.perf_counter() if deadline != np.inf else np.inf
+    ext.newton_probe(native.constants(form), np.ascontiguousarray(target, dtype=float), lo, hi, int(iters), x, conv,
+                     float(left))
     return x, conv.astype(bool)
 
 

@@ -24,7 +24,7 @@ from .interval import Interval
 from .kinematics import Pose, cos_enclosure, make_pose
 from .results import CertifyResult, Proof, RegionStatus, RegionsResult, SolutionRegion, SolveAllResult, Verdict
 from .robot import Robot, default_robot
-from .regions import DEFAULT_REGION_PRECISION, continuation_proof, solution_regions, tighten_region
+from .regions import DEFAULT_REGION_PRECISION, Region, continuation_proof, solution_regions, tighten_region
 from .search import Found, SearchSettings, branch_and_prune, check_consistency
 
 __all__ = [
@@ -194,7 +194,7 @@ class DKSolver:
     @_quiet
     def _search(self, t0, budget, rhs, box, pre, proofs, done) -> CertifyResult:
         """certify's branch-and-prune over the ball, when the fast path did not decide."""
-        deadline = t0 + budget
+        deadline = _search_deadline(t0, budget)
         out = branch_and_prune(self.form, rhs, box, found=pre, settings=self.settings, deadline=deadline)
         proofs.append(Proof.BRANCH_AND_PRUNE)
         inside, straddle = [], 0
@@ -332,7 +332,8 @@ class DKSolver:
             return SolveAllResult((), True, 0, time.perf_counter() - t0, 0, why)
         filt = self.filters(rhs, above_base=above_base, joint_limits=joint_limits)
         domain = self.form.search_domain(rhs)
-        out = branch_and_prune(self.form, rhs, domain, filt=filt, settings=self.settings, deadline=t0 + budget)
+        out = branch_and_prune(self.form, rhs, domain, filt=filt, settings=self.settings,
+                               deadline=_search_deadline(t0, budget))
         kept, straddle = [], 0
         for f in out.found:
             v = filt.evaluate(f.existence) if filt.size else None
@@ -395,27 +396,18 @@ class DKSolver:
         domain = self.form.search_domain(rhs)
         out = solution_regions(
             self.form, rhs, domain, filt=filt, precision=float(precision), consistency=consistency,
-            settings=self.settings, deadline=t0 + budget,
+            settings=self.settings, deadline=_search_deadline(t0, budget),
         )
-        regions = []
-        for reg in out.regions:
-            box = reg.existence if reg.proved else reg.box
-            pos, rot = self.form.pose_enclosure(box)
-            pose = self.form.x_to_pose(box.mid())
-            if not (np.isfinite(pose.position).all() and np.isfinite(pose.orientation).all()):
-                pose = None  # the box's midpoint is no triangle: no estimate
-            regions.append(
-                SolutionRegion(
-                    RegionStatus.PROVED if reg.proved else RegionStatus.ENCLOSED,
-                    box.reshape(3, 3),
-                    reg.box.reshape(3, 3) if reg.proved else None,
-                    np.column_stack([pos.lo, pos.hi]),
-                    rot,
-                    pose,
-                    reg.leaves,
-                    reg.proof,
-                )
-            )
+        regions, left, cost = [], list(out.regions), 0.5 * _RESULT_RESERVE_S
+        while left:
+            t = time.perf_counter()
+            if len(left) > 1 and t + 2 * cost > t0 + budget:
+                # no time for them all: the regions left become one, their hull (it loses nothing)
+                hull = Interval._raw(np.min([g.box.lo for g in left], axis=0), np.max([g.box.hi for g in left], axis=0))
+                left = [Region(hull, None, sum(g.leaves for g in left))]
+                out.unfinished = True
+            regions.append(self._region_result(left.pop(0)))
+            cost = time.perf_counter() - t
         regions.sort(key=lambda g: tuple(g.bpoints.mid().ravel()))
         n_p = sum(g.status is RegionStatus.PROVED for g in regions)
         if not out.complete:
@@ -426,6 +418,38 @@ class DKSolver:
         else:
             reason = f"{len(regions)} regions, {n_p} with existence and uniqueness proved for every geometry"
         return RegionsResult(tuple(regions), out.complete, consistency, time.perf_counter() - t0, out.boxes, reason)
+
+
+    def _region_result(self, reg: Region) -> SolutionRegion:
+        """A search region as the caller sees it: B points, position and
+        rotation enclosures, and a pose estimate."""
+        box = reg.existence if reg.proved else reg.box
+        pos, rot = self.form.pose_enclosure(box)
+        pose = self.form.x_to_pose(box.mid())
+        if not (np.isfinite(pose.position).all() and np.isfinite(pose.orientation).all()):
+            pose = None  # the box's midpoint is no triangle: no estimate
+        return SolutionRegion(
+            RegionStatus.PROVED if reg.proved else RegionStatus.ENCLOSED,
+            box.reshape(3, 3),
+            reg.box.reshape(3, 3) if reg.proved else None,
+            np.column_stack([pos.lo, pos.hi]),
+            rot,
+            pose,
+            reg.leaves,
+            reg.proof,
+        )
+
+
+_RESULT_RESERVE_S = 1e-3
+"""The part of a budget kept for turning the search's findings into results
+(at most a quarter of the budget): a solution's pose enclosure and estimate
+cost about 0.5 ms in numpy. :meth:`DKSolver.solve_regions` merges the
+regions it has no time left for into one, their hull."""
+
+
+def _search_deadline(t0: float, budget: float) -> float:
+    """The search's deadline: the budget less the results' reserve."""
+    return t0 + budget - min(_RESULT_RESERVE_S, 0.25 * budget)
 
 
 def _six(values) -> np.ndarray | None:

@@ -113,18 +113,18 @@ def test_bad_buffers_are_refused() -> None:
     k, t, box, x, conv = s._compiled.constants, np.zeros(9), np.zeros((2, 9)), np.zeros((2, 9)), np.zeros(2, np.uint8)
     probe = kernel._kernel.newton_probe
     with pytest.raises(ValueError, match="newton_probe"):
-        probe(k, t, box, np.zeros((3, 9)), 6, x, conv)
+        probe(k, t, box, np.zeros((3, 9)), 6, x, conv, 1.0)
     with pytest.raises(ValueError, match="iters"):
-        probe(k, t, box, box, 0, x, conv)
+        probe(k, t, box, box, 0, x, conv, 1.0)
     with pytest.raises(ValueError, match="conv: expected a uint8"):
-        probe(k, t, box, box, 6, x, np.zeros(2))
+        probe(k, t, box, box, 6, x, np.zeros(2), 1.0)
     with pytest.raises(ValueError, match="target"):
-        probe(k, np.zeros(3), box, box, 6, x, conv)
+        probe(k, np.zeros(3), box, box, 6, x, conv, 1.0)
     with pytest.raises(ValueError, match="krawczyk_batch"):
         kernel._kernel.krawczyk_batch(k, t, t, box, box, x, x, np.zeros(3, np.uint8), 1.0)
     with pytest.raises(ValueError, match="choose_variable"):
         kernel._kernel.choose_variable(k, box, box, np.zeros(2), 0, np.zeros(2))
-    probe(k, t, box, box, 6, x, conv)  # and the right call runs
+    probe(k, t, box, box, 6, x, conv, 1.0)  # and the right call runs
 
 
 # -- random cases ---------------------------------------------------------------------

@@ -298,6 +298,23 @@ def test_solve_regions_at_the_symmetric_home_answers_within_any_budget(budget) -
         assert not np.isnan(g.position_bounds).any()  # perhaps unbounded for a coarse region, never NaN
 
 
+@pytest.mark.parametrize("budget", [0.004, 0.02, 0.06, 0.3])
+def test_solve_regions_keeps_every_solution_whatever_phase_the_budget_ends_in(budget) -> None:
+    """Grandon's example under budgets that end in the search, in the hulls'
+    3B, in the proofs or in turning the regions into results (where the
+    regions left merge into one, their hull): every nominal solution (closed
+    form, all eight branches) lies in a region, and an incomplete or
+    unfinished result says so."""
+    g = grandon_321()
+    pd = np.asarray(g.platform_distances).mean(axis=1)
+    sols = solve_321(np.asarray(g.base_points)[None], np.asarray(GRANDON_321_READINGS)[None], pd[None])[0]
+    sols = sols[np.isfinite(sols).all(axis=1)]
+    res = DKSolver(g).solve_regions(GRANDON_321_READINGS, budget_s=budget)
+    for x in sols:
+        assert any(((g_.bpoints.lo.ravel() <= x) & (x <= g_.bpoints.hi.ravel())).all() for g_ in res.regions), budget
+    assert len(sols) == 8 and (res.complete or "exhausted" in res.reason), res.reason
+
+
 def test_solve_regions_of_a_321_robot_whose_triangle_can_degenerate() -> None:
     """A 3-2-1 robot by distances where a coarse region's B-point boxes
     admit collinear triangles: the frame's enclosure widens to [-1, 1]

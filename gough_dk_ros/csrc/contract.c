@@ -126,6 +126,8 @@ void hc4(const Hc4System *s, double *lo, double *hi, long n, int passes, double 
     const double deadline = monotonic_s() + seconds;
     for (long i = 0; i < n; i++) {
         double *l = lo + 9 * i, *h = hi + 9 * i;
+        if (i && monotonic_s() > deadline)
+            break;
         int empty = 0;
         for (int v = 0; v < 9; v++)
             empty |= l[v] > h[v];

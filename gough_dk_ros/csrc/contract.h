@@ -21,8 +21,10 @@ typedef struct {
 
 /* contractors._hc4 on n boxes: at most `passes` passes each, a box stops
  * once empty or (tol > 0) once no width shrank by more than tol of itself
- * in a pass; no pass after the first starts once `seconds` have passed
- * since the call. */
+ * in a pass. No pass starts once `seconds` have passed since the call, but
+ * the first box's first: the boxes reached after that are left as they
+ * are (sound: only less contracted; the numpy version, which runs a pass
+ * on the whole batch at once, stops between passes). */
 void hc4(const Hc4System *sys, double *lo, double *hi, long n, int passes, double tol, double seconds);
 
 /* The equations of contractors.shared_contract: rows p < count of

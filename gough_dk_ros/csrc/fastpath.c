@@ -205,17 +205,18 @@ int newton(const KernelConstants *k, const double target[N], double x[N], int ma
  * `iters` steps, into x (n, 9); conv[b] = 1 when every step had a finite
  * Jacobian with |det| > PROBE_DET and the last moved no coordinate by more
  * than PROBE_STEP. Estimates only: existence.analyse proves or refuses each
- * point it is handed. */
+ * point it is handed. A box reached after `seconds` gets conv = 0. */
 #define PROBE_DET 1e-12
 #define PROBE_STEP 1e-10
 void newton_probe(const KernelConstants *k, const double target[N], const double *lo, const double *hi, long n,
-                  int iters, double *x_out, unsigned char *conv)
+                  int iters, double *x_out, unsigned char *conv, double seconds)
 {
+    const double deadline = monotonic_s() + seconds;
     for (long b = 0; b < n; b++) {
         double *x = x_out + N * b, p[27], j[N * N], dx[N];
         for (int i = 0; i < N; i++)
             x[i] = 0.5 * lo[N * b + i] + 0.5 * hi[N * b + i];
-        int ok = 1;
+        int ok = monotonic_s() <= deadline;
         double step = RD_INF;
         for (int it = 0; it < iters && ok; it++) {
             offsets(k, x, p);

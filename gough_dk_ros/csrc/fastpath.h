@@ -105,9 +105,10 @@ int certify_fast_path(const KernelConstants *k, const KernelInputs *in, KernelOu
 int newton(const KernelConstants *k, const double target[9], double x[9], int max_iter, double tol);
 
 /* search._probe_numpy: Newton from the midpoints of n boxes (n, 9), iters
- * steps, into x (n, 9); conv (n,) is 1 where it converged. */
+ * steps, into x (n, 9); conv (n,) is 1 where it converged. Boxes reached
+ * after `seconds` get conv = 0. */
 void newton_probe(const KernelConstants *k, const double target[9], const double *lo, const double *hi, long n,
-                  int iters, double *x, unsigned char *conv);
+                  int iters, double *x, unsigned char *conv, double seconds);
 
 /* search._krawczyk_batch: K(X) of n boxes (n, 9) lo, hi, for the right-hand
  * sides rlo, rhi (9,), into klo, khi (n, 9); unique (n,) is 1 where K(X) lies

@@ -221,9 +221,9 @@ static PyObject *py_krawczyk_batch(PyObject *self, PyObject *const *args, Py_ssi
     Py_RETURN_NONE;
 }
 
-/* newton_probe(constants, target, lo, hi, iters, x, conv): search's Newton
- * probes from the midpoints of the boxes (N, 9); x (N, 9) float64 and conv
- * (N,) uint8 are filled. */
+/* newton_probe(constants, target, lo, hi, iters, x, conv, seconds): search's
+ * Newton probes from the midpoints of the boxes (N, 9); x (N, 9) float64 and
+ * conv (N,) uint8 are filled. */
 static PyObject *py_newton_probe(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
 {
     static const BufferSpec spec[6] = {
@@ -231,18 +231,19 @@ static PyObject *py_newton_probe(PyObject *self, PyObject *const *args, Py_ssize
         {3, "hi", 0, 0, 0}, {5, "x", 0, 1, 0}, {6, "conv", 0, 1, 1},
     };
     Py_buffer b[6];
-    if (nargs != 7) {
-        PyErr_SetString(PyExc_TypeError, "newton_probe(constants, target, lo, hi, iters, x, conv)");
+    if (nargs != 8) {
+        PyErr_SetString(PyExc_TypeError, "newton_probe(constants, target, lo, hi, iters, x, conv, seconds)");
         return NULL;
     }
     long iters = PyLong_AsLong(args[4]);
+    double seconds = PyFloat_AsDouble(args[7]);
     if (PyErr_Occurred() || !get_buffers(args, spec, 6, b))
         return NULL;
     Py_ssize_t cells = DOUBLES(b[2]);
     if (cells % 9 || b[3].len != b[2].len || b[4].len != b[2].len || b[5].len != cells / 9 || iters < 1 || iters > 100)
         return refuse(b, 6, "newton_probe: expected boxes (N, 9), x (N, 9), uint8 flags (N,) and 1 <= iters <= 100");
     Py_BEGIN_ALLOW_THREADS
-    newton_probe(b[0].buf, b[1].buf, b[2].buf, b[3].buf, (long)(cells / 9), (int)iters, b[4].buf, b[5].buf);
+    newton_probe(b[0].buf, b[1].buf, b[2].buf, b[3].buf, (long)(cells / 9), (int)iters, b[4].buf, b[5].buf, seconds);
     Py_END_ALLOW_THREADS
     release_buffers(b, 6);
     Py_RETURN_NONE;
@@ -408,7 +409,7 @@ static PyMethodDef methods[] = {
     {"krawczyk_batch", (PyCFunction)(void (*)(void))py_krawczyk_batch, METH_FASTCALL,
      "krawczyk_batch(constants, rhs_lo, rhs_hi, lo, hi, klo, khi, unique, seconds)"},
     {"newton_probe", (PyCFunction)(void (*)(void))py_newton_probe, METH_FASTCALL,
-     "newton_probe(constants, target, lo, hi, iters, x, conv)"},
+     "newton_probe(constants, target, lo, hi, iters, x, conv, seconds)"},
     {"choose_variable", (PyCFunction)(void (*)(void))py_choose_variable, METH_FASTCALL,
      "choose_variable(constants, lo, hi, depth, rounds, choice)"},
     {"hull_groups", (PyCFunction)(void (*)(void))py_hull_groups, METH_FASTCALL,
