@@ -29,7 +29,8 @@ from .formulation import Formulation
 from .interval import Interval, matvec
 from .results import Proof
 
-__all__ = ["tighten", "newton", "NEWTON_STALL", "Analysis", "analyse", "kantorovich", "inflation_radius", "krawczyk"]
+__all__ = ["tighten", "newton", "NEWTON_STALL", "Analysis", "analyse", "kantorovich", "inflation_radius", "krawczyk",
+           "quadratic_krawczyk"]
 
 _EYE = np.eye(9)
 
@@ -162,6 +163,37 @@ def krawczyk(
     spread = rd.upper_bound(rd.mul_up(rmag, w[..., None, :]), axis=-1)
     lo = rd.down(rd.down(mid - cf.hi) - spread)
     hi = rd.up(rd.up(mid - cf.lo) + spread)
+    return Interval._raw(lo, hi)
+
+
+def quadratic_krawczyk(form: Formulation, rhs: Interval, box: Interval, mid: np.ndarray, c: np.ndarray) -> Interval:
+    """Batched enclosure of the solutions in boxes (N, 9) by the exact
+    second-order expansion of the system, for points ``mid`` (N, 9) inside
+    them and any matrices C (N, 9, 9).
+
+    Each equation is ``g_e = |P_e|^2`` with ``P_e`` affine in x (Merlet
+    eq. 3-5): with ``d = x - m`` and ``L_e(d) = sum_k c_ek d_k``,
+    ``g(m + d) = g(m) + J(m) d + Q(d)`` exactly, ``Q_e(d) = |L_e(d)|^2 >= 0``,
+    for every anchor in its box. So a solution ``x`` in the box satisfies
+    ``x = m - C (g(m) - rhs) + (I - C J(m)) d - C Q(d)``, which is enclosed
+    (Lemmas 1-3 of :mod:`~gough_dk_ros.rounding`). Unlike :func:`krawczyk`,
+    whose ``(I - C J(X)) (X - m)`` term is of the second order too but
+    bounds ``J(X) - J(m)`` and ``d`` independently, ``Q`` is bounded as
+    one square: four times narrower. Used only to enclose (the
+    intersection with the box keeps every solution, Neumaier 1990
+    Thm. 5.1.7's argument with this expansion); no proof rests on it.
+    """
+    point = Interval._raw(mid, mid, True)
+    cf = matvec(c, form.g_enclosure(point) - rhs)
+    r0 = (_EYE - c @ form.jacobian_enclosure(point)).mag()
+    w = np.maximum(rd.up(box.hi - mid), rd.up(mid - box.lo))
+    lin = rd.upper_bound(rd.mul_up(r0, w[..., None, :]), axis=-1)
+    d = Interval._raw(rd.down(box.lo - mid), rd.up(box.hi - mid), True)
+    dm, dr = d.reshape(d.shape[:-1] + (3, 3)).midrad()
+    llo, lhi = rd.matmul_bounds(form.coef, dm, dr)  # L_e(d), (N, 9, 3): one product per entry
+    cq = matvec(c, Interval._raw(llo, lhi, True).sqr().sum(axis=-1))
+    lo = rd.down(rd.down(rd.down(mid - cf.hi) - cq.hi) - lin)
+    hi = rd.up(rd.up(rd.up(mid - cf.lo) - cq.lo) + lin)
     return Interval._raw(lo, hi)
 
 

@@ -14,14 +14,14 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from . import rounding as rd
-from .contractors import LinearFilter, box_empty, contract, shave
-from .existence import analyse, newton
+from .contractors import LinearFilter, box_empty, contract
+from .existence import analyse, newton, quadratic_krawczyk
 from .formulation import Formulation
 from .hulls import hull_groups
 from .interval import Interval
 from .results import Proof
 from .search import (
-    _SHAVE_IN_LOOP, Boxes, Ends, SearchSettings, _filter, _krawczyk_batch, check_consistency, prune,
+    Boxes, Ends, SearchSettings, _filter, _krawczyk_batch, check_consistency, prune,
 )
 
 __all__ = [
@@ -216,35 +216,38 @@ _EYE9 = np.eye(9)
 def tighten_region(form: Formulation, rhs: Interval, box: Interval, deadline: float = np.inf) -> tuple[np.ndarray, np.ndarray]:
     """A tighter enclosure of the solutions in ``box`` (one (9,) box; every
     member's solution in it, as after :func:`continuation_proof`): 2B to its
-    fixed point, then Krawczyk steps ``X := X ∩ K(X)`` (parametric over the
-    anchor and right-hand-side boxes: every solution in ``X`` lies in
-    ``K(X)`` for any matrix C, Neumaier 1990 Thm. 5.1.7) while they shrink
-    a width by 1 %, then coarse 3B (:data:`_SHAVE_IN_LOOP`). Every step
-    keeps every solution, so a step cut short by ``deadline`` only leaves
-    the box wider. Returns ``(lo, hi)`` (1, 9), empty only if ``box`` holds
-    no solution.
+    fixed point, then steps ``X := X ∩ Kq(X)`` of
+    :func:`~gough_dk_ros.existence.quadratic_krawczyk` (parametric over the
+    anchor and right-hand-side boxes; C the float inverse of ``J(mid X)``)
+    while they shrink a width by 1 %. Every step keeps every solution, so a
+    step cut short by ``deadline`` only leaves the box wider. Returns
+    ``(lo, hi)`` (1, 9), empty only if ``box`` holds no solution.
 
-    On the default robot at ±0.1 mm this takes about 4 ms and narrows the
-    z-coordinates of the continuation cube 2.5-fold (to 1.35 times the
-    model's linearised inner hull); x and y stay at about 1.5 times, where
-    2B, Krawczyk and 3B on one box all stall (49,000 boxes of 1 mm still
-    leave 1.45 times)."""
+    On the default robot at ±0.1 mm the region comes out within 1.12 times
+    the model's linearised inner hull on every coordinate. Krawczyk's own
+    operator stalls at 1.5 to 1.8 times there (its ``(I - C J(X)) (X - m)``
+    term is four times wider than the expansion's ``Q``), and neither 3B
+    nor 49,000 boxes of 1 mm did better than 1.45."""
     lo, hi = contract(form, rhs, box.lo[None], box.hi[None], None, 20, 1e-3, deadline)
-    for _ in range(_TIGHTEN_KRAWCZYK_STEPS):
+    for _ in range(_TIGHTEN_STEPS):
         if box_empty(lo, hi).any() or time.perf_counter() > deadline:
-            return lo, hi
+            break
         w = hi - lo
-        lo, hi, _, _ = _krawczyk_batch(form, rhs, lo, hi, deadline)
+        mid = 0.5 * lo + 0.5 * hi
+        try:
+            c = np.linalg.inv(form.jacobian(mid))
+        except np.linalg.LinAlgError:
+            break
+        k = quadratic_krawczyk(form, rhs, Interval._raw(lo, hi), mid, np.where(np.isfinite(c), c, 0.0))
+        lo, hi = np.maximum(lo, k.lo), np.minimum(hi, k.hi)
         if not ((w - (hi - lo)) > 0.01 * w).any():
             break
-    if box_empty(lo, hi).any():
-        return lo, hi
-    return shave(form, rhs, lo, hi, None, deadline=deadline, passes=8, **_SHAVE_IN_LOOP)
+    return lo, hi
 
 
-_TIGHTEN_KRAWCZYK_STEPS = 8
-"""At most 8 Krawczyk steps in :func:`tighten_region` (on the ±0.1 mm region
-they stop gaining 1 % after 4)."""
+_TIGHTEN_STEPS = 8
+"""At most 8 steps in :func:`tighten_region` (on the ±0.1 mm region they
+stop gaining 1 % after 4 or 5)."""
 
 
 def continuation_proof(form: Formulation, rhs: Interval, box: Interval) -> bool:
@@ -284,7 +287,9 @@ def _prove_by_continuation(form: Formulation, rhs: Interval, regions: list[Regio
     By the implicit function theorem (2) the set of members with a solution
     in the box is open, by compactness closed; solutions cannot jump to
     another box (1); the family's box is connected, so with (3) every
-    member has exactly one solution in the region box.
+    member has exactly one solution in the region box. That solution lies
+    in :func:`tighten_region` of the box, which becomes the region's
+    existence box (on Grandon et al.'s example up to 20 % narrower in B3).
 
     Returns False when ``deadline`` passed before every region was tried.
     """
@@ -297,5 +302,7 @@ def _prove_by_continuation(form: Formulation, rhs: Interval, regions: list[Regio
         if any(not bool(g.box.intersect(b).is_empty().any()) for j, b in enumerate(boxes) if j != i):
             continue  # not isolated
         if continuation_proof(form, rhs, g.box):
-            g.existence, g.proof = g.box, Proof.CONTINUATION
+            lo, hi = tighten_region(form, rhs, g.box, deadline)
+            g.existence = g.box if box_empty(lo, hi).any() else Interval._raw(lo[0], hi[0])
+            g.proof = Proof.CONTINUATION
     return True

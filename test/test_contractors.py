@@ -12,10 +12,13 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from scipy.spatial.transform import Rotation
 
 from gough_dk_ros import default_robot, make_pose
 from gough_dk_ros.contractors import LinearFilter, contract, linear_contract, shave
+from gough_dk_ros.existence import quadratic_krawczyk
 from gough_dk_ros.interval import Interval
+from gough_dk_ros.regions import tighten_region
 from gough_dk_ros.robot import PLANAR_66_POSE, canonical_triangle, grandon_321, planar_66_instance, random_planar_robot
 from gough_dk_ros.robot import Robot
 from gough_dk_ros.solver import DKSolver
@@ -114,3 +117,64 @@ def test_linear_contract_keeps_every_point_that_satisfies_the_constraint(x, a, w
     filt = LinearFilter(a[None], np.array([b]), np.array([b]), ("c",))
     lo, hi = linear_contract(filt, (x - w)[None], (x + w)[None])
     assert ((lo <= x) & (x <= hi)).all()
+
+
+# -- the second-order enclosure -----------------------------------------------------------
+
+
+def _members(form, pose, rng, n):
+    """``n`` exact members of the family near ``pose``: poses within 10 µm and
+    10 µrad and anchors drawn in their boxes, with the nine right-hand sides
+    enclosing the exact values (Fractions) at each; returns the points and
+    the hull of those right-hand sides (every member is then a solution of
+    it)."""
+    a_lo, a_hi = form.anchor_iv.lo, form.anchor_iv.hi
+    xs, los, his = [], [], []
+    for _ in range(n):
+        turn = Rotation.from_rotvec(rng.uniform(-1e-5, 1e-5, 3)) * Rotation.from_quat(pose.orientation)
+        x = form.pose_to_x(make_pose(pose.position + rng.uniform(-1e-5, 1e-5, 3), turn.as_quat()))
+        a = a_lo + rng.uniform(0, 1, a_lo.shape) * (a_hi - a_lo)
+        a = np.minimum(np.maximum(a, a_lo), a_hi)
+        lo, hi = _exact_values(form.coef, a, x)
+        xs.append(x), los.append(lo), his.append(hi)
+    return np.array(xs), Interval._raw(np.min(los, axis=0), np.max(his, axis=0))
+
+
+@pytest.mark.parametrize("robot,pose", _cases(), ids=lambda v: getattr(v, "name", ""))
+def test_quadratic_krawczyk_keeps_exact_members(robot, pose) -> None:
+    """existence.quadratic_krawczyk on random boxes around exact members of
+    the family (anchors anywhere in their boxes), with C the inverse at the
+    midpoint or a perturbed one (any C keeps the enclosure): every member
+    stays in ``X ∩ Kq(X)``; and the operator does contract."""
+    rng = np.random.default_rng(12)
+    form = DKSolver(robot).form
+    shrank = 0
+    for trial in range(15):
+        xs, rhs = _members(form, make_pose(pose.position + rng.uniform(-0.01, 0.01, 3), pose.orientation), rng, 6)
+        lo0, hi0 = xs.min(axis=0), xs.max(axis=0)
+        w = 10 ** rng.uniform(-6, -2, (20, 1)) * rng.uniform(0.2, 1, (20, 9))
+        lo, hi = lo0 - w * rng.uniform(0, 1, (20, 9)), hi0 + w * rng.uniform(0, 1, (20, 9))
+        mid = lo + rng.uniform(0, 1, (20, 9)) * (hi - lo)
+        c = np.linalg.inv(form.jacobian(mid)) * (1 + rng.uniform(-0.05, 0.05, (20, 9, 9)) * (trial % 2))
+        k = quadratic_krawczyk(form, rhs, Interval._raw(lo, hi), mid, c)
+        klo, khi = np.maximum(lo, k.lo), np.minimum(hi, k.hi)
+        for x in xs:
+            assert ((klo <= x) & (x <= khi)).all(), robot.name
+        shrank += int(((khi - klo) < 0.9 * (hi - lo)).any(axis=1).sum())
+    assert shrank > 50, shrank  # of 300 boxes; Grandon's wide family shrinks fewest (about 80)
+
+
+def test_tighten_region_keeps_exact_members_of_the_tolerance_family() -> None:
+    """regions.tighten_region on the default robot with ±0.1 mm on every
+    base and platform coordinate: a cube around exact members shrinks and
+    keeps every one of them."""
+    rng = np.random.default_rng(5)
+    tol = np.full((6, 3), 1e-4)
+    robot = dataclasses.replace(default_robot(), base_tolerance=tol, platform_tolerance=tol)
+    form = DKSolver(robot).form
+    for _ in range(5):
+        xs, rhs = _members(form, make_pose([0.0, 0.0, 0.512414]), rng, 12)
+        box = Interval._raw(xs.min(axis=0) - 0.02, xs.max(axis=0) + 0.02)
+        lo, hi = tighten_region(form, rhs, box)
+        assert ((lo[0] <= xs) & (xs <= hi[0])).all()
+        assert ((hi - lo) < 0.5 * (box.hi - box.lo)).all()
