@@ -29,6 +29,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from . import native
 from . import rounding as rd
 from .existence import analyse, newton
 from .formulation import Formulation
@@ -91,7 +92,22 @@ def solution_of(form: Formulation, f: Found) -> Solution:
     (at the Newton point when it lies in the existence box, else at the
     box's midpoint), the position and rotation enclosures of every pose in
     the existence box (:meth:`Formulation.pose_enclosure`) and the
-    orientation bound around the estimate."""
+    orientation bound around the estimate. Compiled when the extension is
+    built (``csrc/fastpath.c``, ``solution_of``, which hands the cases its
+    pose enclosure cannot take back to :func:`_solution_numpy`)."""
+    ext = native.extension()
+    if ext is not None:
+        out = np.empty(14)
+        e = f.existence
+        if ext.solution_of(native.constants(form), np.ascontiguousarray(e.lo, dtype=float),
+                           np.ascontiguousarray(e.hi, dtype=float), np.ascontiguousarray(f.x, dtype=float), out):
+            return Solution(Pose(out[:3], out[3:7]), e.reshape(3, 3), np.column_stack([out[7:10], out[10:13]]),
+                            float(out[13]), f.certificate())
+    return _solution_numpy(form, f)
+
+
+def _solution_numpy(form: Formulation, f: Found) -> Solution:
+    """:func:`solution_of` in numpy."""
     e = f.existence
     x = f.x if e.contains(f.x).all() else e.mid()
     pose = form.x_to_pose(x)

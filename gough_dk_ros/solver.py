@@ -396,9 +396,9 @@ class DKSolver:
         domain = self.form.search_domain(rhs)
         out = solution_regions(
             self.form, rhs, domain, filt=filt, precision=float(precision), consistency=consistency,
-            settings=self.settings, deadline=_search_deadline(t0, budget),
+            settings=self.settings, deadline=_search_deadline(t0, budget, _REGION_RESERVE_S),
         )
-        regions, left, cost = [], list(out.regions), 0.5 * _RESULT_RESERVE_S
+        regions, left, cost = [], list(out.regions), 0.5 * _REGION_RESERVE_S
         while left:
             t = time.perf_counter()
             if len(left) > 1 and t + 2 * cost > t0 + budget:
@@ -440,16 +440,21 @@ class DKSolver:
         )
 
 
-_RESULT_RESERVE_S = 1e-3
-"""The part of a budget kept for turning the search's findings into results
-(at most a quarter of the budget): a solution's pose enclosure and estimate
-cost about 0.5 ms in numpy. :meth:`DKSolver.solve_regions` merges the
-regions it has no time left for into one, their hull."""
+_RESULT_RESERVE_S = 2e-4
+"""The part of a certify or solve_all budget kept for turning the search's
+solutions into results (:func:`~gough_dk_ros.fastpath.solution_of`: about
+20 µs a solution compiled, 0.5 ms in numpy)."""
+
+_REGION_RESERVE_S = 1e-3
+"""The same for :meth:`DKSolver.solve_regions`, whose regions cost about
+0.6 ms each (numpy pose and rotation enclosures); the regions it has no time
+left for become one, their hull."""
 
 
-def _search_deadline(t0: float, budget: float) -> float:
-    """The search's deadline: the budget less the results' reserve."""
-    return t0 + budget - min(_RESULT_RESERVE_S, 0.25 * budget)
+def _search_deadline(t0: float, budget: float, reserve: float = _RESULT_RESERVE_S) -> float:
+    """The search's deadline: the budget less the results' reserve (at most
+    a quarter of the budget)."""
+    return t0 + budget - min(reserve, 0.25 * budget)
 
 
 def _six(values) -> np.ndarray | None:

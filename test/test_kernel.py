@@ -37,9 +37,9 @@ from scipy.spatial.transform import Rotation
 from gough_dk_ros import InputError, Pose, Verdict, default_robot, inverse_kinematics, kernel, make_pose, native
 from gough_dk_ros.bisection import _choose_compiled, _choose_numpy
 from gough_dk_ros.contractors import _hc4, _hc4_compiled, _shared_compiled, _shared_numpy
-from gough_dk_ros.search import _krawczyk_compiled, _krawczyk_numpy, _probe_compiled, _probe_numpy
-from gough_dk_ros.existence import newton
-from gough_dk_ros.fastpath import Decision, certify_fast_path
+from gough_dk_ros.search import _krawczyk_compiled, _krawczyk_numpy, _probe_compiled, _probe_numpy, found_from_analysis
+from gough_dk_ros.existence import analyse, newton
+from gough_dk_ros.fastpath import Decision, _solution_numpy, certify_fast_path, solution_of
 from gough_dk_ros.interval import Interval
 from gough_dk_ros.robot import (
     GRANDON_321_READINGS, PLANAR_66_POSE, Robot, canonical_triangle, grandon_321, planar_66_instance,
@@ -432,6 +432,36 @@ def test_compiled_newton_probe_matches_the_numpy_reference() -> None:
                 differ += int((cn != cc).sum())
     # a flag may differ only where the last step sits at the 1e-10 threshold
     assert boxes > 14_000 and 0.3 * boxes < converged < 0.9 * boxes and differ <= 0.002 * boxes, (boxes, converged, differ)
+
+
+@built
+def test_compiled_solution_matches_the_numpy_reference() -> None:
+    """fastpath.solution_of (the result of a certified solution the search
+    found): the same pose estimate, position bounds and orientation bound
+    within the float noise, on solutions of every robot, with the Newton
+    point inside and outside the existence box."""
+    rng = np.random.default_rng(37)
+    compared = 0
+    for robot, home in _robots(rng):
+        form = DKSolver(robot, compiled=False).form
+        for _ in range(30):
+            truth, reads, errs, *_ = _draw(rng, robot, home)
+            try:
+                rhs = form.rhs(reads, errs)
+            except InputError:
+                continue
+            f = found_from_analysis(analyse(form, rhs, form.pose_to_x(truth)))
+            if f is None:
+                continue
+            if rng.random() < 0.3:
+                f = dataclasses.replace(f, x=f.x + 1.0)  # the estimate then comes from the box's midpoint
+            got, want = solution_of(form, f), _solution_numpy(form, f)
+            _close(got.pose.position, want.pose.position, "position")
+            _close(got.pose.orientation, want.pose.orientation, "orientation")
+            _close(got.position_bounds, want.position_bounds, "bounds")
+            assert abs(got.orientation_bound - want.orientation_bound) <= TOL * (1 + want.orientation_bound)
+            compared += 1
+    assert compared > 150, compared
 
 
 @built

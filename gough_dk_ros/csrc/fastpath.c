@@ -864,6 +864,26 @@ static int checked_centre(const KernelConstants *k, const KernelInputs *in, doub
     return 1;
 }
 
+/* [fastpath.solution_of] The pose estimate at x when it lies in the
+ * existence box [elo, ehi], else at the box's midpoint; the position
+ * enclosure of every pose in the box and the orientation bound around the
+ * estimate. Returns 0 when pose_enclosure hands the case back. */
+int solution_of(const KernelConstants *k, const double elo[N], const double ehi[N], const double x[N], double pos[3],
+                double quat[4], double plo[3], double phi[3], double *bound)
+{
+    double xs[N], rot_lo[9], rot_hi[9];
+    int in_e = 1;
+    for (int i = 0; i < N; i++)
+        in_e &= elo[i] <= x[i] && x[i] <= ehi[i];
+    for (int i = 0; i < N; i++)
+        xs[i] = in_e ? x[i] : iv_mid(elo[i], ehi[i]);
+    x_to_pose(k, xs, pos, quat);
+    if (!pose_enclosure(k, elo, ehi, plo, phi, rot_lo, rot_hi))
+        return 0;
+    *bound = orientation_bound(k, quat, rot_lo, rot_hi);
+    return 1;
+}
+
 int certify_fast_path(const KernelConstants *k, const KernelInputs *in, KernelOutputs *out)
 {
     double *rlo = out->rhs_lo, *rhi = out->rhs_hi, target[N], q[4];
@@ -915,17 +935,9 @@ int certify_fast_path(const KernelConstants *k, const KernelInputs *in, KernelOu
         memcpy(ihi, a.ehi, sizeof ihi);
         return intersect(ilo, ihi, out->box_lo, out->box_hi) ? KERNEL_BOUNDARY : KERNEL_OUTSIDE;
     }
-    /* [fastpath.solution_of] */
-    double xs[N], rot_lo[9], rot_hi[9];
-    int in_e = 1;
-    for (int i = 0; i < N; i++)
-        in_e &= a.elo[i] <= out->x[i] && out->x[i] <= a.ehi[i];
-    for (int i = 0; i < N; i++)
-        xs[i] = in_e ? out->x[i] : iv_mid(a.elo[i], a.ehi[i]);
-    x_to_pose(k, xs, out->pose_position, out->pose_orientation);
-    if (!pose_enclosure(k, a.elo, a.ehi, out->position_lo, out->position_hi, rot_lo, rot_hi))
+    if (!solution_of(k, a.elo, a.ehi, out->x, out->pose_position, out->pose_orientation, out->position_lo,
+                     out->position_hi, out->orientation_bound))
         return KERNEL_FALLBACK;
-    out->orientation_bound[0] = orientation_bound(k, out->pose_orientation, rot_lo, rot_hi);
     return KERNEL_UNIQUE;
 }
 

@@ -100,6 +100,12 @@ enum { PROOF_NONE = 0, PROOF_KANTOROVICH = 1, PROOF_KRAWCZYK = 2, PROOF_INFLATIO
  * quaternion is normalised as make_pose does (w >= 0). */
 int certify_fast_path(const KernelConstants *k, const KernelInputs *in, KernelOutputs *out);
 
+/* fastpath.solution_of: pose estimate (pos, quat), position bounds (plo,
+ * phi) and orientation bound of the existence box [elo, ehi] with the Newton
+ * point x; 0 when the numpy version must take the case. */
+int solution_of(const KernelConstants *k, const double elo[9], const double ehi[9], const double x[9], double pos[3],
+                double quat[4], double plo[3], double phi[3], double *bound);
+
 /* existence.newton: plain float Newton on g(x) = target from x (in place);
  * returns 1 when converged. */
 int newton(const KernelConstants *k, const double target[9], double x[9], int max_iter, double tol);

@@ -249,6 +249,28 @@ static PyObject *py_newton_probe(PyObject *self, PyObject *const *args, Py_ssize
     Py_RETURN_NONE;
 }
 
+/* solution_of(constants, elo, ehi, x, out) -> bool: fastpath.solution_of;
+ * out (14,) gets the pose position (3) and quaternion (4), the position
+ * bounds lo (3) and hi (3), and the orientation bound. */
+static PyObject *py_solution_of(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    static const BufferSpec spec[5] = {
+        {0, "constants", COUNT(KernelConstants), 0, 0}, {1, "elo", 9, 0, 0}, {2, "ehi", 9, 0, 0}, {3, "x", 9, 0, 0},
+        {4, "out", 14, 1, 0},
+    };
+    Py_buffer b[5];
+    if (nargs != 5) {
+        PyErr_SetString(PyExc_TypeError, "solution_of(constants, elo, ehi, x, out)");
+        return NULL;
+    }
+    if (!get_buffers(args, spec, 5, b))
+        return NULL;
+    double *o = b[4].buf;
+    int ok = solution_of(b[0].buf, b[1].buf, b[2].buf, b[3].buf, o, o + 3, o + 7, o + 10, o + 13);
+    release_buffers(b, 5);
+    return PyBool_FromLong(ok);
+}
+
 /* choose_variable(constants, lo, hi, depth, rounds, choice): bisection's
  * choice for the boxes (N, 9); depth and choice are float64 arrays (N,). */
 static PyObject *py_choose_variable(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
@@ -410,6 +432,8 @@ static PyMethodDef methods[] = {
      "krawczyk_batch(constants, rhs_lo, rhs_hi, lo, hi, klo, khi, unique, seconds)"},
     {"newton_probe", (PyCFunction)(void (*)(void))py_newton_probe, METH_FASTCALL,
      "newton_probe(constants, target, lo, hi, iters, x, conv, seconds)"},
+    {"solution_of", (PyCFunction)(void (*)(void))py_solution_of, METH_FASTCALL,
+     "solution_of(constants, elo, ehi, x, out) -> bool"},
     {"choose_variable", (PyCFunction)(void (*)(void))py_choose_variable, METH_FASTCALL,
      "choose_variable(constants, lo, hi, depth, rounds, choice)"},
     {"hull_groups", (PyCFunction)(void (*)(void))py_hull_groups, METH_FASTCALL,
