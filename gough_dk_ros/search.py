@@ -147,11 +147,15 @@ class Unproved:
 @dataclass
 class SearchOutcome:
     found: list[Found]
-    unresolved: list[Interval] = field(default_factory=list)
+    unresolved: list[Interval] = field(default_factory=list)  # batches of boxes (n, 9), none empty
     boxes: int = 0
     timed_out: bool = False
     ambiguous: int = 0  # certified boxes that could not be told apart from a known solution
     unproved: list[Unproved] = field(default_factory=list)
+
+    @property
+    def n_unresolved(self) -> int:
+        return sum(len(b.lo) for b in self.unresolved)
 
     @property
     def complete(self) -> bool:
@@ -603,7 +607,8 @@ class PointEnds(Ends):
                 self.out.ambiguous += 1
 
     def leaves(self, b: Boxes) -> None:
-        self.out.unresolved.extend(Interval._raw(l_, h_) for l_, h_ in zip(b.lo, b.hi))
+        if len(b):  # one batch, not one object a box: a timeout may leave thousands
+            self.out.unresolved.append(Interval._raw(b.lo, b.hi))
 
     def give_up(self, b: Boxes, stack: list[Boxes]) -> None:
         self.out.timed_out = True

@@ -230,7 +230,7 @@ class DKSolver:
             )
             reason = f"{len(out.unproved)} solution region(s) whose existence is not provable {where}"
         else:
-            reason = f"{len(out.unresolved)} boxes unresolved at the minimum width (near a singularity)"
+            reason = f"{out.n_unresolved} boxes unresolved at the minimum width (near a singularity)"
         return done(Verdict.UNDECIDED, [], reason, proofs, out.boxes, False)
 
     def _by_continuation(self, rhs: Interval, box: Interval, out, inside, straddle, deadline: float = math.inf) -> Found | None:
@@ -351,10 +351,10 @@ class DKSolver:
             reason = f"time budget of {budget:g} s exhausted"
         else:
             reason = (
-                f"{len(out.unresolved)} unresolved boxes, {len(out.unproved)} solution regions whose existence "
+                f"{out.n_unresolved} unresolved boxes, {len(out.unproved)} solution regions whose existence "
                 f"could not be proved (near a singularity), {straddle} on a filter boundary, {out.ambiguous} ambiguous"
             )
-        unresolved = len(out.unresolved) + len(out.unproved) + straddle + out.ambiguous
+        unresolved = out.n_unresolved + len(out.unproved) + straddle + out.ambiguous
         return SolveAllResult(tuple(sols), complete, unresolved, time.perf_counter() - t0, out.boxes, reason)
 
 
