@@ -187,15 +187,17 @@ def _as_float_array(value: Any, name: str, shape: tuple[int, ...], what: str) ->
             ) from None
     if arr.shape != shape:
         raise ModelError(name, f"expected {what} (shape {shape}), got shape {arr.shape}")
-    bad = np.argwhere(~np.isfinite(arr))
-    if bad.size:
-        idx = tuple(int(i) for i in bad[0])
-        raise ModelError(
-            name,
-            f"entry {''.join(f'[{i}]' for i in idx)} is {float(arr[idx])!r}; "
-            "every value must be finite",
-        )
+    _refuse_first(arr, ~np.isfinite(arr), name, "; every value must be finite")
     return arr
+
+
+def _refuse_first(arr: np.ndarray, bad: np.ndarray, name: str, rule: str) -> None:
+    """Raise ModelError naming the first entry of ``arr`` where ``bad`` holds:
+    ``entry [i][j] is <value><rule>``."""
+    where = np.argwhere(bad)
+    if where.size:
+        idx = tuple(int(i) for i in where[0])
+        raise ModelError(name, f"entry {''.join(f'[{i}]' for i in idx)} is {float(arr[idx])!r}{rule}")
 
 
 def _as_finite_scalar(value: Any, name: str) -> float:
@@ -290,14 +292,7 @@ def _check_architecture(arch: Any) -> str:
 def _half_widths(value: Any, name: str, shape: tuple[int, ...], what: str) -> np.ndarray:
     """A finite float array of ``shape`` with every entry ``>= 0`` (a tolerance)."""
     arr = _as_float_array(value, name, shape, what)
-    bad = np.argwhere(arr < 0.0)
-    if bad.size:
-        idx = tuple(int(i) for i in bad[0])
-        raise ModelError(
-            name,
-            f"entry {''.join(f'[{i}]' for i in idx)} is {float(arr[idx])!r} m; "
-            "a tolerance is a half-width and must be >= 0",
-        )
+    _refuse_first(arr, arr < 0.0, name, " m; a tolerance is a half-width and must be >= 0")
     return arr
 
 
