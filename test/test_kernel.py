@@ -302,6 +302,20 @@ def _boxes(rng, x: np.ndarray, n: int, around: bool):
     return lo, hi
 
 
+def _beside(rng, x: np.ndarray, top: float, shifts) -> tuple[np.ndarray, np.ndarray]:
+    """40 random boxes near ``x``: half-widths from 1e-6 to ``10**top``,
+    centres moved by up to one of ``shifts`` times the half-width (inside
+    and beside ``x``)."""
+    w = 10 ** rng.uniform(-6, top, (40, 1)) * rng.uniform(0.3, 1, (40, 9))
+    shift = rng.uniform(-1, 1, (40, 9)) * w * rng.choice(shifts, (40, 1))
+    return x - w + shift, x + w + shift
+
+
+def _agree(got: np.ndarray, want: np.ndarray, rel: float) -> bool:
+    """Equal within ``rel`` relative to ``1 + |want|``, or identical (inf and NaN included)."""
+    return bool((np.abs(got - want) <= rel * (1 + np.abs(want))).all() or np.array_equal(got, want))
+
+
 @built
 def test_compiled_hc4_equals_the_numpy_reference_on_random_boxes() -> None:
     """The same bounds, exactly (the twin runs the same operations), on
@@ -355,14 +369,12 @@ def test_compiled_shared_point_contractor_matches_the_numpy_reference() -> None:
             if rows is None:
                 break
             x = form.pose_to_x(truth)
-            w = 10 ** rng.uniform(-6, -0.5, (40, 1)) * rng.uniform(0.3, 1, (40, 9))
-            shift = rng.uniform(-1, 1, (40, 9)) * w * rng.choice([0.3, 1.5], (40, 1))
-            lo, hi = x - w + shift, x + w + shift
+            lo, hi = _beside(rng, x, -0.5, [0.3, 1.5])
             with np.errstate(all="ignore"):
                 want = _shared_numpy(form, rows, lo, hi)
             got = _shared_compiled(native._kernel, form, rows, lo, hi)
             for g, w_ in zip(got, want):
-                assert (np.abs(g - w_) <= TOL * (1 + np.abs(w_))).all() or np.array_equal(g, w_), robot.name
+                assert _agree(g, w_, TOL), robot.name
             boxes += len(lo)
             moved += int(((want[0] > lo) | (want[1] < hi)).any(axis=1).sum())
     assert boxes > 5000 and moved > 0.1 * boxes, (boxes, moved)
@@ -385,15 +397,13 @@ def test_compiled_krawczyk_batch_matches_the_numpy_reference() -> None:
             except InputError:
                 continue
             x = form.pose_to_x(truth)
-            w = 10 ** rng.uniform(-6, -1.5, (40, 1)) * rng.uniform(0.3, 1, (40, 9))
-            shift = rng.uniform(-1, 1, (40, 9)) * w * rng.choice([0.3, 1.5], (40, 1))
-            lo, hi = x - w + shift, x + w + shift
+            lo, hi = _beside(rng, x, -1.5, [0.3, 1.5])
             with np.errstate(all="ignore"):
                 want = _krawczyk_numpy(form, rhs, lo, hi)
             got = _krawczyk_compiled(native._kernel, form, rhs, lo, hi)
             assert np.array_equal(got[2], want[2]), robot.name
             for g, w_ in ((got[3].lo, want[3].lo), (got[3].hi, want[3].hi), (got[0], want[0]), (got[1], want[1])):
-                assert (np.abs(g - w_) <= 1e-9 * (1 + np.abs(w_))).all() or np.array_equal(g, w_), robot.name
+                assert _agree(g, w_, 1e-9), robot.name
             boxes += len(lo)
             proved += int(want[2].sum())
     assert boxes > 7000 and 0.05 * boxes < proved < 0.9 * boxes, (boxes, proved)
@@ -416,16 +426,14 @@ def test_compiled_newton_probe_matches_the_numpy_reference() -> None:
             except InputError:
                 continue
             x = form.pose_to_x(truth)
-            w = 10 ** rng.uniform(-6, -0.7, (40, 1)) * rng.uniform(0.3, 1, (40, 9))
-            shift = rng.uniform(-1, 1, (40, 9)) * w * rng.choice([0.3, 1.5, 4.0], (40, 1))
-            lo, hi = x - w + shift, x + w + shift
+            lo, hi = _beside(rng, x, -0.7, [0.3, 1.5, 4.0])
             lo[0], hi[0] = -np.inf, np.inf  # a midpoint that is not finite
             lo[1], hi[1] = x - 1e300, x + 1e300
             for iters in (2, 6):
                 xn, cn = _probe_numpy(form, target, lo, hi, iters)
                 xc, cc = _probe_compiled(native._kernel, form, target, lo, hi, iters)
                 both = cn & cc
-                assert (np.abs(xc[both] - xn[both]) <= 1e-8 * (1 + np.abs(xn[both]))).all(), robot.name
+                assert _agree(xc[both], xn[both], 1e-8), robot.name
                 assert not (cn[:2] | cc[:2]).any(), robot.name
                 boxes += len(lo)
                 converged += int(both.sum())
