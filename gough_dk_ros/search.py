@@ -579,9 +579,10 @@ class PointEnds(Ends):
 
     def filter(self, b: Boxes) -> Boxes:
         s = self.s
-        if self._known():
-            b = b.take(_cut(self._known(), b.lo, b.hi))
-            b = Boxes(*_carve(self._known(), b.lo, b.hi, b.depth, b.tried))
+        known = self._known()
+        if known:
+            b = b.take(_cut(known, b.lo, b.hi))
+            b = Boxes(*_carve(known, b.lo, b.hi, b.depth, b.tried))
         lo, hi = _filter(self.form, self.rhs, b.lo, b.hi, self.filt, s.consistency, s.hc4_passes, in_loop=True,
                          deadline=self.deadline, tol=s.hc4_tol)
         return Boxes(lo, hi, b.depth, b.tried)
@@ -596,8 +597,9 @@ class PointEnds(Ends):
         _newton_probe(self.form, self.rhs, self.target, out.found, b.lo[probe], b.hi[probe], out,
                       deadline=self.deadline)
         b.tried[probe] = width[probe]
-        if len(self._known()) > n_before:
-            b = b.take(_cut(self._known(), b.lo, b.hi))
+        known = self._known()
+        if len(known) > n_before:
+            b = b.take(_cut(known, b.lo, b.hi))
         return b
 
     def proved(self, lo, hi, k: Interval) -> None:
