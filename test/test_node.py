@@ -130,9 +130,19 @@ class Rig:
         return spin_until(self.ex, lambda: bool(self.stops) and self.stops[-1] is value, timeout)
 
     def last_status(self, timeout=5.0) -> DiagnosticStatus:
+        """The first status published after the tracker's present state: a
+        status published just before a change can arrive after the stop topic
+        (topics arrive in no common order), so the counters must match."""
         n = len(self.diags)
-        assert spin_until(self.ex, lambda: len(self.diags) > n, timeout)
-        return self.diags[-1]
+
+        def current(d: DiagnosticStatus) -> bool:
+            st = self.dk.tracker.stats
+            want = {"samples": st.samples, "stop": st.stopped, "stops": st.stops,
+                    "relocalisations": st.relocalisations, "relocalisation_failures": st.relocalisation_failures}
+            return all(kv(d)[k] == str(v) for k, v in want.items())
+
+        assert spin_until(self.ex, lambda: any(map(current, self.diags[n:])), timeout), self.diags[n:]
+        return next(d for d in self.diags[n:] if current(d))
 
     def reset(self, timeout=30.0) -> Trigger.Response:
         assert self.reset_client.wait_for_service(timeout_sec=5.0)
