@@ -38,6 +38,7 @@ from typing import Any, Callable, Mapping, Sequence, TextIO
 
 import numpy as np
 
+from .calibration import command as calibration_command
 from .errors import GoughDKError, InputError
 from .kinematics import Pose, inverse_kinematics, make_pose
 from .results import CertifyResult, RegionsResult, SolutionRegion, SolveAllResult, Solution
@@ -433,6 +434,7 @@ def build_parser() -> argparse.ArgumentParser:
             parents=[common],
         )
     _add_bag_commands(sub, common)
+    calibration_command.add_parser(sub, common)
     return parser
 
 
@@ -605,6 +607,8 @@ def main(argv: Sequence[str] | None = None, stdin: TextIO | None = None, stdout:
         return exc.code if isinstance(exc.code, int) else EXIT_USAGE
     if args.command in BAG_COMMANDS:
         return _run_bag_command(args)
+    if args.command == "calibrate":
+        return calibration_command.run(args, stdout)
     try:
         robot = load_robot(args.robot) if getattr(args, "robot", None) is not None else default_robot()
         solver = DKSolver(robot)

@@ -43,6 +43,10 @@ _KEY_TO_FIELD = {
     "platform_distances": "platform_distances",
 }
 _FIELD_TO_KEY = {v: k for k, v in _KEY_TO_FIELD.items()}
+PROVENANCE_KEY = "provenance"
+"""An optional mapping recording where the geometry came from (a
+calibration writes its method, date, measurements and error bounds); read
+as a mapping and otherwise not used."""
 # platform_points is required too, except for a 3-2-1 robot given by platform_distances.
 _REQUIRED_KEYS = ("base_points", "leg_length_range", "sensor_error")
 
@@ -225,7 +229,7 @@ def robot_from_dict(data: Mapping[str, Any], *, source: str = "<dict>") -> Robot
         ``sensor_error`` (a number for every leg, or 6 numbers) are
         required; ``name``, ``leg_offsets`` (6), ``planarity_tolerance``,
         ``base_joint_axes`` (6x3) and ``base_joint_max_angle`` (radians)
-        are optional. Lengths are in metres (any consistent length unit
+        are optional, and so is ``provenance`` (a mapping, not used). Lengths are in metres (any consistent length unit
         works, but the solver defaults are tuned for metres).
 
         Uncertain geometry (Merlet §4.2.4), all optional:
@@ -271,11 +275,15 @@ def robot_from_dict(data: Mapping[str, Any], *, source: str = "<dict>") -> Robot
     where = f" (in {source})"
     if not isinstance(data, Mapping):
         raise ModelError("robot", f"expected a mapping of keys, got {_describe(data)}{where}")
+    if PROVENANCE_KEY in data:
+        if not isinstance(data[PROVENANCE_KEY], Mapping):
+            raise ModelError(PROVENANCE_KEY, f"expected a mapping, got {_describe(data[PROVENANCE_KEY])}{where}")
+        data = {k: v for k, v in data.items() if k != PROVENANCE_KEY}
     for key in data:
         if key not in _KEY_TO_FIELD:
             raise ModelError(
                 str(key),
-                f"unknown key{where}; allowed keys: {', '.join(_KEY_TO_FIELD)}",
+                f"unknown key{where}; allowed keys: {', '.join(_KEY_TO_FIELD)}, {PROVENANCE_KEY}",
             )
     for key in _REQUIRED_KEYS:
         if key not in data:

@@ -1,0 +1,166 @@
+"""Calibrate a whole robot, leg by leg, and write the certified geometry.
+
+The legs are independent (Daney, Papegay and Neumaier §III), so each runs
+:func:`~.newton.calibrate_leg` on its own records. The result is a robot
+with *interval geometry* (Merlet §4.2.4): each ``A_i``, ``b_i`` and offset
+is the midpoint of its certified interval with the radius as tolerance, so
+the node and the solver prove their poses for every geometry the
+measurements allow. The file also keeps its provenance (measurement count,
+error bounds, date, per-leg iterations).
+
+What is certified: every parameter vector **inside the initial box**
+(``nominal ± radius``) that fits every measurement within its error bounds
+lies in the output intervals. An empty leg is the certified statement that
+no parameters in that box fit: the leg is named, and no file is written.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import time
+from dataclasses import dataclass, replace
+from typing import Any, Callable
+
+import numpy as np
+
+from .. import rounding as rd
+from ..interval import Interval
+from ..robot import Robot, to_dict
+from .measurements import CalibrationDataError, Measurements
+from .newton import LegOutcome, NewtonSettings, calibrate_leg
+
+__all__ = ["CalibrationResult", "calibrate", "initial_box", "leg_truth"]
+
+PARAMETER_NAMES = ("a_x", "a_y", "a_z", "b_x", "b_y", "b_z", "l")
+
+
+def leg_truth(robot: Robot, leg: int) -> np.ndarray:
+    """The nominal ``(a, b, l)`` of ``leg`` in ``robot``."""
+    return np.concatenate([robot.base_points[leg], robot.platform_points[leg], [robot.leg_offsets[leg]]])
+
+
+def initial_box(robot: Robot, leg: int, radius: float) -> Interval:
+    """``x_0 = nominal ± radius`` (§V), widened by the robot's own tolerances."""
+    tol = np.concatenate([robot.base_tolerance[leg], robot.platform_tolerance[leg], [robot.leg_offset_tolerance[leg]]])
+    return Interval.around(leg_truth(robot, leg), rd.up(tol + radius))
+
+
+@dataclass
+class CalibrationResult:
+    """The outcome of :func:`calibrate`: one :class:`~.newton.LegOutcome` a
+    leg, in robot order."""
+
+    initial_robot: Robot
+    measurements: Measurements
+    radius: float
+    legs: list[LegOutcome]
+    time_s: float
+
+    @property
+    def consistent(self) -> bool:
+        return all(o.consistent for o in self.legs)
+
+    def inconsistent_legs(self) -> list[int]:
+        return [o.leg for o in self.legs if not o.consistent]
+
+    def robot(self, name: str | None = None) -> Robot:
+        """The calibrated robot: interval geometry from the certified boxes.
+
+        Nominal values are the boxes' midpoints and tolerances their radii
+        (rounded up, so ``nominal ± tolerance`` covers the box). The leg
+        ranges keep the initial robot's *reading* ranges with the new
+        offsets (``|A_i B_i| = reading + offset``, so a range shifts with its
+        offset interval), and the planarity tolerance admits the new nominal
+        platform points (the formulation bounds their non-planarity
+        rigorously). Raises :class:`CalibrationDataError` for an
+        inconsistent leg."""
+        bad = self.inconsistent_legs()
+        if bad:
+            raise CalibrationDataError(_inconsistent_message(bad, self.radius))
+        r0 = self.initial_robot
+        base, base_tol = r0.base_points.copy(), r0.base_tolerance.copy()
+        plat, plat_tol = r0.platform_points.copy(), r0.platform_tolerance.copy()
+        off, off_tol = r0.leg_offsets.copy(), r0.leg_offset_tolerance.copy()
+        leg_range = r0.leg_range.copy()
+        for o in self.legs:
+            mid = o.box.mid()
+            tol = rd.up(np.maximum(mid - o.box.lo, o.box.hi - mid))
+            i = o.leg
+            base[i], base_tol[i] = mid[0:3], tol[0:3]
+            plat[i], plat_tol[i] = mid[3:6], tol[3:6]
+            off[i], off_tol[i] = mid[6], tol[6]
+            reading = r0.leg_range[i] - r0.leg_offsets[i]  # the stroke, in reading terms
+            leg_range[i] = [rd.down1(rd.down1(reading[0] - r0.leg_offset_tolerance[i]) + o.box.lo[6]),
+                            rd.up1(rd.up1(reading[1] + r0.leg_offset_tolerance[i]) + o.box.hi[6])]
+            if not leg_range[i][0] > 0:
+                leg_range[i][0] = min(1e-9, leg_range[i][1] / 2)
+        from ..robot.model import _plane_distances
+
+        planarity = max(r0.planarity_tolerance, rd.up1(float(np.max(_plane_distances(plat))) * (1 + 1e-6)))
+        return replace(
+            r0, name=name or f"{r0.name}_calibrated", base_points=base, base_tolerance=base_tol,
+            platform_points=plat, platform_tolerance=plat_tol, leg_offsets=off, leg_offset_tolerance=off_tol,
+            leg_range=leg_range, planarity_tolerance=planarity,
+        )
+
+    def provenance(self) -> dict[str, Any]:
+        """What the robot file's ``provenance`` key records."""
+        m = self.measurements
+        return {
+            "method": "certified implicit calibration (Daney, Papegay, Neumaier): parametric interval Newton, LP enclosure",
+            "date": _dt.datetime.now(_dt.timezone.utc).replace(microsecond=0).isoformat(),
+            "measurements": m.source,
+            "records": len(m),
+            "errors": m.errors.as_dict() if m.errors is not None else None,
+            "initial_robot": self.initial_robot.name,
+            "initial_radius_m": self.radius,
+            "iterations": [o.iterations for o in self.legs],
+        }
+
+    def to_yaml_dict(self, name: str | None = None) -> dict[str, Any]:
+        """The robot file (the robot's keys and ``provenance``)."""
+        return {**to_dict(self.robot(name)), "provenance": self.provenance()}
+
+    def summary(self) -> dict[str, Any]:
+        """Plain data: per leg, the radius of each parameter, iterations, time."""
+        legs = []
+        for o in self.legs:
+            entry: dict[str, Any] = {"leg": o.leg + 1, "consistent": o.consistent, "iterations": o.iterations,
+                                     "converged": o.converged, "time_s": round(o.time_s, 4)}
+            if o.box is not None:
+                entry["mid"] = dict(zip(PARAMETER_NAMES, o.box.mid().tolist()))
+                entry["rad"] = dict(zip(PARAMETER_NAMES, o.box.rad().tolist()))
+            if o.volumes:
+                entry["refinement_volumes"] = o.volumes
+            legs.append(entry)
+        return {"consistent": self.consistent, "records": len(self.measurements), "time_s": round(self.time_s, 3), "legs": legs}
+
+
+def _inconsistent_message(legs: list[int], radius: float) -> str:
+    names = ", ".join(f"leg {i + 1}" for i in legs)
+    return (f"{names}: no parameters within the initial box (nominal ± {radius:g} m) fit these measurements "
+            "within their error bounds (certified): inconsistent data, error bounds too small, or an initial "
+            "geometry farther than the radius from the truth")
+
+
+def calibrate(robot: Robot, measurements: Measurements, *, radius: float, settings: NewtonSettings = NewtonSettings(),
+              legs: Any = None, progress: Callable[[int, LegOutcome], None] | None = None) -> CalibrationResult:
+    """Certified calibration of ``robot``'s legs (all, or the indices in
+    ``legs``) from ``measurements``: §IV on each leg's records, from the
+    initial box ``nominal ± radius``. ``progress(leg, outcome)`` is called
+    after each leg. A 3-2-1 robot is refused: its legs share platform
+    points, which independent legs cannot keep equal."""
+    if robot.architecture != "gough":
+        raise CalibrationDataError(f"calibration needs a Gough-Stewart robot; {robot.name!r} is {robot.architecture}")
+    if not (isinstance(radius, (int, float)) and np.isfinite(radius) and radius > 0):
+        raise CalibrationDataError(f"radius: expected a finite number > 0 (metres), got {radius!r}")
+    if measurements.errors is None:
+        raise CalibrationDataError(f"{measurements.source}: no error bounds (errors: position, reading, axis, angle)")
+    t0 = time.monotonic()
+    outcomes = []
+    for i in range(robot.base_points.shape[0]) if legs is None else legs:
+        o = calibrate_leg(i, initial_box(robot, i, radius), measurements.boxes(i), settings)
+        outcomes.append(o)
+        if progress is not None:
+            progress(i, o)
+    return CalibrationResult(robot, measurements, float(radius), outcomes, time.monotonic() - t0)
