@@ -11,7 +11,8 @@ beside Table 2, with the 3B step alone on its 2B hull (the paper's algorithm
 2^21 parameter-box vertices and random points, and a containment check;
 (6) Merlet-style uncertainty on the default Gough robot (certify, 1 kHz
 tracking, soundness); (7) plots like the paper's figures 2-3; (8) the tables
-of ``scripts/bench_core.py``, and "Where we stand".
+of ``scripts/bench_core.py``; (9) Daney, Papegay and Neumaier's certified
+calibration, §V (``scripts/reproduce_calibration.py``), and "Where we stand".
 
     .venv/bin/python scripts/reproduce_papers.py [--quick] [--out FILE] [--img-dir DIR]
 
@@ -48,7 +49,10 @@ from gough_dk_ros.trilateration import sample_box, solve_321, three_spheres, upd
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 if HERE not in sys.path:
-    sys.path.insert(0, HERE)  # bench_core (its trajectory and IBEX numbers)
+    sys.path.insert(0, HERE)  # bench_core (its trajectory and IBEX numbers), reproduce_calibration (section 9)
+import reproduce_calibration  # noqa: E402
+
+CALIBRATION_PLOT = "calibration_lm_offsets.png"
 MM = 1e-3
 READINGS = np.asarray(GRANDON_321_READINGS, float)
 
@@ -773,6 +777,8 @@ def measure(cfg: dict, rng, skip_bench_core: bool, failures: list[str]) -> dict:
                            "sound": gough_soundness(solver, r0, tol, cfg["sound_n"], rng)}
         if tol > 0:
             m["gough"][tol]["inner"] = model_inner_hull(solver, inverse_kinematics(r0, HOME), HOME)
+    log("certified calibration (Daney, Papegay, Neumaier §V) ...")
+    m["calibration"] = reproduce_calibration.measure(cfg["quick"], rng)
     m["bench_text"], m["bench_json"] = "", None
     if not skip_bench_core:
         log("scripts/bench_core.py " + " ".join(cfg["bench_core"]) + " ...")
@@ -825,8 +831,13 @@ def write_doc(m: dict, images: list, cfg: dict, args, failures: list[str]) -> Do
         doc(f"`scripts/bench_core.py {' '.join(cfg['bench_core'])}`, run as a subprocess in this run:\n\n{body}")
     else:
         doc("Skipped (`--skip-bench-core`)." if args.skip_bench_core else "bench_core.py printed nothing.")
+    img_rel = os.path.relpath(os.path.abspath(args.img_dir), os.path.dirname(os.path.abspath(args.out)))
+    reproduce_calibration.doc_section(doc, m["calibration"], failures, (
+        "Like the paper's Fig. 3: the least-squares solutions' offset l beside the certified x1",
+        os.path.join(img_rel, CALIBRATION_PLOT)))
     doc("## Where we stand")
-    doc("\n".join(f"- {s}" for s in where_we_stand(runs, inner, ours, m["step"], m["gough"], m["bench_json"], empty, m["fine"])))
+    stand = where_we_stand(runs, inner, ours, m["step"], m["gough"], m["bench_json"], empty, m["fine"])
+    doc("\n".join(f"- {s}" for s in stand + [reproduce_calibration.stand(m["calibration"])]))
     return doc
 
 
@@ -850,6 +861,7 @@ def main(argv=None) -> int:
     failures: list[str] = []
     m = measure(cfg, np.random.default_rng(args.seed), args.skip_bench_core, failures)
     images = draw_plots(args.img_dir, m) if m["sel"] is not None else []
+    reproduce_calibration.plot_lm(os.path.join(args.img_dir, CALIBRATION_PLOT), m["calibration"]["leg"])
     doc = write_doc(m, images, cfg, args, failures)
     total = time.perf_counter() - t_start
     doc(f"Run time of this script: {total:.0f} s.")

@@ -83,9 +83,14 @@ def _check_arguments(args: argparse.Namespace) -> str | None:
 
 
 def _load(args: argparse.Namespace):
-    from .measurements import load_measurements
+    from .measurements import CalibrationDataError, load_measurements
 
     if _is_bag(args.measurements):
+        import importlib.util
+
+        if importlib.util.find_spec("rosbags") is None:
+            raise CalibrationDataError(f"{args.measurements}: reading a bag needs the 'ros' extra (rosbags): "
+                                       "pip install 'gough_dk_ros[ros]'")
         from .bag import read_bag
 
         m = read_bag(args.measurements, pose_topic=args.pose_topic, legs_topic=args.legs_topic,

@@ -44,8 +44,9 @@ class NewtonSettings:
     (§IV-A; the paper's 1e-8 cm is 1e-10 m); ``max_iterations`` per
     contraction; ``refine_steps``: §V's boundary-first refinement steps
     (0: none); ``slab``: the refinement's slab, a fraction of the width;
-    ``budget_s``: a deadline for the whole leg (None: none). A box cut short
-    by the budget is still a certified enclosure, only wider."""
+    ``budget_s``: a deadline for the whole leg (None: none), checked before
+    each Newton step (one step, 14 LPs, takes tens of milliseconds). A box
+    cut short by the budget is still a certified enclosure, only wider."""
 
     delta: float = 1e-10
     max_iterations: int = 100
