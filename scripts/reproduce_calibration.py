@@ -273,9 +273,10 @@ def doc_section(doc, m: dict, failures: list[str], img: tuple[str, str] | None =
     if held != len(leg["inner"]):
         failures.append("calibration: a consistent parameter vector lies outside the certified box")
     doc(f"As in the paper's Fig. 3, {leg['outside']} of {len(leg['lm'])} least-squares solutions lie outside the certified "
-        f"x1 ({leg['outside_l']} of them in the offset l). {leg['refuted']} of those lie inside x0, where x1 is a proof: "
-        "they fit their measurements best in the least-squares sense, yet no measurements within the error bounds are "
-        "exactly explained by them (the others left x0 itself, as the paper's x_s does in z and l).")
+        f"x1 ({leg['outside_l']} of them in the offset l). x1 speaks for x0 only (every consistent parameter vector *in x0* "
+        f"is in x1): {leg['refuted']} of those solutions lie inside x0, so those are proved wrong (they fit their "
+        "measurements best in the least-squares sense, yet no measurements within the error bounds are exactly explained "
+        "by them); the others left x0 itself, as the paper's x_s does in z and l, so x1 says nothing about them.")
     if img is not None:
         doc(f"![{img[0]}]({img[1]})")
     t = cov["times"]
