@@ -29,7 +29,7 @@ from .formulation import Formulation
 from .interval import Interval, matvec
 from .results import Proof
 
-__all__ = ["tighten", "newton", "NEWTON_STALL", "Analysis", "analyse", "kantorovich", "inflation_radius", "krawczyk",
+__all__ = ["tighten", "perron_bound", "newton", "NEWTON_STALL", "Analysis", "analyse", "kantorovich", "inflation_radius", "krawczyk",
            "quadratic_krawczyk"]
 
 _EYE = np.eye(9)
@@ -265,3 +265,22 @@ def tighten(form: Formulation, rhs: Interval, box: Interval, c: np.ndarray | Non
                 return box
         box = box.intersect(krawczyk(form, rhs, box[None], m[None], ci[None])[0])
     return box
+
+
+def perron_bound(m: np.ndarray) -> np.ndarray:
+    """Rigorous upper bounds of the Perron root ``ρ(m)`` of nonnegative
+    matrices ``m`` (…, k, k), by Collatz–Wielandt: for any ``v > 0``,
+    ``ρ(m) <= max_i (m v)_i / v_i``. ``v`` is the float Perron vector estimate
+    (kept ``> 0``); the products and quotients are rounded up, so only the
+    bound's tightness depends on it. ``inf`` where ``m`` is not finite."""
+    m = np.asarray(m, float)
+    finite = np.isfinite(m).all(axis=(-2, -1))
+    safe = np.where(finite[..., None, None], m, 0.0)
+    w, vecs = np.linalg.eig(safe)
+    top = np.argmax(np.abs(w), axis=-1)
+    v = np.abs(np.real(np.take_along_axis(vecs, top[..., None, None], axis=-1)[..., 0])) + 1e-3
+    v = v / v.max(axis=-1, keepdims=True)
+    mv = rd.upper_bound(rd.mul_up(safe, v[..., None, :]), axis=-1)
+    r = np.max(rd.div_up(mv, v), axis=-1)
+    return np.where(finite, r, np.inf)
+

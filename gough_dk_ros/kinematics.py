@@ -18,7 +18,7 @@ import numpy as np
 
 from . import rounding as rd
 from .errors import InputError
-from .interval import Interval
+from .interval import Interval, stack
 
 __all__ = [
     "Pose",
@@ -32,6 +32,9 @@ __all__ = [
     "rotation_enclosure",
     "orientation_bound",
     "cos_enclosure",
+    "sin_cos_enclosure",
+    "rpy_rotation_enclosure",
+    "quaternion_from_rpy",
 ]
 
 
@@ -233,3 +236,85 @@ def orientation_bound(q: Sequence[float], rotations: Interval) -> float:
         return math.pi
     bound = rd.up(2.0 * rd.up(math.sqrt(s2)) / rd.down(math.sqrt(rd.down(1.0 - s2))))
     return float(min(bound, math.pi))
+
+
+def _taylor_coefficients(first: int) -> list[tuple[float, float]]:
+    """``[lo, hi]`` of ``(-1)^k / (2k + first)!`` for ``k = 14 .. 0`` (Horner
+    order): correctly rounded quotients of exact integers, one ulp out."""
+    out = []
+    for k in range(14, -1, -1):
+        c = (1.0 if k % 2 == 0 else -1.0) / math.factorial(2 * k + first)
+        out.append((rd.down1(c), rd.up1(c)))
+    return out
+
+
+_TAYLOR = {1: _taylor_coefficients(1), 0: _taylor_coefficients(0)}
+
+
+def _sin_cos_points(x: np.ndarray) -> tuple[Interval, Interval]:
+    """Enclosures of ``sin x`` and ``cos x`` at the doubles ``x`` (``|x| <= pi``):
+    Taylor series in Horner form over ``x²`` to degree 29 and 30 in interval
+    arithmetic, plus the Lagrange remainders ``|x|^31/31!`` and ``|x|^32/32!``
+    (below 1e-18 for ``|x| <= pi``; doubled); the coefficients ``1/n!`` are correctly rounded quotients of
+    exact integers, widened by one ulp (Lemma 1). No libm accuracy is assumed."""
+    xi = Interval(x)
+    x2 = xi.sqr()
+    mag = np.abs(x)
+
+    def series(first: int) -> Interval:  # sum_k (-1)^k x^(2k) / (2k + first)!, k = 0..14
+        acc = Interval._raw(np.zeros_like(x), np.zeros_like(x), True)
+        for lo_k, hi_k in _TAYLOR[first]:
+            acc = x2 * acc + Interval._raw(lo_k, hi_k, True)
+        return acc
+
+    # twice the remainders: covers any error of the library's pow (a few ulps at most)
+    rem_s = 2.0 * rd.up(rd.up(mag ** 31) * rd.up1(1 / math.factorial(31)))
+    rem_c = 2.0 * rd.up(rd.up(mag ** 32) * rd.up1(1 / math.factorial(32)))
+    return xi * series(1) + Interval(-rem_s, rem_s), series(0) + Interval(-rem_c, rem_c)
+
+
+def sin_cos_enclosure(angle: Interval) -> tuple[Interval, Interval]:
+    """Enclosures of ``sin`` and ``cos`` over every angle in the interval
+    array ``angle`` (radians, within ``[-pi, pi]``). There ``sin`` has its
+    extremes only at ``±pi/2`` and ``cos`` its maximum only at 0, so the
+    ranges come from the endpoints' enclosures (:func:`_sin_cos_points`) and
+    those critical points when the interval holds them."""
+    lo, hi = np.asarray(angle.lo, float), np.asarray(angle.hi, float)
+    if not (np.all(np.abs(lo) <= math.pi) and np.all(np.abs(hi) <= math.pi)):
+        raise InputError("sin_cos_enclosure: angles must lie in [-pi, pi]")
+    s_both, c_both = _sin_cos_points(np.stack([lo, hi]))  # one series for both ends
+    s_lo, s_hi, c_lo, c_hi = s_both[0], s_both[1], c_both[0], c_both[1]
+    half = math.pi / 2  # rounded down: the double below pi/2, and -half above -pi/2
+    sin_lo = np.where((lo <= -half) & (hi >= -half), -1.0, np.minimum(s_lo.lo, s_hi.lo))
+    sin_hi = np.where((lo <= half) & (hi >= half), 1.0, np.maximum(s_lo.hi, s_hi.hi))
+    cos_hi = np.where((lo <= 0) & (hi >= 0), 1.0, np.maximum(c_lo.hi, c_hi.hi))
+    return (Interval(np.maximum(sin_lo, -1.0), np.minimum(sin_hi, 1.0)),
+            Interval(np.maximum(np.minimum(c_lo.lo, c_hi.lo), -1.0), np.minimum(cos_hi, 1.0)))
+
+
+def rpy_rotation_enclosure(roll: Interval, pitch: Interval, yaw: Interval) -> Interval:
+    """Interval matrices (…, 3, 3) enclosing ``R = Rz(yaw) Ry(pitch) Rx(roll)``
+    (the package's roll-pitch-yaw convention, radians) for every angle
+    triple in the boxes."""
+    s, c = sin_cos_enclosure(stack([roll, pitch, yaw], -1))
+    sr, sp, sy = s[..., 0], s[..., 1], s[..., 2]
+    cr, cp, cy = c[..., 0], c[..., 1], c[..., 2]
+    rows = [
+        [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+        [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+        [-sp, cp * sr, cp * cr],
+    ]
+    return stack([stack(r, -1) for r in rows], -2)
+
+
+def quaternion_from_rpy(roll: float, pitch: float, yaw: float) -> tuple[float, float, float, float]:
+    """Unit quaternion ``(x, y, z, w)`` of ``R = Rz(yaw) Ry(pitch) Rx(roll)``, radians (floats)."""
+    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
+    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
+    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
+    return (
+        sr * cp * cy - cr * sp * sy,
+        cr * sp * cy + sr * cp * sy,
+        cr * cp * sy - sr * sp * cy,
+        cr * cp * cy + sr * sp * sy,
+    )

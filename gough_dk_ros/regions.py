@@ -13,9 +13,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from . import rounding as rd
 from .contractors import LinearFilter, box_empty, contract
-from .existence import analyse, newton, quadratic_krawczyk
+from .existence import analyse, newton, perron_bound, quadratic_krawczyk
 from .formulation import Formulation
 from .hulls import hull_groups
 from .interval import Interval
@@ -201,13 +200,7 @@ def _regular(form: Formulation, box: Interval) -> bool:
     if not np.isfinite(c).all():
         return False
     m = (_EYE9 - c @ form.jacobian_enclosure(box)).mag()
-    if not np.isfinite(m).all():
-        return False
-    w, vecs = np.linalg.eig(m)
-    v = np.abs(np.real(vecs[:, int(np.argmax(np.abs(w)))])) + 1e-3  # Perron vector estimate, kept > 0
-    v = v / v.max()
-    mv = rd.upper_bound(rd.mul_up(m, v[None, :]), axis=-1)
-    return bool((mv < v).all())
+    return bool(perron_bound(m) < 1.0)
 
 
 _EYE9 = np.eye(9)

@@ -10,6 +10,7 @@ from importlib import resources
 import numpy as np
 
 from ..errors import ModelError
+from ..kinematics import quaternion_from_rpy
 from .files import _parse_yaml
 from .model import N_LEGS, Robot, _as_finite_scalar
 
@@ -157,22 +158,9 @@ def random_planar_robot(
     )
 
 
-def _quaternion_from_rpy(roll: float, pitch: float, yaw: float) -> tuple[float, float, float, float]:
-    """Unit quaternion ``(x, y, z, w)`` of ``R = Rz(yaw) Ry(pitch) Rx(roll)``, radians."""
-    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
-    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
-    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
-    return (
-        sr * cp * cy - cr * sp * sy,
-        cr * sp * cy + sr * cp * sy,
-        cr * cp * sy - sr * sp * cy,
-        cr * cp * cy + sr * sp * sy,
-    )
-
-
 PLANAR_66_POSE: tuple[tuple[float, float, float], tuple[float, float, float, float]] = (
     (0.02, -0.01, 0.6),
-    _quaternion_from_rpy(math.radians(5.0), math.radians(-3.0), math.radians(8.0)),
+    quaternion_from_rpy(math.radians(5.0), math.radians(-3.0), math.radians(8.0)),
 )
 """Benchmark pose of :func:`planar_66_instance`: ``(position, quaternion)``.
 
