@@ -41,6 +41,7 @@ import numpy as np
 from .calibration import command as calibration_command
 from .errors import GoughDKError, InputError
 from .kinematics import Pose, inverse_kinematics, make_pose
+from .workspace import command as workspace_command
 from .results import CertifyResult, RegionsResult, SolutionRegion, SolveAllResult, Solution
 from .robot import default_robot, load_robot
 from .solver import DEFAULT_CERTIFY_BUDGET_S, DEFAULT_REGION_PRECISION, DEFAULT_SOLVE_ALL_BUDGET_S, DKSolver
@@ -435,6 +436,7 @@ def build_parser() -> argparse.ArgumentParser:
         )
     _add_bag_commands(sub, common)
     calibration_command.add_parser(sub, common)
+    workspace_command.add_parser(sub, common)
     return parser
 
 
@@ -609,6 +611,8 @@ def main(argv: Sequence[str] | None = None, stdin: TextIO | None = None, stdout:
         return _run_bag_command(args)
     if args.command == "calibrate":
         return calibration_command.run(args, stdout)
+    if args.command == "check-workspace":
+        return workspace_command.run(args, stdout)
     try:
         robot = load_robot(args.robot) if getattr(args, "robot", None) is not None else default_robot()
         solver = DKSolver(robot)

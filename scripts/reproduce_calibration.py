@@ -320,13 +320,7 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args(argv)
 
-    class Doc(list):
-        def __call__(self, text):
-            print(text, end="\n\n")
-
-        def table(self, header, rows):
-            self("\n".join(["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-                           + ["| " + " | ".join(str(c) for c in r) + " |" for r in rows]))
+    from mdoc import Doc
 
     failures: list[str] = []
     doc_section(Doc(), measure(args.quick, np.random.default_rng(args.seed)), failures)

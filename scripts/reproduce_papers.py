@@ -12,7 +12,9 @@ beside Table 2, with the 3B step alone on its 2B hull (the paper's algorithm
 (6) Merlet-style uncertainty on the default Gough robot (certify, 1 kHz
 tracking, soundness); (7) plots like the paper's figures 2-3; (8) the tables
 of ``scripts/bench_core.py``; (9) Daney, Papegay and Neumaier's certified
-calibration, §V (``scripts/reproduce_calibration.py``), and "Where we stand".
+calibration, §V (``scripts/reproduce_calibration.py``); (10) Merlet's
+certified workspace checks, §5.1.4 (``scripts/reproduce_workspace.py``);
+and "Where we stand".
 
     .venv/bin/python scripts/reproduce_papers.py [--quick] [--out FILE] [--img-dir DIR]
 
@@ -51,6 +53,8 @@ ROOT = os.path.dirname(HERE)
 if HERE not in sys.path:
     sys.path.insert(0, HERE)  # bench_core (its trajectory and IBEX numbers), reproduce_calibration (section 9)
 import reproduce_calibration  # noqa: E402
+import reproduce_workspace  # noqa: E402
+from mdoc import Doc  # noqa: E402
 
 CALIBRATION_PLOT = "calibration_lm_offsets.png"
 MM = 1e-3
@@ -425,20 +429,6 @@ def ms(seconds: float) -> str:
     return "—" if not math.isfinite(seconds) else f"{seconds * 1e3:.2f} ms"
 
 
-class Doc(list):
-    """The markdown lines (echoed to stdout as they come)."""
-
-    def __call__(self, text: str) -> None:
-        """A paragraph: ``text`` and a blank line."""
-        self += [text, ""]
-        print(text, end="\n\n")
-
-    def table(self, header, rows) -> None:
-        """A markdown table."""
-        self("\n".join(["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-                       + ["| " + " | ".join(str(c) for c in r) + " |" for r in rows]))
-
-
 def log(msg: str) -> None:
     """Progress to stderr."""
     print(f"[reproduce_papers] {msg}", file=sys.stderr, flush=True)
@@ -779,6 +769,8 @@ def measure(cfg: dict, rng, skip_bench_core: bool, failures: list[str]) -> dict:
             m["gough"][tol]["inner"] = model_inner_hull(solver, inverse_kinematics(r0, HOME), HOME)
     log("certified calibration (Daney, Papegay, Neumaier §V) ...")
     m["calibration"] = reproduce_calibration.measure(cfg["quick"], rng)
+    log("certified workspace checks (Merlet §5.1.4) ...")
+    m["workspace"] = reproduce_workspace.measure(cfg["quick"])
     m["bench_text"], m["bench_json"] = "", None
     if not skip_bench_core:
         log("scripts/bench_core.py " + " ".join(cfg["bench_core"]) + " ...")
@@ -835,9 +827,10 @@ def write_doc(m: dict, images: list, cfg: dict, args, failures: list[str]) -> Do
     reproduce_calibration.doc_section(doc, m["calibration"], failures, (
         "Like the paper's Fig. 3: the least-squares solutions' offset l beside the certified x1",
         os.path.join(img_rel, CALIBRATION_PLOT)))
+    reproduce_workspace.doc_section(doc, m["workspace"], failures)
     doc("## Where we stand")
     stand = where_we_stand(runs, inner, ours, m["step"], m["gough"], m["bench_json"], empty, m["fine"])
-    doc("\n".join(f"- {s}" for s in stand + [reproduce_calibration.stand(m["calibration"])]))
+    doc("\n".join(f"- {s}" for s in stand + [reproduce_calibration.stand(m["calibration"]), reproduce_workspace.stand(m["workspace"])]))
     return doc
 
 

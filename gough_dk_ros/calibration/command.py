@@ -11,7 +11,6 @@ go to stderr. Exit status: 0 written; 1 the data were proved inconsistent
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 from typing import Any
@@ -19,6 +18,7 @@ from typing import Any
 import yaml
 
 from ..errors import GoughDKError
+from ..textio import answer as write_answer
 
 __all__ = ["add_parser", "run"]
 
@@ -117,9 +117,7 @@ def run(args: argparse.Namespace, out=None) -> int:
     out = sys.stdout if out is None else out
 
     def answer(obj: dict[str, Any], status: int) -> int:
-        out.write(json.dumps(obj) + "\n")
-        out.flush()
-        return status
+        return write_answer(out, obj, status)
 
     try:
         import scipy  # noqa: F401

@@ -33,11 +33,11 @@ from dataclasses import dataclass, replace
 from typing import Any, Mapping, Sequence
 
 import numpy as np
-import yaml
 
 from .. import rounding as rd
 from ..errors import InputError
 from ..interval import Interval
+from ..textio import finite_number, read_yaml
 from .model import N_PARAMS, MeasurementBoxes
 
 __all__ = [
@@ -200,15 +200,7 @@ def rodrigues_boxes(quaternions: np.ndarray, axis_error: float, angle_error: flo
 # Files
 # --------------------------------------------------------------------------- #
 def _number(value: Any, where: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise CalibrationDataError(f"{where}: expected a number, got {value!r}")
-    try:
-        x = float(value)
-    except OverflowError:
-        raise CalibrationDataError(f"{where}: number too large") from None
-    if not math.isfinite(x):
-        raise CalibrationDataError(f"{where}: expected a finite number, got {value!r}")
-    return x
+    return finite_number(value, where, CalibrationDataError)
 
 
 def _numbers(value: Any, n: int, where: str) -> list[float]:
@@ -297,21 +289,13 @@ def load_measurements(path: str | os.PathLike[str]) -> Measurements:
     """Read a YAML or CSV measurement file (by extension: ``.csv`` is CSV,
     anything else YAML). Raises :class:`CalibrationDataError`."""
     source = os.fspath(path)
-    try:
-        with open(source, encoding="utf-8") as fh:
-            text = fh.read()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise CalibrationDataError(f"{source}: cannot read: {exc}") from None
     if source.lower().endswith(".csv"):
-        return _read_csv(text, source)
-    from ..robot.files import _UniqueKeySafeLoader
-
-    try:
-        data = yaml.load(text, Loader=_UniqueKeySafeLoader)  # noqa: S506 - a SafeLoader subclass
-    except yaml.YAMLError as exc:
-        raise CalibrationDataError(f"{source}: not valid YAML: {exc}") from None
-    except Exception as exc:  # the loader's own errors (a duplicated key) name the key
-        raise CalibrationDataError(f"{source}: {exc}") from None
+        try:
+            with open(source, encoding="utf-8") as fh:
+                return _read_csv(fh.read(), source)
+        except (OSError, UnicodeDecodeError) as exc:
+            raise CalibrationDataError(f"{source}: cannot read: {exc}") from None
+    data, source = read_yaml(source, CalibrationDataError)
     return measurements_from_dict(data, source)
 
 

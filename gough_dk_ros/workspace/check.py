@@ -35,7 +35,7 @@ from ..errors import InputError
 from ..interval import Interval
 from ..kinematics import cos_enclosure
 from ..robot import Robot
-from .jacobian import GEOMETRY_DIMS, POSE_DIMS, inverse_jacobian_float, leg_vectors, preconditioned
+from .jacobian import GEOMETRY_DIMS, POSE_DIMS, PRECONDITIONING, inverse_jacobian_float, leg_vectors, preconditioned
 from .regularity import interval_det, perron_regular, rex_rohn, sign_of
 from .search import PROVED, SPLIT, WITNESS, Labels, run
 
@@ -46,6 +46,11 @@ SINGULARITY_FREE, SINGULAR, UNDECIDED = "SINGULARITY_FREE", "SINGULAR", "UNDECID
 GEOMETRY_MODES = ("intervals", "variables", "auto")
 POSE_NAMES = ("x", "y", "z", "roll", "pitch", "yaw")
 DEFAULT_BUDGET_S = 600.0
+GEOMETRY_WEIGHT = 0.25
+"""In the V mode, a geometry coordinate's relative width counts this much
+against a pose coordinate's when choosing what to bisect: the poses are
+split first, the 36 geometry coordinates once the pose boxes are 4 times
+narrower (relative to the workspace) than their tolerance boxes."""
 MIN_WIDTH = 1e-7
 """Relative width (of the workspace's own widths) below which a box is not
 bisected again but reported unresolved."""
@@ -145,15 +150,18 @@ class Problem:
     leg_hi: np.ndarray
     axes: np.ndarray | None
     cos_max: float
+    precondition: str = "symbolic"
 
 
 def _signs(problem: Problem, lo: np.ndarray, hi: np.ndarray, rex: bool) -> tuple[np.ndarray, np.ndarray, list]:
     """Proved sign of ``det J⁻¹`` on each box (0: unproved), a lower bound of
     ``|det J⁻¹|`` there, and which test proved it."""
-    km, k = preconditioned(lo, hi, problem.fixed, problem.nominal)
+    km, k = preconditioned(lo, hi, problem.fixed, problem.nominal, problem.precondition)
     k_det = interval_det(Interval._raw(k, k, True), pivot=True)
     sk = sign_of(k_det)
     regular, low_perron = perron_regular(km)
+    if problem.precondition == "none":  # no pre-conditioner: only the determinant's sign says anything
+        regular, low_perron = np.zeros(len(lo), bool), np.zeros(len(lo))
     d = interval_det(km)
     s_km = np.where(regular | (d.lo > 0), 1, np.where(d.hi < 0, -1, 0))
     how = np.where(regular, "perron", np.where(s_km != 0, "interval determinant", "")).astype(object)
@@ -178,9 +186,9 @@ def _q1_boxes(problem: Problem, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndar
 def classify_singularity(problem: Problem, lo: np.ndarray, hi: np.ndarray) -> Labels:
     """Labels of the singularity check (module docstring)."""
     sign, bound, how = _signs(problem, lo, hi, problem.use_rex_rohn)
-    if problem.fixed is None:
+    if problem.fixed is None and problem.sign_q1 == 0:  # V mode, q1's sign unproved for the whole geometry box
         tau, _, how1 = _signs(problem, *_q1_boxes(problem, lo, hi), problem.use_rex_rohn)
-    else:
+    else:  # proved for every geometry, so for each box's part of it
         tau, how1 = np.full(len(lo), problem.sign_q1), ["(at the start)"] * len(lo)
     state = np.where(sign == 0, SPLIT, np.where((tau != 0) & (sign != tau), WITNESS, PROVED))
     mid = 0.5 * (lo + hi)
@@ -217,7 +225,7 @@ def classify_reach(problem: Problem, lo: np.ndarray, hi: np.ndarray) -> Labels:
     return Labels(state, np.zeros(len(lo)), np.full(len(lo), np.inf), [mid[i, :POSE_DIMS] for i in range(len(lo))])
 
 
-def _problem(robot: Robot, ws: Workspace, mode: str, use_rex_rohn: bool) -> tuple[Problem, np.ndarray, np.ndarray]:
+def _problem(robot: Robot, ws: Workspace, mode: str, use_rex_rohn: bool, precondition: str = "symbolic") -> tuple[Problem, np.ndarray, np.ndarray]:
     a_lo = rd.down(robot.base_points - robot.base_tolerance)
     a_hi = rd.up(robot.base_points + robot.base_tolerance)
     b_lo = rd.down(robot.platform_points - robot.platform_tolerance)
@@ -228,14 +236,14 @@ def _problem(robot: Robot, ws: Workspace, mode: str, use_rex_rohn: bool) -> tupl
     if mode == "variables":
         lo = np.concatenate([lo, a_lo.ravel(), b_lo.ravel()])
         hi = np.concatenate([hi, a_hi.ravel(), b_hi.ravel()])
-        scale = np.concatenate([scale, (hi - lo)[POSE_DIMS:]])
+        scale = np.concatenate([scale, (hi - lo)[POSE_DIMS:] / GEOMETRY_WEIGHT])
         fixed = None
     axes, cos_max = None, 1.0
     if robot.base_joint_axes is not None:
         axes = np.asarray(robot.base_joint_axes, float)
         cos_max = float(cos_enclosure(float(robot.base_joint_max_angle)).hi)  # the largest cos: a sound (stricter) cone
     problem = Problem(fixed, (robot.base_points[None], robot.platform_points[None]), ws.centre, 0, scale, MIN_WIDTH,
-                      use_rex_rohn, robot.leg_range[:, 0], robot.leg_range[:, 1], axes, cos_max)
+                      use_rex_rohn, robot.leg_range[:, 0], robot.leg_range[:, 1], axes, cos_max, precondition)
     return problem, lo, hi
 
 
@@ -258,11 +266,16 @@ def _choose_q1(problem: Problem, lo: np.ndarray, hi: np.ndarray) -> tuple[np.nda
 def check_workspace(robot: Robot, workspace: Workspace, *, geometry: str = "auto", budget_s: float | None = DEFAULT_BUDGET_S,
                     rex_rohn: bool = False, reach: bool = True, mapper: Callable | None = None, keep_leaves: bool = False,
                     progress: Callable[[int, int, float], None] | None = None, round_tasks: int = 16,
-                    task_boxes: int = 400) -> WorkspaceResult:
+                    task_boxes: int = 400, precondition: str = "symbolic") -> WorkspaceResult:
     """Check ``workspace`` for ``robot`` (module docstring). ``mapper`` runs
     the tasks (default in-process; :mod:`.distributed` gives Dask's);
     ``budget_s`` is a deadline for the whole check; ``keep_leaves`` keeps
-    every leaf box (for plots)."""
+    every leaf box (for plots); ``rex_rohn`` adds the vertex test after a
+    failed Perron test (2048 determinants a box: worth it only on wide
+    tolerances); ``precondition`` is one of
+    :data:`~.jacobian.PRECONDITIONING` (§5.1.4's variants)."""
+    if precondition not in PRECONDITIONING:
+        raise InputError(f"precondition: expected one of {', '.join(PRECONDITIONING)}, got {precondition!r}")
     if geometry not in GEOMETRY_MODES:
         raise InputError(f"geometry: expected one of {', '.join(GEOMETRY_MODES)}, got {geometry!r}")
     if robot.platform_distances is not None:
@@ -276,9 +289,9 @@ def check_workspace(robot: Robot, workspace: Workspace, *, geometry: str = "auto
     out = None
     for mode in modes:
         left = None if deadline is None else max(deadline - time.monotonic(), 1e-3)
-        problem, lo, hi = _problem(robot, workspace, mode, rex_rohn)
+        problem, lo, hi = _problem(robot, workspace, mode, rex_rohn, precondition)
         q1, sign1, how1 = _choose_q1(problem, lo, hi)
-        problem = Problem(**{**problem.__dict__, "q1": q1, "sign_q1": sign1 if mode == "intervals" else 0})
+        problem = Problem(**{**problem.__dict__, "q1": q1, "sign_q1": sign1})
         r = run(classify_singularity, problem, lo, hi, mapper=mapper, budget_s=left, keep_leaves=keep_leaves,
                 progress=progress, round_tasks=round_tasks, task_boxes=task_boxes)
         out = (mode, problem, r, sign1, how1)
@@ -292,7 +305,7 @@ def check_workspace(robot: Robot, workspace: Workspace, *, geometry: str = "auto
             np.concatenate([problem.fixed[0].lo.ravel(), problem.fixed[1].lo.ravel()]),
             np.concatenate([problem.fixed[0].hi.ravel(), problem.fixed[1].hi.ravel()]))
         witness = Witness(problem.q1.copy(), tau, wlo[:POSE_DIMS], whi[:POSE_DIMS], sigma, geo,
-                          (how1 if problem.fixed is not None else how_q1, how_q2))
+                          (how1 if problem.sign_q1 != 0 else how_q1, how_q2))
     status = {"proved": SINGULARITY_FREE, "witness": SINGULAR, "undecided": UNDECIDED}[r.status]
     reason = {
         SINGULARITY_FREE: f"every one of {r.proved} boxes has a regular inverse Jacobian for every geometry",

@@ -37,7 +37,7 @@ import numpy as np
 from ..interval import Interval, matmul, stack
 from ..kinematics import rpy_rotation_enclosure
 
-__all__ = ["POSE_DIMS", "GEOMETRY_DIMS", "geometry", "leg_vectors", "pose", "preconditioned"]
+__all__ = ["POSE_DIMS", "GEOMETRY_DIMS", "PRECONDITIONING", "geometry", "leg_vectors", "natural", "pose", "preconditioned"]
 
 POSE_DIMS = 6
 GEOMETRY_DIMS = 36
@@ -86,11 +86,30 @@ def inverse_jacobian_float(centre: np.ndarray, a: np.ndarray, b: np.ndarray) -> 
     return np.concatenate([p + rb - a, np.cross(rb, p - a)], axis=-1)
 
 
-def preconditioned(lo: np.ndarray, hi: np.ndarray, fixed, nominal: tuple[np.ndarray, np.ndarray]) -> tuple[Interval, np.ndarray]:
+PRECONDITIONING = ("symbolic", "numeric", "none")
+"""How :func:`preconditioned` evaluates ``K M`` (Merlet §5.1.4's variants):
+``"symbolic"`` (the module docstring's form), ``"numeric"`` (``K`` times the
+natural evaluation of ``M``: each position coordinate six times per entry)
+and ``"none"`` (``K = I``: the plain interval ``M``)."""
+
+
+def natural(lo: np.ndarray, hi: np.ndarray, fixed) -> Interval:
+    """``M`` (n, 6, 6) by natural interval evaluation of its rows (eq. 13)."""
+    p, r = pose(lo, hi)
+    a, b = geometry(lo, hi, fixed)
+    rb = matmul(r[:, None], b[..., None])[..., 0]
+    pa = p[:, None, :] - a
+    left, right = pa + rb, _cross(rb, pa)
+    return Interval(np.concatenate([left.lo, right.lo], -1), np.concatenate([left.hi, right.hi], -1))
+
+
+def preconditioned(lo: np.ndarray, hi: np.ndarray, fixed, nominal: tuple[np.ndarray, np.ndarray],
+                   how: str = "symbolic") -> tuple[Interval, np.ndarray]:
     """``(K M, K)`` over the boxes: ``K M`` (n, 6, 6) in the symbolic form of
-    the module docstring and the pre-conditioner ``K`` (n, 6, 6). ``K`` is the
-    float inverse of ``M`` at the box midpoints (nominal geometry in the D
-    mode); a singular midpoint gets ``K = I`` (still sound, only wide)."""
+    the module docstring (or as :data:`PRECONDITIONING` says) and the
+    pre-conditioner ``K`` (n, 6, 6). ``K`` is the float inverse of ``M`` at
+    the box midpoints (nominal geometry in the D mode); a singular midpoint
+    gets ``K = I`` (still sound, only wide)."""
     n = lo.shape[0]
     mid = 0.5 * (lo + hi)
     a_mid, b_mid = nominal
@@ -102,6 +121,11 @@ def preconditioned(lo: np.ndarray, hi: np.ndarray, fixed, nominal: tuple[np.ndar
     if ok.any():
         k[ok] = np.linalg.inv(m[ok])
     k[~np.isfinite(k).all(axis=(1, 2))] = np.eye(6)
+    if how != "symbolic":
+        if how == "none":
+            k = np.broadcast_to(np.eye(6), (n, 6, 6)).copy()
+            return natural(lo, hi, fixed), k
+        return matmul(k, natural(lo, hi, fixed)), k
     p, r = pose(lo, hi)
     a, b = geometry(lo, hi, fixed)
     beta = matmul(k, b)  # β_k = Σ_i K_ki b_i: R enters once per entry, as R β_k

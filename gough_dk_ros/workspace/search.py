@@ -17,8 +17,8 @@ arguments, so a cluster can run it anywhere, and rerun it after a lost
 worker with the same result. :func:`run` is the master (§6.4's scheme): it
 keeps the box list ordered by the classifier's key (the paper's rule: the
 box likeliest to hold a sign change first) and, every round, hands the first
-``round_tasks`` boxes to that many :func:`explore` tasks, through any
-``map`` (in-process, or Dask's). Every ``swap_every``-th round takes the
+boxes, in fixed chunks, to :func:`explore` tasks through any ``map``
+(in-process, or Dask's). Every ``swap_every``-th round takes the
 *last* boxes instead (the paper swaps the top and the bottom of the list,
 for singularities on the border). The rounds
 do not depend on how many workers run them, so the verdict, the witness and
@@ -67,6 +67,7 @@ class Explored:
     classified: int = 0
     leaves: list = field(default_factory=list)
     timed_out: bool = False
+    cpu_s: float = 0.0
 
 
 def _volume(lo: np.ndarray, hi: np.ndarray, scale: np.ndarray) -> np.ndarray:
@@ -99,6 +100,7 @@ def explore(classify: Classifier, problem: Any, lo: np.ndarray, hi: np.ndarray, 
     ``time.time()``: the wall clock, which a cluster's machines share); stops
     at the first witness. Deterministic until the deadline."""
     deadline = seconds  # an absolute time.time(): the tasks of a round may run one after the other
+    cpu0 = time.thread_time()
     out = Explored()
     scale, min_width = problem.scale, problem.min_width
     plo, phi, pkey = lo.copy(), hi.copy(), key.copy()
@@ -122,13 +124,6 @@ def explore(classify: Classifier, problem: Any, lo: np.ndarray, hi: np.ndarray, 
             out.bound = min(out.bound, float(np.min(labels.bound[proved])))
             if keep_leaves:
                 out.leaves += [("proved", l_, h_) for l_, h_ in zip(blo[proved], bhi[proved])]
-        wit = np.flatnonzero(state == WITNESS)
-        if len(wit):
-            i = int(wit[0])
-            out.witness = (blo[i].copy(), bhi[i].copy(), labels.info[i])
-            if keep_leaves:
-                out.leaves.append(("witness", blo[i], bhi[i]))
-            break
         und = np.flatnonzero(state == UNDECIDED)
         out.undecided += [(blo[i].copy(), bhi[i].copy()) for i in und]
         if keep_leaves:
@@ -138,7 +133,18 @@ def explore(classify: Classifier, problem: Any, lo: np.ndarray, hi: np.ndarray, 
             clo, chi = bisect(blo[split], bhi[split], scale)
             ckey = np.concatenate([labels.key[split]] * 2)
             plo, phi, pkey = np.vstack([plo, clo]), np.vstack([phi, chi]), np.concatenate([pkey, ckey])
+        wit = np.flatnonzero(state == WITNESS)
+        if len(wit):  # the first one in the batch's order; the other witnesses stay pending
+            i = int(wit[0])
+            out.witness = (blo[i].copy(), bhi[i].copy(), labels.info[i])
+            if keep_leaves:
+                out.leaves.append(("witness", blo[i], bhi[i]))
+            rest = wit[1:]
+            plo, phi = np.vstack([plo, blo[rest]]), np.vstack([phi, bhi[rest]])
+            pkey = np.concatenate([pkey, labels.key[rest]])
+            break
     out.pending = (plo, phi, pkey)
+    out.cpu_s = time.thread_time() - cpu0
     return out
 
 
@@ -158,14 +164,18 @@ class RunOutcome:
     time_s: float
     rounds: int
     leaves: list
+    task_cpu_s: float = 0.0
 
 
 def run(classify: Classifier, problem: Any, lo: np.ndarray, hi: np.ndarray, *, mapper: Callable[..., Sequence[Explored]] | None = None,
-        budget_s: float | None = None, round_tasks: int = 16, task_boxes: int = 400, batch: int = 32, swap_every: int = 8,
-        keep_leaves: bool = False, progress: Callable[[int, int, float], None] | None = None) -> RunOutcome:
-    """The master loop (module docstring). ``mapper(fn, args_list)`` runs the
-    tasks and returns their results in order (default: in this process).
-    ``progress(classified, left, proved_volume)`` is called after each round."""
+        budget_s: float | None = None, round_tasks: int = 16, task_boxes: int = 400, chunk: int = 16, batch: int = 32,
+        swap_every: int = 8, keep_leaves: bool = False, progress: Callable[[int, int, float], None] | None = None) -> RunOutcome:
+    """The master loop (module docstring). Each round takes up to
+    ``round_tasks * chunk`` boxes from the ordered list and makes tasks of
+    ``chunk`` consecutive boxes, each exploring at most ``task_boxes`` boxes.
+    ``mapper(fn, args_list)`` runs the tasks and returns their results in
+    order (default: in this process). ``progress(classified, left,
+    proved_volume)`` is called after each round."""
     t0 = time.monotonic()
     deadline = None if budget_s is None else time.time() + budget_s
     mapper = mapper or (lambda fn, args: [fn(*a) for a in args])
@@ -178,15 +188,16 @@ def run(classify: Classifier, problem: Any, lo: np.ndarray, hi: np.ndarray, *, m
         order = np.argsort(pkey, kind="stable")
         if rounds % swap_every == swap_every - 1:
             order = order[::-1]
-        take = order[:round_tasks]
-        keep = np.sort(order[round_tasks:])
-        args = [(classify, problem, plo[i:i + 1], phi[i:i + 1], pkey[i:i + 1], task_boxes, batch, deadline, keep_leaves)
-                for i in take]
+        take = order[:round_tasks * chunk]
+        keep = np.sort(order[round_tasks * chunk:])
+        parts = [take[s:s + chunk] for s in range(0, len(take), chunk)]
+        args = [(classify, problem, plo[t], phi[t], pkey[t], task_boxes, batch, deadline, keep_leaves) for t in parts]
         plo, phi, pkey = plo[keep], phi[keep], pkey[keep]
         results = mapper(_explore_task, args)
         rounds += 1
         for r in results:
             total.classified += r.classified
+            total.cpu_s += r.cpu_s
             total.proved += r.proved
             total.proved_volume += r.proved_volume
             total.bound = min(total.bound, r.bound)
@@ -208,8 +219,10 @@ def run(classify: Classifier, problem: Any, lo: np.ndarray, hi: np.ndarray, *, m
     else:
         status = "proved"
     unresolved = total.undecided + [(a, b) for a, b in zip(plo, phi)]
+    if keep_leaves:
+        total.leaves += [("pending", a, b) for a, b in zip(plo, phi)]
     return RunOutcome(status, witness, unresolved if status == "undecided" else [], total.classified, total.proved,
-                      total.proved_volume, total.bound, time.monotonic() - t0, rounds, total.leaves)
+                      total.proved_volume, total.bound, time.monotonic() - t0, rounds, total.leaves, total.cpu_s)
 
 
 def _explore_task(classify, problem, lo, hi, key, max_boxes, batch, seconds, keep_leaves) -> Explored:
