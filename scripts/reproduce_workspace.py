@@ -91,16 +91,19 @@ def measure(quick: bool) -> dict:
         ("no uncertainty", r0, "intervals"), ("ε = ±0.05 cm, D", with_tolerance(5e-4), "intervals"),
         ("ε = ±0.05 cm, V", with_tolerance(5e-4), "variables"))]
     big = (with_tolerance(1e-3), workspace(15, 15, yaw=45))
-    t = time.perf_counter()
-    c = time.thread_time()
-    serial = check_workspace(*big, reach=False, budget_s=None)
-    m["big_serial"] = (time.perf_counter() - t, time.thread_time() - c, serial)
     from gough_dk_ros.workspace.distributed import cluster, dask_mapper
 
-    with cluster(workers=2) as client:
-        t = time.perf_counter()
-        dask = check_workspace(*big, reach=False, budget_s=None, mapper=dask_mapper(client))
-        m["big_dask"] = (time.perf_counter() - t, dask)
+    with cluster(workers=2) as client:  # both runs with the (idle, for the serial one) cluster up: the same conditions
+        m["big_serial"], m["big_dask"] = (np.inf, 0.0, None), (np.inf, None)
+        for _ in range(1 if quick else 2):  # the best of the repetitions: the machine is shared
+            t, c = time.perf_counter(), time.thread_time()
+            serial = check_workspace(*big, reach=False, budget_s=None)
+            if time.perf_counter() - t < m["big_serial"][0]:
+                m["big_serial"] = (time.perf_counter() - t, time.thread_time() - c, serial)
+            t = time.perf_counter()
+            dask = check_workspace(*big, reach=False, budget_s=None, mapper=dask_mapper(client))
+            if time.perf_counter() - t < m["big_dask"][0]:
+                m["big_dask"] = (time.perf_counter() - t, dask)
     return m
 
 
@@ -153,7 +156,8 @@ def doc_section(doc, m: dict, failures: list[str]) -> None:
     same = (s.status, s.boxes, s.proved_volume) == (dres.status, dres.boxes, dres.proved_volume)
     doc("### The largest case, serial and on 2 Dask workers")
     doc(f"x, y ± 15 cm, roll and pitch ± 15°, yaw ± 45°, ε = ±0.1 cm, D (every paper case takes us under a second, so this one "
-        f"goes further): serial {ws_:.2f} s wall ({wc_:.2f} s CPU), {s.status}, {s.boxes} boxes; `--workers 2` (LocalCluster) "
+        f"goes further), each the best of the repetitions with the cluster up: serial {ws_:.2f} s wall ({wc_:.2f} s CPU), "
+        f"{s.status}, {s.boxes} boxes; `--workers 2` (LocalCluster) "
         f"{wd_:.2f} s wall, {dres.status}, {dres.boxes} boxes: the same verdict and the same boxes: {same}; "
         f"speed-up {ws_ / wd_:.2f}× (target 1.6×).")
     if not same:

@@ -254,19 +254,20 @@ def _choose_q1(problem: Problem, lo: np.ndarray, hi: np.ndarray) -> tuple[np.nda
     possible, only a proof)."""
     centre = 0.5 * (lo[:POSE_DIMS] + hi[:POSE_DIMS])
     corners = np.array([[hi[d] if (c >> d) & 1 else lo[d] for d in range(POSE_DIMS)] for c in range(2 ** POSE_DIMS)])
-    candidates = np.vstack([centre, corners])
-    glo = np.broadcast_to(lo[POSE_DIMS:], (len(candidates), len(lo) - POSE_DIMS))
-    ghi = np.broadcast_to(hi[POSE_DIMS:], (len(candidates), len(lo) - POSE_DIMS))
-    sign, _, how = _signs(problem, np.hstack([candidates, glo]), np.hstack([candidates, ghi]), problem.use_rex_rohn)
-    ok = np.flatnonzero(sign != 0)
-    i = int(ok[0]) if len(ok) else 0
-    return candidates[i], int(sign[i]), how[i]
+    for candidates in (centre[None], corners):
+        glo = np.broadcast_to(lo[POSE_DIMS:], (len(candidates), len(lo) - POSE_DIMS))
+        ghi = np.broadcast_to(hi[POSE_DIMS:], (len(candidates), len(lo) - POSE_DIMS))
+        sign, _, how = _signs(problem, np.hstack([candidates, glo]), np.hstack([candidates, ghi]), problem.use_rex_rohn)
+        ok = np.flatnonzero(sign != 0)
+        if len(ok):
+            return candidates[ok[0]], int(sign[ok[0]]), how[ok[0]]
+    return centre, 0, ""
 
 
 def check_workspace(robot: Robot, workspace: Workspace, *, geometry: str = "auto", budget_s: float | None = DEFAULT_BUDGET_S,
                     rex_rohn: bool = False, reach: bool = True, mapper: Callable | None = None, keep_leaves: bool = False,
                     progress: Callable[[int, int, float], None] | None = None, round_tasks: int = 16,
-                    task_boxes: int = 400, precondition: str = "symbolic") -> WorkspaceResult:
+                    task_boxes: int = 1000, precondition: str = "symbolic") -> WorkspaceResult:
     """Check ``workspace`` for ``robot`` (module docstring). ``mapper`` runs
     the tasks (default in-process; :mod:`.distributed` gives Dask's);
     ``budget_s`` is a deadline for the whole check; ``keep_leaves`` keeps
