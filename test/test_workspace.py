@@ -377,3 +377,18 @@ def test_any_workspace_structure_gives_a_workspace_or_a_clear_error(data) -> Non
         workspace_from_dict(data, "fuzz.yaml")
     except InputError as exc:
         assert str(exc)
+
+
+def test_a_joint_cone_violation_is_a_certified_unreachable_pose() -> None:
+    """The paper's first workspace on the default robot: every leg within its
+    stroke, but some pose tilts a leg beyond the 15.5° cone."""
+    from gough_dk_ros.kinematics import platform_points_in_base
+
+    res = check_workspace(ROBOT, _ws(0.05, 5), reach=True)
+    assert res.status == SINGULARITY_FREE and res.reachable is False
+    q = res.unreachable_pose
+    v = platform_points_in_base(ROBOT.platform_points, make_pose(q[:3], quaternion_from_rpy(*q[3:]))) - ROBOT.base_points
+    length = np.linalg.norm(v, axis=1)
+    tilt = np.arccos(np.sum(v * ROBOT.base_joint_axes, axis=1) / length)
+    assert np.all((length > ROBOT.leg_range[:, 0]) & (length < ROBOT.leg_range[:, 1]))
+    assert np.max(tilt) > ROBOT.base_joint_max_angle

@@ -149,7 +149,7 @@ class Problem:
     leg_lo: np.ndarray
     leg_hi: np.ndarray
     axes: np.ndarray | None
-    cos_max: float
+    cos_max: tuple[float, float]
     precondition: str = "symbolic"
 
 
@@ -208,10 +208,10 @@ def classify_reach(problem: Problem, lo: np.ndarray, hi: np.ndarray) -> Labels:
         rho = v.norm(-1)
         ok = (rho.lo >= problem.leg_lo) & (rho.hi <= problem.leg_hi)
         bad = (rho.hi < problem.leg_lo) | (rho.lo > problem.leg_hi)
-        if problem.axes is not None:
-            g = (v * Interval(problem.axes)).sum(-1) - rho * problem.cos_max
-            ok &= g.lo >= 0
-            bad |= g.hi < 0
+        if problem.axes is not None:  # angle <= max  <=>  t·v >= cos(max) |v|
+            tv = (v * Interval(problem.axes)).sum(-1)
+            ok &= (tv - rho * problem.cos_max[1]).lo >= 0  # the largest cos(max): stricter, so a proof holds
+            bad |= (tv - rho * problem.cos_max[0]).hi < 0  # the smallest: a violation for the true cone too
         return ok, bad
 
     ok, _ = margins(lo, hi)
@@ -238,10 +238,11 @@ def _problem(robot: Robot, ws: Workspace, mode: str, use_rex_rohn: bool, precond
         hi = np.concatenate([hi, a_hi.ravel(), b_hi.ravel()])
         scale = np.concatenate([scale, (hi - lo)[POSE_DIMS:] / GEOMETRY_WEIGHT])
         fixed = None
-    axes, cos_max = None, 1.0
+    axes, cos_max = None, (1.0, 1.0)
     if robot.base_joint_axes is not None:
         axes = np.asarray(robot.base_joint_axes, float)
-        cos_max = float(cos_enclosure(float(robot.base_joint_max_angle)).hi)  # the largest cos: a sound (stricter) cone
+        c = cos_enclosure(float(robot.base_joint_max_angle))
+        cos_max = (float(c.lo), float(c.hi))  # an enclosure of cos(base_joint_max_angle)
     problem = Problem(fixed, (robot.base_points[None], robot.platform_points[None]), ws.centre, 0, scale, MIN_WIDTH,
                       use_rex_rohn, robot.leg_range[:, 0], robot.leg_range[:, 1], axes, cos_max, precondition)
     return problem, lo, hi
@@ -335,6 +336,6 @@ def verify_witness(robot: Robot, witness: Witness) -> bool:
     lo1, hi1 = np.concatenate([witness.q1, glo]), np.concatenate([witness.q1, ghi])
     lo2, hi2 = np.concatenate([witness.q2_lo, glo]), np.concatenate([witness.q2_hi, ghi])
     problem = Problem(None, (robot.base_points[None], robot.platform_points[None]), witness.q1, 0,
-                      np.ones(POSE_DIMS + GEOMETRY_DIMS), MIN_WIDTH, True, robot.leg_range[:, 0], robot.leg_range[:, 1], None, 1.0)
+                      np.ones(POSE_DIMS + GEOMETRY_DIMS), MIN_WIDTH, True, robot.leg_range[:, 0], robot.leg_range[:, 1], None, (1.0, 1.0))
     s, _, _ = _signs(problem, np.vstack([lo1, lo2]), np.vstack([hi1, hi2]), True)
     return bool(s[0] != 0 and s[1] == -s[0] and s[0] == witness.sign_q1 and s[1] == witness.sign_q2)
