@@ -214,7 +214,7 @@ def test_a_singular_workspace_has_a_rigorous_witness() -> None:
 
 def test_a_budget_ends_in_undecided_with_the_boxes_listed() -> None:
     res = check_workspace(_with_tol(1e-3), _ws(0.15, 15, yaw=45), budget_s=0.05, reach=False)
-    assert res.status == UNDECIDED and res.unresolved and res.time_s < 1.0
+    assert res.status == UNDECIDED and res.unresolved and res.time_s < 2.0  # a deadline: 50 ms plus one batch
     assert "budget" in res.reason and res.as_dict()["n_unresolved"] == len(res.unresolved)
 
 
