@@ -21,8 +21,7 @@ from hypothesis import given, settings, strategies as st
 
 from gough_dk_ros import cli
 from gough_dk_ros.calibration import (
-    CalibrationDataError, MeasurementErrors, NewtonSettings, calibrate, calibrate_leg, initial_box, leg_truth,
-    load_measurements, simulate,
+    CalibrationDataError, MeasurementErrors, NewtonSettings, calibrate, calibrate_leg, load_measurements, simulate,
 )
 from gough_dk_ros.calibration.measurements import measurements_to_dict, rodrigues_boxes
 from gough_dk_ros.calibration.model import MeasurementBoxes, _rotation_derivative_times, residual, rotation, slope

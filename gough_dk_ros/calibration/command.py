@@ -119,9 +119,9 @@ def run(args: argparse.Namespace, out=None) -> int:
     def answer(obj: dict[str, Any], status: int) -> int:
         return write_answer(out, obj, status)
 
-    try:
-        import scipy  # noqa: F401
-    except ImportError:
+    import importlib.util
+
+    if importlib.util.find_spec("scipy") is None:
         return answer({"error": "calibrate needs scipy: pip install 'gough_dk_ros[calibrate]'"}, 2)
     why = _check_arguments(args)
     if why is not None:
