@@ -57,11 +57,12 @@ def add_parser(sub: Any, common: argparse.ArgumentParser) -> None:
 
 
 class _Progress:
-    """tqdm on stderr: boxes done and left, volume proved."""
+    """tqdm on stderr: boxes done and left, volume proved (when stderr is a
+    terminal, as for ``replay``; ``--no-progress`` switches it off)."""
 
     def __init__(self, enabled: bool):
         self.bar = None
-        if enabled:
+        if enabled and sys.stderr.isatty():
             try:
                 from tqdm import tqdm
             except ImportError:
