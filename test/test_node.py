@@ -594,3 +594,23 @@ def test_list_parameters_refuse_other_types(ros) -> None:
         assert not r.successful and name in r.reason, (name, bad, r.reason)
     assert rig.dk.set_parameters([Parameter("sensor_error", value=[1e-5] * 6)])[0].successful
     assert (rig.dk.errors == 1e-5).all()
+
+
+def test_the_node_tracks_with_a_calibrated_robot_file(ros, tmp_path) -> None:
+    """Certified end to end: `calibrate` writes interval geometry from the
+    example measurements, the node loads it as `robot_file`, and the poses of
+    the true robot that produced the measurements stay inside the bounds."""
+    from gough_dk_ros.calibration import calibrate, load_measurements
+    from gough_dk_ros.robot import load_robot
+
+    repo = Path(__file__).resolve().parents[1]
+    result = calibrate(ROBOT, load_measurements(repo / "config" / "calibration_example.yaml"), radius=1e-4)
+    f = tmp_path / "calibrated.yaml"
+    f.write_text(yaml.safe_dump(result.to_yaml_dict(), sort_keys=False))
+    truth = load_robot(repo / "config" / "calibration_example_truth.yaml")
+    rig = Rig(*ros, {**BASE, "robot_file": str(f)})
+    for k in range(4):
+        rig.send(inverse_kinematics(truth, moving(k)))
+        assert rig.wait_pose(k + 1), rig.dk.tracker.stats.last_message
+        assert_truth_in_bounds(moving(k), rig.bounds[-1])
+    assert rig.wait_stop(False)
