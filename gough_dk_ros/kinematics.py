@@ -155,9 +155,9 @@ def frame_from_points(p1, p2, p3):
 
 
 def _cross(a: Interval, b: Interval) -> Interval:
-    """Interval cross product of two (3,) vectors."""
+    """Interval cross product over the last axis (…, 3), broadcast over the others."""
     i, j = [1, 2, 0], [2, 0, 1]
-    return a[i] * b[j] - a[j] * b[i]
+    return a[..., i] * b[..., j] - a[..., j] * b[..., i]
 
 
 def _stack_cols(*cols: Interval) -> Interval:

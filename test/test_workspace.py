@@ -110,7 +110,7 @@ def test_the_preconditioned_inverse_jacobian_holds_every_member(how) -> None:
         w = rng.uniform(0, 1, 6) * [0.02, 0.02, 0.02, 0.2, 0.2, 0.2]
         lo, hi = (c - w)[None], (c + w)[None]
         fixed = (Interval(a_box.lo[None], a_box.hi[None]), Interval(b_box.lo[None], b_box.hi[None]))
-        km, k = preconditioned(lo, hi, fixed, (ROBOT.base_points[None], ROBOT.platform_points[None]), how)
+        km, k, _ = preconditioned(lo, hi, fixed, (ROBOT.base_points[None], ROBOT.platform_points[None]), how)
         for _ in range(4):
             corner = rng.integers(0, 2, 6).astype(bool)
             q = np.where(corner, hi[0], lo[0]) if trial % 2 else lo[0] + rng.uniform(0, 1, 6) * (hi[0] - lo[0])

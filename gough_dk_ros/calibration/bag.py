@@ -40,10 +40,10 @@ def read_bag(path: str | os.PathLike[str], *, pose_topic: str, legs_topic: str, 
     with :meth:`Measurements.with_errors`)."""
     from msg_adapters.errors import AdapterError
     from msg_adapters.inputs import DEFAULT_LEG_NAMES, joint_state_to_measurement
-    from msg_adapters.stamps import stamp_to_ns
     from rosbags.typesys import Stores, get_typestore
 
     from ..ros.bagio import BagError, open_reader, select
+    from ..ros.bags import pose_messages
 
     if not (np.isfinite(tolerance_s) and tolerance_s >= 0):
         raise CalibrationDataError(f"sync tolerance: expected a finite number >= 0 (seconds), got {tolerance_s!r}")
@@ -70,11 +70,7 @@ def read_bag(path: str | os.PathLike[str], *, pose_topic: str, legs_topic: str, 
             if not np.isfinite(m.lengths).all():
                 raise CalibrationDataError(f"{source}: legs message stamped {m.stamp_ns} ns: a reading is not finite")
             legs[m.stamp_ns] = m.lengths
-        poses = []
-        for conn, _, raw in reader.messages(connections=pose_conns):
-            msg = ts.deserialize_cdr(raw, conn.msgtype)
-            p, q = msg.pose.position, msg.pose.orientation
-            poses.append((stamp_to_ns(msg.header.stamp), [p.x, p.y, p.z], [q.x, q.y, q.z, q.w]))
+        poses = list(pose_messages(reader, pose_conns))
     finally:
         reader.close()
     stamps = sorted(legs)

@@ -263,20 +263,25 @@ def _percentile(values: Sequence[float], q: float) -> float:
     return float(np.percentile(values, q)) if len(values) else math.nan
 
 
-def _truth_at(reader: Any, conns: list[Any] | None) -> dict[int, tuple[np.ndarray, np.ndarray]]:
-    """``stamp_ns -> (position, quaternion)`` of every ground_truth message."""
+def pose_messages(reader: Any, conns: list[Any] | None):
+    """``(stamp_ns, position, quaternion)`` of every ``geometry_msgs/PoseStamped``
+    on ``conns``, in bag order (the replay's ground truth, a calibration's
+    measured poses)."""
     if not conns:
-        return {}
+        return
     from msg_adapters.stamps import stamp_to_ns
     from rosbags.typesys import Stores, get_typestore
 
     ts = get_typestore(Stores.ROS2_JAZZY)
-    out = {}
     for conn, _, raw in reader.messages(connections=conns):
         msg = ts.deserialize_cdr(raw, conn.msgtype)
         p, q = msg.pose.position, msg.pose.orientation
-        out[stamp_to_ns(msg.header.stamp)] = (np.array([p.x, p.y, p.z]), np.array([q.x, q.y, q.z, q.w]))
-    return out
+        yield stamp_to_ns(msg.header.stamp), np.array([p.x, p.y, p.z]), np.array([q.x, q.y, q.z, q.w])
+
+
+def _truth_at(reader: Any, conns: list[Any] | None) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+    """``stamp_ns -> (position, quaternion)`` of every ground_truth message."""
+    return {stamp: (p, q) for stamp, p, q in pose_messages(reader, conns)}
 
 
 def _record(outcome: Any) -> ReplayRecord:

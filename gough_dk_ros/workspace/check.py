@@ -24,6 +24,7 @@ midpoint) certified unreachable for every geometry in its geometry box.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 from typing import Any, Callable
@@ -35,7 +36,7 @@ from ..errors import InputError
 from ..interval import Interval
 from ..kinematics import cos_enclosure
 from ..robot import Robot
-from .jacobian import GEOMETRY_DIMS, POSE_DIMS, PRECONDITIONING, inverse_jacobian_float, leg_vectors, preconditioned
+from .jacobian import GEOMETRY_DIMS, POSE_DIMS, PRECONDITIONING, leg_vectors, preconditioned
 from .regularity import interval_det, perron_regular, rex_rohn, sign_of
 from .search import PROVED, SPLIT, WITNESS, Labels, run
 
@@ -153,10 +154,11 @@ class Problem:
     precondition: str = "symbolic"
 
 
-def _signs(problem: Problem, lo: np.ndarray, hi: np.ndarray, rex: bool) -> tuple[np.ndarray, np.ndarray, list]:
+def _signs(problem: Problem, lo: np.ndarray, hi: np.ndarray, rex: bool) -> tuple[np.ndarray, np.ndarray, list, np.ndarray]:
     """Proved sign of ``det J⁻¹`` on each box (0: unproved), a lower bound of
-    ``|det J⁻¹|`` there, and which test proved it."""
-    km, k = preconditioned(lo, hi, problem.fixed, problem.nominal, problem.precondition)
+    ``|det J⁻¹|`` there, which test proved it, and the float determinant at
+    the box midpoint (the ordering key)."""
+    km, k, det_mid = preconditioned(lo, hi, problem.fixed, problem.nominal, problem.precondition)
     k_det = interval_det(Interval._raw(k, k, True), pivot=True)
     sk = sign_of(k_det)
     regular, low_perron = perron_regular(km)
@@ -173,7 +175,7 @@ def _signs(problem: Problem, lo: np.ndarray, hi: np.ndarray, rex: bool) -> tuple
     sign = s_km * sk
     mig = np.where(d.lo > 0, d.lo, np.where(d.hi < 0, -d.hi, 0.0))
     bound = np.maximum(rd.down(np.maximum(low_perron, mig) / rd.up(k_det.mag())), 0.0)
-    return sign, np.where(sign != 0, bound, 0.0), list(how)
+    return sign, np.where(sign != 0, bound, 0.0), list(how), det_mid
 
 
 def _q1_boxes(problem: Problem, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -185,17 +187,12 @@ def _q1_boxes(problem: Problem, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndar
 
 def classify_singularity(problem: Problem, lo: np.ndarray, hi: np.ndarray) -> Labels:
     """Labels of the singularity check (module docstring)."""
-    sign, bound, how = _signs(problem, lo, hi, problem.use_rex_rohn)
+    sign, bound, how, det_mid = _signs(problem, lo, hi, problem.use_rex_rohn)
     if problem.fixed is None and problem.sign_q1 == 0:  # V mode, q1's sign unproved for the whole geometry box
-        tau, _, how1 = _signs(problem, *_q1_boxes(problem, lo, hi), problem.use_rex_rohn)
+        tau, _, how1, _ = _signs(problem, *_q1_boxes(problem, lo, hi), problem.use_rex_rohn)
     else:  # proved for every geometry, so for each box's part of it
         tau, how1 = np.full(len(lo), problem.sign_q1), ["(at the start)"] * len(lo)
     state = np.where(sign == 0, SPLIT, np.where((tau != 0) & (sign != tau), WITNESS, PROVED))
-    mid = 0.5 * (lo + hi)
-    a_mid, b_mid = problem.nominal
-    if problem.fixed is None:
-        a_mid, b_mid = mid[:, 6:24].reshape(-1, 6, 3), mid[:, 24:42].reshape(-1, 6, 3)
-    det_mid = np.linalg.det(inverse_jacobian_float(mid, a_mid, b_mid))
     ref = np.where(tau != 0, tau, np.where(problem.sign_q1 != 0, problem.sign_q1, 1))
     info = [(int(tau[i]), int(sign[i]), how1[i], how[i]) for i in range(len(lo))]
     return Labels(state, ref * det_mid, np.where(state == PROVED, bound, np.inf), info)
@@ -258,7 +255,7 @@ def _choose_q1(problem: Problem, lo: np.ndarray, hi: np.ndarray) -> tuple[np.nda
     for candidates in (centre[None], corners):
         glo = np.broadcast_to(lo[POSE_DIMS:], (len(candidates), len(lo) - POSE_DIMS))
         ghi = np.broadcast_to(hi[POSE_DIMS:], (len(candidates), len(lo) - POSE_DIMS))
-        sign, _, how = _signs(problem, np.hstack([candidates, glo]), np.hstack([candidates, ghi]), problem.use_rex_rohn)
+        sign, _, how, _ = _signs(problem, np.hstack([candidates, glo]), np.hstack([candidates, ghi]), problem.use_rex_rohn)
         ok = np.flatnonzero(sign != 0)
         if len(ok):
             return candidates[ok[0]], int(sign[ok[0]]), how[ok[0]]
@@ -293,7 +290,7 @@ def check_workspace(robot: Robot, workspace: Workspace, *, geometry: str = "auto
         left = None if deadline is None else max(deadline - time.monotonic(), 1e-3)
         problem, lo, hi = _problem(robot, workspace, mode, rex_rohn, precondition)
         q1, sign1, how1 = _choose_q1(problem, lo, hi)
-        problem = Problem(**{**problem.__dict__, "q1": q1, "sign_q1": sign1})
+        problem = dataclasses.replace(problem, q1=q1, sign_q1=sign1)
         r = run(classify_singularity, problem, lo, hi, mapper=mapper, budget_s=left, keep_leaves=keep_leaves,
                 progress=progress, round_tasks=round_tasks, task_boxes=task_boxes)
         out = (mode, problem, r, sign1, how1)
@@ -337,5 +334,5 @@ def verify_witness(robot: Robot, witness: Witness) -> bool:
     lo2, hi2 = np.concatenate([witness.q2_lo, glo]), np.concatenate([witness.q2_hi, ghi])
     problem = Problem(None, (robot.base_points[None], robot.platform_points[None]), witness.q1, 0,
                       np.ones(POSE_DIMS + GEOMETRY_DIMS), MIN_WIDTH, True, robot.leg_range[:, 0], robot.leg_range[:, 1], None, (1.0, 1.0))
-    s, _, _ = _signs(problem, np.vstack([lo1, lo2]), np.vstack([hi1, hi2]), True)
+    s, _, _, _ = _signs(problem, np.vstack([lo1, lo2]), np.vstack([hi1, hi2]), True)
     return bool(s[0] != 0 and s[1] == -s[0] and s[0] == witness.sign_q1 and s[1] == witness.sign_q2)

@@ -35,7 +35,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..interval import Interval, matmul, stack
-from ..kinematics import rpy_rotation_enclosure
+from ..kinematics import _cross, rpy_rotation_enclosure
 
 __all__ = ["POSE_DIMS", "GEOMETRY_DIMS", "PRECONDITIONING", "geometry", "leg_vectors", "natural", "pose", "preconditioned"]
 
@@ -59,11 +59,6 @@ def geometry(lo: np.ndarray, hi: np.ndarray, fixed: tuple[Interval, Interval] | 
     a = Interval(lo[:, 6:24].reshape(n, 6, 3), hi[:, 6:24].reshape(n, 6, 3))
     b = Interval(lo[:, 24:42].reshape(n, 6, 3), hi[:, 24:42].reshape(n, 6, 3))
     return a, b
-
-
-def _cross(u: Interval, v: Interval) -> Interval:
-    i, j = [1, 2, 0], [2, 0, 1]
-    return u[..., i] * v[..., j] - u[..., j] * v[..., i]
 
 
 def _rotation_float(angles: np.ndarray) -> np.ndarray:
@@ -104,12 +99,13 @@ def natural(lo: np.ndarray, hi: np.ndarray, fixed) -> Interval:
 
 
 def preconditioned(lo: np.ndarray, hi: np.ndarray, fixed, nominal: tuple[np.ndarray, np.ndarray],
-                   how: str = "symbolic") -> tuple[Interval, np.ndarray]:
-    """``(K M, K)`` over the boxes: ``K M`` (n, 6, 6) in the symbolic form of
-    the module docstring (or as :data:`PRECONDITIONING` says) and the
-    pre-conditioner ``K`` (n, 6, 6). ``K`` is the float inverse of ``M`` at
-    the box midpoints (nominal geometry in the D mode); a singular midpoint
-    gets ``K = I`` (still sound, only wide)."""
+                   how: str = "symbolic") -> tuple[Interval, np.ndarray, np.ndarray]:
+    """``(K M, K, det_mid)`` over the boxes: ``K M`` (n, 6, 6) in the symbolic
+    form of the module docstring (or as :data:`PRECONDITIONING` says), the
+    pre-conditioner ``K`` (n, 6, 6) and the float ``det M`` at the box
+    midpoints (an ordering key only, never a proof). ``K`` is the float
+    inverse of ``M`` at the midpoints (nominal geometry in the D mode); a
+    singular midpoint gets ``K = I`` (still sound, only wide)."""
     n = lo.shape[0]
     mid = 0.5 * (lo + hi)
     a_mid, b_mid = nominal
@@ -117,15 +113,17 @@ def preconditioned(lo: np.ndarray, hi: np.ndarray, fixed, nominal: tuple[np.ndar
         a_mid, b_mid = mid[:, 6:24].reshape(n, 6, 3), mid[:, 24:42].reshape(n, 6, 3)
     m = inverse_jacobian_float(mid, a_mid, b_mid)
     k = np.broadcast_to(np.eye(6), (n, 6, 6)).copy()
-    ok = np.isfinite(m).all(axis=(1, 2)) & (np.abs(np.linalg.det(m)) > 1e-300)
+    finite = np.isfinite(m).all(axis=(1, 2))
+    det_mid = np.where(finite, np.linalg.det(np.where(finite[:, None, None], m, 0.0)), 0.0)
+    ok = finite & (np.abs(det_mid) > 1e-300)
     if ok.any():
         k[ok] = np.linalg.inv(m[ok])
     k[~np.isfinite(k).all(axis=(1, 2))] = np.eye(6)
     if how != "symbolic":
         if how == "none":
             k = np.broadcast_to(np.eye(6), (n, 6, 6)).copy()
-            return natural(lo, hi, fixed), k
-        return matmul(k, natural(lo, hi, fixed)), k
+            return natural(lo, hi, fixed), k, det_mid
+        return matmul(k, natural(lo, hi, fixed)), k, det_mid
     p, r = pose(lo, hi)
     a, b = geometry(lo, hi, fixed)
     beta = matmul(k, b)  # β_k = Σ_i K_ki b_i: R enters once per entry, as R β_k
@@ -139,7 +137,7 @@ def preconditioned(lo: np.ndarray, hi: np.ndarray, fixed, nominal: tuple[np.ndar
     kc = (g * r[:, None, None, :, :]).reshape(k.shape[0], 6, 3, 9).sum(-1)
     right = _cross(rbeta, p[:, None, :]) - kc
     km = Interval(np.concatenate([left.lo, right.lo], -1), np.concatenate([left.hi, right.hi], -1))
-    return km, k
+    return km, k, det_mid
 
 
 _LEVI = np.zeros((3, 3, 3))

@@ -67,7 +67,6 @@ class Explored:
     classified: int = 0
     leaves: list = field(default_factory=list)
     timed_out: bool = False
-    cpu_s: float = 0.0
 
 
 def _volume(lo: np.ndarray, hi: np.ndarray, scale: np.ndarray) -> np.ndarray:
@@ -100,7 +99,6 @@ def explore(classify: Classifier, problem: Any, lo: np.ndarray, hi: np.ndarray, 
     ``time.time()``: the wall clock, which a cluster's machines share); stops
     at the first witness. Deterministic until the deadline."""
     deadline = seconds  # an absolute time.time(): the tasks of a round may run one after the other
-    cpu0 = time.thread_time()
     out = Explored()
     scale, min_width = problem.scale, problem.min_width
     plo, phi, pkey = lo.copy(), hi.copy(), key.copy()
@@ -144,7 +142,6 @@ def explore(classify: Classifier, problem: Any, lo: np.ndarray, hi: np.ndarray, 
             pkey = np.concatenate([pkey, labels.key[rest]])
             break
     out.pending = (plo, phi, pkey)
-    out.cpu_s = time.thread_time() - cpu0
     return out
 
 
@@ -164,7 +161,6 @@ class RunOutcome:
     time_s: float
     rounds: int
     leaves: list
-    task_cpu_s: float = 0.0
 
 
 def run(classify: Classifier, problem: Any, lo: np.ndarray, hi: np.ndarray, *, mapper: Callable[..., Sequence[Explored]] | None = None,
@@ -197,7 +193,6 @@ def run(classify: Classifier, problem: Any, lo: np.ndarray, hi: np.ndarray, *, m
         rounds += 1
         for r in results:
             total.classified += r.classified
-            total.cpu_s += r.cpu_s
             total.proved += r.proved
             total.proved_volume += r.proved_volume
             total.bound = min(total.bound, r.bound)
@@ -222,7 +217,7 @@ def run(classify: Classifier, problem: Any, lo: np.ndarray, hi: np.ndarray, *, m
     if keep_leaves:
         total.leaves += [("pending", a, b) for a, b in zip(plo, phi)]
     return RunOutcome(status, witness, unresolved if status == "undecided" else [], total.classified, total.proved,
-                      total.proved_volume, total.bound, time.monotonic() - t0, rounds, total.leaves, total.cpu_s)
+                      total.proved_volume, total.bound, time.monotonic() - t0, rounds, total.leaves)
 
 
 def _explore_task(classify, problem, lo, hi, key, max_boxes, batch, seconds, keep_leaves) -> Explored:
