@@ -89,9 +89,11 @@ class CalibrationResult:
             base[i], base_tol[i] = mid[0:3], tol[0:3]
             plat[i], plat_tol[i] = mid[3:6], tol[3:6]
             off[i], off_tol[i] = mid[6], tol[6]
-            reading = r0.leg_range[i] - r0.leg_offsets[i]  # the stroke, in reading terms
-            leg_range[i] = [rd.down1(rd.down1(reading[0] - r0.leg_offset_tolerance[i]) + o.box.lo[6]),
-                            rd.up1(rd.up1(reading[1] + r0.leg_offset_tolerance[i]) + o.box.hi[6])]
+            # the stroke in reading terms (reading = |AB| - offset, the offset anywhere in its
+            # tolerance), then shifted by the new offset interval; every operation rounded outward
+            lo_reading = rd.down1(rd.down1(float(r0.leg_range[i, 0]) - float(r0.leg_offsets[i])) - float(r0.leg_offset_tolerance[i]))
+            hi_reading = rd.up1(rd.up1(float(r0.leg_range[i, 1]) - float(r0.leg_offsets[i])) + float(r0.leg_offset_tolerance[i]))
+            leg_range[i] = [rd.down1(lo_reading + o.box.lo[6]), rd.up1(hi_reading + o.box.hi[6])]
             if not leg_range[i][0] > 0:
                 leg_range[i][0] = min(1e-9, leg_range[i][1] / 2)
         from ..robot.model import _plane_distances
