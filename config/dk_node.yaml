@@ -23,8 +23,10 @@ gough_dk:
     # is chosen so that this holds over its workspace; with a robot whose
     # cones admit several assembly modes, give an initial pose.
     # initial_pose: [0.0, 0.0, 0.512414, 0.0, 0.0, 0.0, 1.0]
-    time_budget_s: 0.004           # s per sample
-    max_sample_gap_s: 0.05         # s
+    time_budget_s: 0.004           # s per sample; not decided in time = dropped (a soft cause)
+    max_uncertified_s: 0.02        # s without a certified sample before the stop is published
+    auto_recover: true             # soft stops (time alone) come back by themselves, with a proof
+    recovery_radius_m: 0.1         # m: recovery by certify up to this ball, by solve_all beyond
     max_future_s: 0.1              # s a stamp may be ahead of the node's clock
     relocalise_budget_s: 10.0      # s
     frame_id: base
@@ -34,3 +36,8 @@ gough_dk:
     diagnostics_period_s: 0.5      # s
     publish_pose_with_bounds: true # the certified bounds, as covariance
     publish_marker: true           # RViz cube of the position bounds
+    marker_period_s: 0.1           # s between two markers; 0 = every certified sample
+    # Real-time process (each applied at start with a log line; refused = a warning):
+    rt_priority: 0                 # SCHED_FIFO priority 1..99 of every thread; 0 = normal scheduler
+    cpu_affinity: []               # CPUs the node may run on; [] = all
+    lock_memory: false             # mlockall(MCL_CURRENT | MCL_FUTURE)

@@ -103,6 +103,9 @@ class CertifyResult:
     time_s: wall time of the call.
     boxes: boxes processed by branch-and-prune (0 when the fast path decided).
     complete: True when every part of the ball was resolved.
+    timed_out: True when the verdict is UNDECIDED because the time budget
+        ran out: the same call with more time could decide. The tracker
+        treats it as a pause (a soft stop), not as a fault.
     """
 
     status: Verdict
@@ -112,6 +115,7 @@ class CertifyResult:
     time_s: float
     boxes: int
     complete: bool
+    timed_out: bool = False
 
     @property
     def pose(self) -> Pose | None:
@@ -136,6 +140,8 @@ class SolveAllResult:
     complete: True when every box was resolved, so no solution is missing.
     unresolved: number of boxes left undecided (0 when complete).
     time_s, boxes: wall time and boxes processed.
+    reason: why the search is incomplete (or "all boxes resolved").
+    timed_out: True when it is incomplete because the time budget ran out.
     """
 
     solutions: tuple[Solution, ...]
@@ -144,6 +150,7 @@ class SolveAllResult:
     time_s: float
     boxes: int
     reason: str = field(default="")
+    timed_out: bool = False
 
 
 class RegionStatus(enum.Enum):

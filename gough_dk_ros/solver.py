@@ -167,9 +167,9 @@ class DKSolver:
             with np.errstate(all="ignore"):  # the interval layer handles inf and 0 * inf
                 fp = certify_fast_path(self.form, r, e, center, lin, ang, self._krawczyk_steps)
 
-        def done(status, found, reason, proofs, boxes=0, complete=True):
+        def done(status, found, reason, proofs, boxes=0, complete=True, timed_out=False):
             sols = tuple(solution_of(self.form, f) for f in found)
-            return CertifyResult(status, sols, reason, tuple(proofs), time.perf_counter() - t0, boxes, complete)
+            return CertifyResult(status, sols, reason, tuple(proofs), time.perf_counter() - t0, boxes, complete, timed_out)
 
         if fp.decision is Decision.LEG_RANGE:
             return done(Verdict.NONE, [], self.out_of_range(r, e), [Proof.LEG_RANGE])
@@ -231,7 +231,7 @@ class DKSolver:
             reason = f"{len(out.unproved)} solution region(s) whose existence is not provable {where}"
         else:
             reason = f"{out.n_unresolved} boxes unresolved at the minimum width (near a singularity)"
-        return done(Verdict.UNDECIDED, [], reason, proofs, out.boxes, False)
+        return done(Verdict.UNDECIDED, [], reason, proofs, out.boxes, False, out.timed_out)
 
     def _by_continuation(self, rhs: Interval, box: Interval, out, inside, straddle, deadline: float = math.inf) -> Found | None:
         """UNIQUE when the search left exactly one unproved cube ``U``
@@ -355,7 +355,8 @@ class DKSolver:
                 f"could not be proved (near a singularity), {straddle} on a filter boundary, {out.ambiguous} ambiguous"
             )
         unresolved = out.n_unresolved + len(out.unproved) + straddle + out.ambiguous
-        return SolveAllResult(tuple(sols), complete, unresolved, time.perf_counter() - t0, out.boxes, reason)
+        timed_out = not complete and out.timed_out
+        return SolveAllResult(tuple(sols), complete, unresolved, time.perf_counter() - t0, out.boxes, reason, timed_out)
 
 
     @_quiet

@@ -1,22 +1,22 @@
 """Per-sample logic of the node: validate, certify in the reachable ball,
-latch the stop. Plain Python, no rclpy (STYLE lesson 10): the live node
-(:mod:`gough_dk_ros.ros.node`) and the offline bag replay call exactly this code,
-so their verdicts are the same.
+stop when no certified pose is current, and come back with a proof. Plain
+Python, no rclpy (the numeric core never imports it): the live node
+(:mod:`gough_dk_ros.ros.node`) and the offline bag replay call exactly this
+code, so their verdicts are the same.
 
 One sample goes through :meth:`Tracker.process`:
 
-1. **Validation** (never raises). A sample is rejected, counted, and the stop
-   latched, when: the readings or half-widths are not 6 finite numbers, a
-   half-width is negative, ``reading + leg_offset <= 0``, the stamp is not a
-   positive integer (a zero stamp is an unset ``header.stamp``), the stamp is
-   not strictly after the last valid sample's (equal: a duplicate; earlier:
-   time went backwards, :attr:`StopReason.TIME_BACKWARDS`), or a length is
-   outside the robot's leg range by more than its half-width. A rejected
-   sample never yields a pose.
-2. **While stopped**, a valid sample is remembered (a later :meth:`reset`
-   relocalises on it) but not certified.
-3. **While running**, the ball is the set of poses reachable since the last
-   certified pose (Merlet §4.1, the "tracking" use of the certified solver)::
+1. **Validation** (never raises). A sample is rejected and counted when the
+   readings or half-widths are not 6 finite numbers, a half-width is
+   negative, the stamp is not a positive integer (a zero stamp is an unset
+   ``header.stamp``), is not strictly after the last valid sample's
+   (:attr:`StopReason.TIME_BACKWARDS`), or is more than ``max_future_s``
+   ahead of the clock; or when a reading is impossible for the robot: a
+   non-positive length, or a length outside the leg's stroke by more than
+   its half-width (:attr:`StopReason.OUT_OF_RANGE`). A rejected sample
+   never yields a pose.
+2. **The ball** is the set of poses reachable since the last certified pose
+   (Merlet §4.1, the "tracking" use of the certified solver)::
 
        dt             = (stamp - last_stamp) s
        linear_radius  = max_linear_velocity  * dt + linear_margin  + sqrt(3) h
@@ -25,38 +25,73 @@ One sample goes through :meth:`Tracker.process`:
    centred on the last certified pose estimate; ``h`` (largest position
    half-width) and ``o`` (orientation bound) of its certified enclosure add
    the distance from the estimate to any pose in that enclosure, which
-   matters under uncertain geometry (a solution region). Then :meth:`DKSolver.certify` decides.
-   ``unique`` publishes; ``multiple``, ``none`` and ``undecided`` latch the
-   stop with :attr:`StopReason.MULTIPLE`, :attr:`~StopReason.NO_SOLUTION`,
-   :attr:`~StopReason.UNDECIDED` and the core's reason.
+   matters under uncertain geometry (a solution region). Then
+   :meth:`DKSolver.certify` decides; ``unique`` publishes.
 
-The margins cover what the velocity bound does not: jitter of the stamps
-(a stamp a little late makes ``dt`` too small), model error (the true
-platform is not exactly the model) and sensor effects not in the half-widths.
-They are engineering allowances, not proofs; the certificate itself is exact
-for the model and the half-widths.
+**Hard and soft stops.** What the tracker cannot certify falls in one of
+two kinds:
 
-**The stop stays latched** until a successful :meth:`reset` (or
-:meth:`localise`). Relocalisation resumes tracking only on a proof that the
-measurement has exactly one solution: either :meth:`DKSolver.solve_all` with
-a complete search and exactly one solution after the filters, or, with an
-``initial_pose``, a ``unique`` certify verdict in the ball of
-:data:`RESET_LINEAR_RADIUS_M` / :data:`RESET_ANGULAR_RADIUS_RAD` around it
-(the operator asserts that the platform is within that ball).
+- **hard** (a fault of the robot, its sensors or its model): ``multiple``
+  (:attr:`StopReason.MULTIPLE`, two certified poses in reach),
+  ``none`` (:attr:`~StopReason.NO_SOLUTION`: no pose in reach),
+  ``undecided`` for a structural reason (:attr:`~StopReason.UNDECIDED`: a
+  box unresolved at the minimum width, near a singularity; an existence that
+  cannot be proved), a reading no pose can produce
+  (:attr:`~StopReason.OUT_OF_RANGE`), an error-bound message that cannot be
+  used (:attr:`~StopReason.INVALID_ERRORS`), and a relocalisation that
+  proved an ambiguity (:attr:`~StopReason.NOT_LOCALISED`). The stop is
+  published at once and **stays latched** until :meth:`reset`.
+- **soft** (time alone): certify's deadline passed
+  (:attr:`~StopReason.DEADLINE`), no valid sample arrived
+  (:attr:`~StopReason.STALE_INPUT`), or samples arrived that carry no
+  information: malformed (:attr:`~StopReason.INVALID_INPUT`) or out of
+  order (:attr:`~StopReason.TIME_BACKWARDS`). Such a sample is dropped.
+  The stop is published only when **no sample has been certified for
+  ``max_uncertified_s``** (the grace time), so a single missed deadline or
+  a dropped sample publishes nothing. Time in which the caller itself did
+  not run (a freeze of its process, reported by :meth:`excuse_stall`, at
+  most :data:`MAX_EXCUSED_STALL_S` a stretch) does not count against it.
 
-**Start-up** follows the same rule: :meth:`Tracker.step` localises on the
-first valid sample (once; after a failure only a reset relocalises), then
-behaves like :meth:`process`. The node and the replay both call ``step``.
+**Recovery with a proof** (``auto_recover``, on by default). After a soft
+stop each valid sample tries to come back:
+
+- by certify in the ball that the velocity bounds give for the time since
+  the last certified pose (sound as long as the bounds hold), when its
+  linear radius is at most ``recovery_radius_m``, with
+  ``relocalise_budget_s``;
+- otherwise, or when that ball holds several poses or cannot be decided,
+  by the relocalisation rule: :meth:`DKSolver.solve_all` with the filters,
+  and exactly one solution.
+
+``none`` there is a hard stop (no pose in reach: motion beyond the limits,
+or a fault), an ambiguous relocalisation too. The stop is released only on
+a certified pose whose sample is current (at most ``max_uncertified_s``
+old, plus the time the proof took). With ``auto_recover`` off, a soft stop
+latches like a hard one, as in earlier releases.
+
+**Episodes.** Every published stop is an :class:`Episode`: its cause, when
+the uncertified time began (the last certified sample), when the stop was
+published, when a certified pose came back and how (``certify``,
+``solve_all``, ``reset``). :attr:`Tracker.stats` carries the last
+:data:`EPISODES_KEPT` and the counters.
+
+**Start-up** follows the relocalisation rule: :meth:`Tracker.step`
+localises on the first valid sample; a localisation cut short by its budget
+is tried again on a later sample (``auto_recover``), one that proved an
+ambiguity or no pose latches the stop until a reset.
 
 **Acquisition.** Right after a relocalisation the next sample can be far
 away in time (a live caller receives nothing while ``solve_all`` runs, so
-``dt`` is the relocalisation time). Its ball is large, and certifying it
-takes longer than the real-time budget. Until one sample certifies
-``unique`` within ``time_budget_s``, or by the core's fast path (Newton and
-a uniqueness region covering the ball, no branch-and-prune), the tracker is
+``dt`` is the relocalisation time). Until one sample certifies ``unique``
+within ``time_budget_s``, or by the core's fast path, the tracker is
 *acquiring* and gives each sample ``relocalise_budget_s``; the verdicts are
-exactly as rigorous, only slower. Each certified sample shrinks the next ``dt``, so a live
-tracker converges back to the real-time regime.
+exactly as rigorous, only slower.
+
+The margins cover what the velocity bound does not: jitter of the stamps
+(a stamp a little late makes ``dt`` too small), model error (the true
+platform is not exactly the model) and sensor effects not in the
+half-widths. They are engineering allowances, not proofs; the certificate
+itself is exact for the model and the half-widths.
 
 Units: metres, radians, seconds; stamps are integer nanoseconds.
 """
@@ -64,6 +99,7 @@ Units: metres, radians, seconds; stamps are integer nanoseconds.
 from __future__ import annotations
 
 import collections
+import dataclasses
 import enum
 import math
 import numbers
@@ -85,6 +121,7 @@ _SQRT3_UP = 1.7320508075688774  # > sqrt(3)
 __all__ = [
     "Measurement",
     "StopReason",
+    "Episode",
     "SampleOutcome",
     "TrackerConfig",
     "TrackerStats",
@@ -92,6 +129,8 @@ __all__ = [
     "RESET_LINEAR_RADIUS_M",
     "RESET_ANGULAR_RADIUS_RAD",
     "STATS_WINDOW",
+    "EPISODES_KEPT",
+    "MAX_EXCUSED_STALL_S",
     "leg_speed_bounds",
 ]
 
@@ -108,7 +147,17 @@ RESET_ANGULAR_RADIUS_RAD = 0.05
 
 STATS_WINDOW = 1000
 """Number of most recent certify times behind the p50/p99 in
-:class:`TrackerStats` (2 s at 500 Hz)."""
+:class:`TrackerStats` (1 s at 1 kHz)."""
+
+EPISODES_KEPT = 100
+"""Stop episodes kept in :attr:`TrackerStats.episodes` (the counters count
+them all)."""
+
+MAX_EXCUSED_STALL_S = 0.1
+"""Most stall time (s) of the caller that one uncertified stretch may leave
+out of the grace time (:meth:`Tracker.excuse_stall`): a process frozen for
+longer publishes the stop on its first sample that does not certify, and a
+process frozen again and again cannot postpone it forever."""
 
 
 # --------------------------------------------------------------------------- #
@@ -144,23 +193,77 @@ class Measurement:
 
 
 class StopReason(enum.Enum):
-    """Why the stop is latched; :attr:`NONE` while running."""
+    """Why no certified pose is current; :attr:`NONE` while tracking.
+    :attr:`soft` tells the two kinds apart (module docstring)."""
 
-    NONE = "none"  #: running: the last sample was certified unique
+    NONE = "none"  #: tracking: the last sample was certified unique
     NOT_LOCALISED = "not_localised"  #: start-up, or a relocalisation that did not prove a unique pose
-    MULTIPLE = "multiple"  #: two or more poses in the ball match the readings
-    NO_SOLUTION = "no_solution"  #: no pose in the ball matches: a fault, or motion beyond the limits
-    UNDECIDED = "undecided"  #: the core could not decide within its budget (or near a singularity)
-    INVALID_INPUT = "invalid_input"  #: a sample (or error message) failed validation
-    STALE_INPUT = "stale_input"  #: no valid sample for ``max_sample_gap_s``
-    TIME_BACKWARDS = "time_backwards"  #: a stamp not strictly after the last valid one (incl. duplicates)
+    MULTIPLE = "multiple"  #: hard: two or more poses in the ball match the readings
+    NO_SOLUTION = "no_solution"  #: hard: no pose in the ball matches (a fault, or motion beyond the limits)
+    UNDECIDED = "undecided"  #: hard: undecided for a structural reason (near a singularity, existence not provable)
+    OUT_OF_RANGE = "out_of_range"  #: hard: a reading no pose can produce (outside the stroke beyond its error)
+    INVALID_ERRORS = "invalid_errors"  #: hard: an error-bound message that cannot be used (the accuracy is unknown)
+    DEADLINE = "deadline"  #: soft: certify's time budget ran out
+    INVALID_INPUT = "invalid_input"  #: soft: a malformed sample, dropped
+    STALE_INPUT = "stale_input"  #: soft: no valid sample
+    TIME_BACKWARDS = "time_backwards"  #: soft: a stamp not strictly after the last valid one (incl. duplicates), dropped
 
+    @property
+    def soft(self) -> bool:
+        """True for the causes of time alone, which recover by themselves."""
+        return self in _SOFT
+
+
+_SOFT = frozenset({StopReason.DEADLINE, StopReason.INVALID_INPUT, StopReason.STALE_INPUT, StopReason.TIME_BACKWARDS})
 
 _VERDICT_STOP = {
     Verdict.MULTIPLE: StopReason.MULTIPLE,
     Verdict.NONE: StopReason.NO_SOLUTION,
     Verdict.UNDECIDED: StopReason.UNDECIDED,
 }
+
+
+@dataclass(frozen=True)
+class Episode:
+    """One published stop, from the last certified sample to the next.
+
+    Attributes
+    ----------
+    cause: what published the stop (the first cause after the last
+        certified sample; for a hard stop, what latched it).
+    hard: True when it needed (or needs) a reset: a hard cause, or a soft
+        one with ``auto_recover`` off.
+    message: what the sample or check that published it saw.
+    start_ns: stamp of the last certified sample before it (0: none yet),
+        the start of the time without a certified pose.
+    stop_ns: when the stop was published (a sample's stamp, or the clock
+        of a check).
+    end_ns: stamp of the certified sample that ended it; None while open.
+    recovered_by: ``"certify"`` (in the ball of the velocity bounds),
+        ``"solve_all"`` (the relocalisation rule), ``"reset"`` (an
+        operator's :meth:`Tracker.reset`, or a start-up), None while open.
+    """
+
+    cause: StopReason
+    hard: bool
+    message: str
+    start_ns: int
+    stop_ns: int
+    end_ns: int | None = None
+    recovered_by: str | None = None
+
+    @property
+    def duration_s(self) -> float | None:
+        """Time without a certified pose (s), None while open or without a
+        certified sample before it."""
+        if self.end_ns is None or not self.start_ns:
+            return None
+        return (self.end_ns - self.start_ns) * 1e-9
+
+    def as_dict(self) -> dict[str, object]:
+        return {"cause": self.cause.value, "hard": self.hard, "message": self.message, "start_ns": self.start_ns,
+                "stop_ns": self.stop_ns, "end_ns": self.end_ns, "recovered_by": self.recovered_by,
+                "duration_s": self.duration_s}
 
 
 @dataclass(frozen=True, eq=False)
@@ -175,13 +278,15 @@ class SampleOutcome:
         sample (never solved) or a stale/failed check.
     result: the core's verdict when the sample was certified (also the
         relocalisation's certificate, as a ``unique`` result, after a
-        successful :meth:`Tracker.localise`); None otherwise.
-    stop: the latched stop state after this call.
-    stop_reason: why the stop is latched (:attr:`StopReason.NONE` when
-        running). It names the *first* cause since the last successful
-        relocalisation; ``message`` says what this call saw.
+        successful relocalisation); None otherwise.
+    stop: the published stop after this call (True while no certified pose
+        is current, beyond the grace time).
+    stop_reason: why the stop is published (:attr:`StopReason.NONE` when
+        not). It names the cause that published it; ``message`` says what
+        this call saw.
     message: a human-readable sentence.
     solve_time_s: wall time spent in the core (0 when not solved).
+    latched: True when the stop waits for a reset (a hard stop).
     """
 
     stamp_ns: int
@@ -191,6 +296,7 @@ class SampleOutcome:
     stop_reason: StopReason
     message: str
     solve_time_s: float
+    latched: bool = False
 
     @property
     def pose(self) -> Pose | None:
@@ -224,16 +330,24 @@ class TrackerConfig:
         (1 ms at 0.5 m/s is 0.5 mm), model error and sensor effects not in
         the half-widths. >= 0.
     angular_margin: 2e-3 rad, the same for the orientation. >= 0, <= pi.
-    time_budget_s: 0.004 s per certify: two periods at 500 Hz. A sample the
-        core cannot decide in time is "undecided" and stops. > 0.
-    max_sample_gap_s: 0.05 s (25 periods at 500 Hz) without a valid sample
-        is stale input and stops (:meth:`Tracker.check_stale`). > 0.
+    time_budget_s: 0.004 s per certify: four periods at 1 kHz. A sample the
+        core cannot decide in time is dropped (a soft cause). > 0.
+    max_uncertified_s: 0.02 s, the grace time: the stop is published when
+        no sample has been certified for this long (20 periods at 1 kHz; a
+        platform at 0.5 m/s moves 10 mm in it, a ball the search decides in
+        about 1.5 ms). >= 0 (0: the first soft cause publishes the stop).
+    auto_recover: True: after a soft stop, come back by itself with a proof
+        (module docstring). False: every stop latches until a reset.
+    recovery_radius_m: 0.1 m, the largest linear radius of a recovery ball
+        decided by certify (about 8 ms on the default robot, 0.2 s of
+        input gap at the default velocity); beyond it, solve_all. > 0.
     above_base: True: relocalisation keeps only poses with the platform above
         the base (removes the mirror assembly modes of planar robots).
     joint_limits: True: relocalisation keeps only poses within the base joint
         limits (when the robot has joint axes).
-    relocalise_budget_s: 10 s for a relocalisation (and for each sample
-        while acquiring); not real-time, the platform is at rest. > 0.
+    relocalise_budget_s: 10 s for a relocalisation, a recovery (and each
+        sample while acquiring); not real-time, no pose is published
+        meanwhile. > 0.
     max_future_s: 0.1 s: a stamp further ahead of the clock (the node's,
         a replay's record time, else the wall clock) is invalid input. A
         sample from the future would otherwise become the last valid one, and
@@ -250,7 +364,9 @@ class TrackerConfig:
     linear_margin: float = 1e-3
     angular_margin: float = 2e-3
     time_budget_s: float = 0.004
-    max_sample_gap_s: float = 0.05
+    max_uncertified_s: float = 0.02
+    auto_recover: bool = True
+    recovery_radius_m: float = 0.1
     above_base: bool = True
     joint_limits: bool = True
     relocalise_budget_s: float = 10.0
@@ -262,10 +378,11 @@ class TrackerConfig:
         _check_number("linear_margin", self.linear_margin, positive=False)
         _check_number("angular_margin", self.angular_margin, positive=False, upper=math.pi)
         _check_number("time_budget_s", self.time_budget_s, positive=True)
-        _check_number("max_sample_gap_s", self.max_sample_gap_s, positive=True)
+        _check_number("max_uncertified_s", self.max_uncertified_s, positive=False)
+        _check_number("recovery_radius_m", self.recovery_radius_m, positive=True)
         _check_number("relocalise_budget_s", self.relocalise_budget_s, positive=True)
         _check_number("max_future_s", self.max_future_s, positive=True)
-        for name in ("above_base", "joint_limits"):
+        for name in ("above_base", "joint_limits", "auto_recover"):
             if not isinstance(getattr(self, name), (bool, np.bool_)):
                 raise InputError(f"{name} must be a boolean, got {getattr(self, name)!r}")
 
@@ -278,12 +395,30 @@ class TrackerStats:
     ----------
     samples: calls of process/step (every sample, valid or not).
     accepted: samples that passed validation.
-    unique, multiple, none, undecided: certify verdicts while tracking.
+    unique, multiple, none, undecided: certify verdicts while tracking
+        (recoveries included).
     rejected: rejected samples; ``rejected_by_reason`` splits them by
-        :class:`StopReason` value (``invalid_input``, ``time_backwards``).
-    stops: times the stop was latched; ``stops_by_reason`` by reason.
+        :class:`StopReason` value.
+    missed_by_reason: soft causes seen (a dropped sample, a missed
+        deadline, a grace time run out by a check), by reason, published
+        or not.
+    stops: times the stop was published after tracking (the stop before
+        the start-up localisation is not one); ``stops_by_reason`` by
+        reason; ``soft_stops`` those with a soft cause, ``hard_stops``
+        those that latched (a hard cause, a soft stop that turned hard, or
+        any with ``auto_recover`` off).
+    rides: stretches without a certified sample that ended within the grace
+        time (no stop published).
+    recoveries: soft stops that ended by themselves; ``recoveries_by``
+        by how (``certify``, ``solve_all``).
     relocalisations, relocalisation_failures: successful and failed
-        :meth:`Tracker.localise` / :meth:`Tracker.reset` calls.
+        relocalisations (start-up and resets; not recoveries).
+    longest_uncertified_s: the longest time between two certified samples
+        (stamps), with or without a stop.
+    stopped_s: total time of the closed episodes without a certified pose.
+    excused_stall_s: stall time of the caller left out of the grace times.
+    episodes: the last :data:`EPISODES_KEPT` episodes (:class:`Episode`),
+        the open one last.
     solve_time_p50_s, solve_time_p99_s, solve_time_max_s: over the last
         :data:`STATS_WINDOW` certify calls (None before the first).
     last_position_half_width_m: largest half-width of the last certified
@@ -292,11 +427,14 @@ class TrackerStats:
     last_verdict: the last certify verdict; last_message: the last outcome's
         message.
     errors: the half-widths of the last valid sample (m), None before one.
-    stopped, stop_reason, acquiring: the current state.
-    stop_message, stop_stamp_ns: while stopped, what latched the stop (the
-        message of the sample or check that caused it) and that sample's
-        stamp (0 if none); kept until a relocalisation succeeds, whatever
+    stopped, stop_reason, latched, acquiring: the current state
+        (``latched``: the stop waits for a reset).
+    stop_message, stop_stamp_ns: while stopped, what published the stop
+        (the message of the sample or check that caused it) and that
+        sample's stamp (0 if none); kept until the stop ends, whatever
         samples come after.
+    uncertified_s: time from the last certified sample to the last call
+        (0 when the last sample was certified).
     """
 
     samples: int
@@ -324,6 +462,18 @@ class TrackerStats:
     acquiring: bool
     stop_message: str = ""
     stop_stamp_ns: int = 0
+    latched: bool = False
+    missed_by_reason: Mapping[str, int] = dataclasses.field(default_factory=dict)
+    soft_stops: int = 0
+    hard_stops: int = 0
+    rides: int = 0
+    recoveries: int = 0
+    recoveries_by: Mapping[str, int] = dataclasses.field(default_factory=dict)
+    longest_uncertified_s: float = 0.0
+    stopped_s: float = 0.0
+    excused_stall_s: float = 0.0
+    uncertified_s: float = 0.0
+    episodes: tuple[Episode, ...] = ()
 
 
 def leg_speed_bounds(robot, config: TrackerConfig) -> np.ndarray:
@@ -356,9 +506,10 @@ class Tracker:
     config: the settings (:class:`TrackerConfig`); may be replaced between
         samples through :attr:`config`.
 
-    Public state (read-only): :attr:`stopped`, :attr:`stop_reason`,
-    :attr:`last_pose` (the last certified pose), :attr:`last_stamp_ns` (its
-    stamp), :attr:`acquiring`, :attr:`stats`.
+    Public state (read-only): :attr:`stopped` (the published stop),
+    :attr:`stop_reason`, :attr:`latched` (the stop waits for a reset),
+    :attr:`localised`, :attr:`last_pose` (the last certified pose),
+    :attr:`last_stamp_ns` (its stamp), :attr:`acquiring`, :attr:`stats`.
 
     Not thread-safe: call it from one thread (the node uses one executor
     thread).
@@ -371,17 +522,31 @@ class Tracker:
         self.config = config
         self.stopped: bool = True
         self.stop_reason: StopReason = StopReason.NOT_LOCALISED
+        self.latched: bool = False
+        self.localised: bool = False
         self.last_pose: Pose | None = None
         self.last_stamp_ns: int | None = None
         self.acquiring: bool = False
         self.start_attempted: bool = False
         self._last_valid: Measurement | None = None
         self._busy_s = 0.0
+        self._pending: tuple[StopReason, str, int] | None = None  # first soft cause since the last certified sample
+        self._excused_s = 0.0
+        self._latest_ns = 0  # the latest time seen (a sample's stamp or a check's clock)
         self._samples = self._accepted = self._rejected = self._stops = 0
         self._verdicts = {v: 0 for v in Verdict}
         self._rejected_by: collections.Counter[str] = collections.Counter()
         self._stops_by: collections.Counter[str] = collections.Counter()
+        self._missed_by: collections.Counter[str] = collections.Counter()
+        self._recovered_by: collections.Counter[str] = collections.Counter()
+        self._soft_stops = self._hard_stops = self._rides = 0
         self._reloc_ok = self._reloc_fail = 0
+        self._longest_gap_s = 0.0
+        self._stopped_s = 0.0
+        self._excused_total_s = 0.0
+        self._episodes: collections.deque[Episode] = collections.deque(maxlen=EPISODES_KEPT)
+        self._episode: Episode | None = None  # the open one, also the last of _episodes
+        self.episodes_opened = 0
         self._times: collections.deque[float] = collections.deque(maxlen=STATS_WINDOW)
         self._last_hw: float | None = None
         self._last_ob: float | None = None
@@ -404,6 +569,19 @@ class Tracker:
     def last_measurement(self) -> Measurement | None:
         """The last valid sample seen (kept while stopped, for :meth:`reset`)."""
         return self._last_valid
+
+    @property
+    def last_episode(self) -> Episode | None:
+        """The latest :class:`Episode` (open or closed), None before the
+        first; with :attr:`episodes_opened` a caller can keep every one
+        (the bag replay does)."""
+        return self._episode
+
+    @property
+    def recovering(self) -> bool:
+        """True while a soft stop is published and the tracker tries to come
+        back by itself."""
+        return self.stopped and not self.latched and self.localised
 
     # -- validation -----------------------------------------------------------
     def _validate(
@@ -431,14 +609,6 @@ class Tracker:
         stamp = int(stamp)
         if stamp <= 0:
             raise _Rejected(StopReason.INVALID_INPUT, f"stamp {stamp} ns is not positive (header.stamp not set?)")
-        offsets = self.solver.robot.leg_offsets
-        nonpositive = [i for i, (v, o) in enumerate(zip(r.tolist(), offsets.tolist())) if not v + o > 0]
-        if nonpositive:
-            i = nonpositive[0]
-            raise _Rejected(
-                StopReason.INVALID_INPUT,
-                f"leg {i}: reading {float(r[i])!r} m gives a non-positive length with offset {float(offsets[i])!r} m",
-            )
         now = time.time_ns() if now_ns is None else int(now_ns)
         ahead = (stamp - now) * 1e-9
         if ahead > self.config.max_future_s:
@@ -455,33 +625,135 @@ class Tracker:
                     StopReason.TIME_BACKWARDS,
                     f"stamp {stamp} ns is {(last - stamp) * 1e-9:.6g} s before the last valid sample's {last} ns",
                 )
-        # the core's own range test (one place computes it, STYLE lesson 12)
+        offsets = self.solver.robot.leg_offsets
+        nonpositive = [i for i, (v, o) in enumerate(zip(r.tolist(), offsets.tolist())) if not v + o > 0]
+        if nonpositive:
+            i = nonpositive[0]
+            raise _Rejected(
+                StopReason.OUT_OF_RANGE,
+                f"leg {i}: reading {float(r[i])!r} m gives a non-positive length with offset {float(offsets[i])!r} m",
+            )
+        # the core's own range test (one place computes it)
         if leg_out_of_range(self.solver.robot, r, e) >= 0:
-            raise _Rejected(StopReason.INVALID_INPUT, self.solver.out_of_range(r, e))
+            raise _Rejected(StopReason.OUT_OF_RANGE, self.solver.out_of_range(r, e))
         return r, e, stamp
 
     # -- state changes ----------------------------------------------------------
+    def _open_episode(self, reason: StopReason, message: str, stamp: int, hard: bool) -> None:
+        start = self.last_stamp_ns if self.localised and self.last_stamp_ns else 0
+        self._episode = Episode(reason, hard, message, start, _int_stamp(stamp))
+        self._episodes.append(self._episode)
+        self.episodes_opened += 1
+
+    def _update_episode(self, **changes) -> None:
+        new = dataclasses.replace(self._episode, **changes)
+        self._episodes[-1] = new
+        self._episode = new
+
     def _latch(self, reason: StopReason, message: str = "", stamp=0) -> None:
-        """Latch the stop for ``reason``; ``message`` and ``stamp`` (the
-        sample that caused it) are kept until the next relocalisation."""
-        if not self.stopped:
+        """A hard stop for ``reason`` (or a soft one with ``auto_recover``
+        off): published at once, latched until a reset. ``message`` and
+        ``stamp`` (the sample that caused it) are kept until then."""
+        if self.latched:
+            return
+        self.latched = True
+        self.acquiring = False
+        self.stop_reason = reason
+        self._stop_cause = (message, _int_stamp(stamp))
+        if not self.stopped:  # from tracking: a new stop
             self.stopped = True
-            self.stop_reason = reason
-            self.acquiring = False
             self._stops += 1
             self._stops_by[reason.value] += 1
-            self._stop_cause = (message, _int_stamp(stamp))
+            self._hard_stops += 1
+            self._soft_stops += reason.soft
+            self._open_episode(reason, message, stamp, hard=True)
+        elif self._episode is not None and self._episode.end_ns is None:  # a soft stop that turned hard
+            self._hard_stops += 1
+            self._update_episode(hard=True, cause=reason, message=message)
+
+    def _publish_soft(self, stamp) -> None:
+        """The grace time ran out: publish the stop for the first soft cause
+        (stale input when no sample came at all)."""
+        if self._pending is not None:
+            reason, message, _ = self._pending
+        else:
+            reason, message = StopReason.STALE_INPUT, "stale input: no valid sample"
+            self._missed_by[reason.value] += 1
+        gap = (_int_stamp(stamp) - (self.last_stamp_ns or 0)) * 1e-9
+        message = f"{message} (no certified sample for {gap:.3f} s, max_uncertified_s = {self.config.max_uncertified_s:g} s)"
+        if not self.config.auto_recover:
+            return self._latch(reason, message, stamp)
+        self.stopped = True
+        self.stop_reason = reason
+        self._stop_cause = (message, _int_stamp(stamp))
+        self._latest_ns = max(self._latest_ns, _int_stamp(stamp))
+        self._stops += 1
+        self._stops_by[reason.value] += 1
+        self._soft_stops += 1
+        self._open_episode(reason, message, stamp, hard=False)
+
+    def _soft(self, reason: StopReason, message: str, stamp, t_ns) -> None:
+        """A soft cause at ``t_ns`` (the clock, else the sample's stamp): kept
+        as the pending cause; the stop is published once the grace time has
+        run out."""
+        self._missed_by[reason.value] += 1
+        self._latest_ns = max(self._latest_ns, int(t_ns or 0))
+        if self._pending is None:
+            self._pending = (reason, message, _int_stamp(stamp))
+        if self.localised and not self.stopped and self._grace_expired(t_ns):
+            self._publish_soft(t_ns)
+
+    def _grace_expired(self, t_ns: int) -> bool:
+        if self.last_stamp_ns is None:
+            return True
+        excused = min(self._excused_s, MAX_EXCUSED_STALL_S)
+        return (int(t_ns) - self.last_stamp_ns) * 1e-9 - excused > self.config.max_uncertified_s
+
+    def _certified(self, res: CertifyResult, stamp: int, how: str | None, now_ns: int | None) -> str:
+        """A certified pose at ``stamp``: tracking from it. Releases a
+        published stop when the sample is current; returns a note for the
+        message."""
+        if self.localised and self.last_stamp_ns:
+            self._longest_gap_s = max(self._longest_gap_s, (stamp - self.last_stamp_ns) * 1e-9)
+        if self._pending is not None and not self.stopped:
+            self._rides += 1
+        self.localised = True
+        self.last_pose, self.last_stamp_ns = res.pose, stamp
+        self._record_solution(res)
+        self._pending = None
+        self._excused_s = 0.0
+        if not self.stopped:
+            return ""
+        age = 0.0 if now_ns is None else (int(now_ns) - stamp) * 1e-9
+        if age > self.config.max_uncertified_s + self._busy_s:
+            self._pending = (StopReason.STALE_INPUT, f"stale input: the certified sample is {age:.3f} s old", stamp)
+            return f"; stale input: the sample is {age:.3f} s old, the stop stays until a current sample is certified"
+        if self._episode is not None and self._episode.end_ns is None:
+            self._update_episode(end_ns=stamp, recovered_by=how)
+            if self._episode.duration_s is not None:
+                self._stopped_s += self._episode.duration_s
+        if how in ("certify", "solve_all"):
+            self._recovered_by[how] += 1
+        self.stopped, self.latched, self.stop_reason = False, False, StopReason.NONE
+        self._stop_cause = None
+        return ""
 
     def _outcome(self, stamp, accepted, result, message, solve_time=0.0) -> SampleOutcome:
         self._last_message = message
         s = _int_stamp(stamp)
-        return SampleOutcome(s, accepted, result, self.stopped, self.stop_reason, message, float(solve_time))
+        return SampleOutcome(s, accepted, result, self.stopped, self.stop_reason, message, float(solve_time), self.latched)
 
-    def _reject(self, stamp, reason: StopReason, message: str) -> SampleOutcome:
+    def _reject(self, stamp, reason: StopReason, message: str, now_ns: int | None = None) -> SampleOutcome:
         self._rejected += 1
         self._rejected_by[reason.value] += 1
-        self._latch(reason, f"rejected: {message}", stamp)
-        return self._outcome(stamp, False, None, f"rejected: {message}")
+        message = f"rejected: {message}"
+        if not reason.soft:
+            self._latch(reason, message, stamp)
+        elif self.localised and not self.latched:
+            # a rejected sample's stamp is not to be trusted: without a clock, no time has passed
+            t = now_ns if now_ns is not None else (self._last_valid.stamp_ns if self._last_valid is not None else 0)
+            self._soft(reason, message, stamp, t)
+        return self._outcome(stamp, False, None, message)
 
     def _record_solution(self, result: CertifyResult) -> None:
         sol = result.solutions[0]
@@ -489,14 +761,26 @@ class Tracker:
         self._last_hw = max(max(p - lo, hi - p) for p, (lo, hi) in zip(sol.pose.position.tolist(), b))
         self._last_ob = float(sol.orientation_bound)
 
+    def excuse_stall(self, seconds: float) -> None:
+        """The caller did not run for ``seconds`` (its process was frozen or
+        starved: :class:`gough_dk_ros.realtime.LoopMonitor`): that time is
+        not counted against the grace time of the present uncertified
+        stretch (at most :data:`MAX_EXCUSED_STALL_S` of it). No effect on
+        any ball: those come from the stamps."""
+        s = float(seconds)
+        if s > 0 and math.isfinite(s) and self.localised and not self.stopped:
+            self._excused_s += s
+            self._excused_total_s += s
+
     # -- per sample ---------------------------------------------------------------
     def process(self, m: Measurement, now_ns: int | None = None) -> SampleOutcome:
-        """Validate one sample and, while running, certify it (module docstring).
+        """Validate one sample and, while localised, certify it (module
+        docstring).
 
         ``now_ns``: the clock the stamps are on (default the wall clock), for
-        the ``max_future_s`` check. Never raises for a bad measurement; a
-        ``TypeError`` for something that is not a :class:`Measurement` is a
-        programming error.
+        the ``max_future_s`` check and the grace time. Never raises for a bad
+        measurement; a ``TypeError`` for something that is not a
+        :class:`Measurement` is a programming error.
         """
         t0 = time.perf_counter()
         try:
@@ -504,71 +788,128 @@ class Tracker:
         finally:
             self._busy_s = time.perf_counter() - t0
 
-    def _process(self, m: Measurement, now_ns: int | None = None) -> SampleOutcome:
-        self._samples += 1
-        try:
-            r, e, stamp = self._validate(m, now_ns=now_ns)
-        except _Rejected as exc:
-            return self._reject(m.stamp_ns, exc.reason, str(exc))
-        self._accepted += 1
-        self._last_valid = m
-        if self.stopped:
-            return self._outcome(stamp, True, None, f"stopped ({self.stop_reason.value}): sample kept for reset, not certified")
+    def _ball(self, stamp: int) -> tuple[float, float]:
         cfg = self.config
         dt = (stamp - self.last_stamp_ns) * 1e-9
         # The true last pose lies anywhere in the last certified enclosure
         # (a region under uncertain geometry), not only at its estimate.
         lin = cfg.max_linear_velocity * dt + cfg.linear_margin + _SQRT3_UP * (self._last_hw or 0.0)
         ang = min(cfg.max_angular_velocity * dt + cfg.angular_margin + (self._last_ob or 0.0), math.pi)
-        budget = cfg.relocalise_budget_s if self.acquiring else cfg.time_budget_s
-        try:
-            res = self.solver.certify(
-                r, e, center=self.last_pose, linear_radius=lin, angular_radius=ang, budget_s=budget
-            )
-        except InputError as exc:  # validated above; anything left is still bad input
-            return self._reject(stamp, StopReason.INVALID_INPUT, str(exc))
+        return lin, ang
+
+    def _certify(self, r, e, lin: float, ang: float, budget: float) -> CertifyResult:
+        res = self.solver.certify(r, e, center=self.last_pose, linear_radius=lin, angular_radius=ang, budget_s=budget)
         self._times.append(res.time_s)
         self._verdicts[res.status] += 1
         self._last_verdict = res.status
+        return res
+
+    def _process(self, m: Measurement, now_ns: int | None = None) -> SampleOutcome:
+        self._samples += 1
+        try:
+            r, e, stamp = self._validate(m, now_ns=now_ns)
+        except _Rejected as exc:
+            return self._reject(m.stamp_ns, exc.reason, str(exc), now_ns)
+        self._accepted += 1
+        self._last_valid = m
+        self._latest_ns = max(self._latest_ns, stamp)
+        if self.latched:
+            return self._outcome(stamp, True, None, f"stopped ({self.stop_reason.value}): sample kept for reset, not certified")
+        if not self.localised:
+            return self._outcome(stamp, True, None, "not localised: sample kept, not certified")
+        if self.stopped:
+            return self._recover(r, e, stamp, now_ns)
+        if self._grace_expired(now_ns if now_ns is not None else stamp):  # a sample after a long gap: recover at once
+            self._publish_soft(now_ns if now_ns is not None else stamp)
+            if self.stopped and not self.latched:
+                return self._recover(r, e, stamp, now_ns)
+            return self._outcome(stamp, True, None, f"stopped ({self.stop_reason.value}): sample kept for reset, not certified")
+        cfg = self.config
+        lin, ang = self._ball(stamp)
+        budget = cfg.relocalise_budget_s if self.acquiring else cfg.time_budget_s
+        try:
+            res = self._certify(r, e, lin, ang, budget)
+        except InputError as exc:  # validated above; anything left is still bad input
+            return self._reject(stamp, StopReason.INVALID_INPUT, str(exc), now_ns)
         if res.status is Verdict.UNIQUE:
-            self.last_pose = res.pose
-            self.last_stamp_ns = stamp
-            self._record_solution(res)
+            self._certified(res, stamp, None, now_ns)
             if self.acquiring and (res.boxes == 0 or res.time_s <= cfg.time_budget_s):
                 self.acquiring = False  # back in the real-time regime
             return self._outcome(stamp, True, res, res.reason, res.time_s)
         message = f"{res.status.value}: {res.reason}"
-        self._latch(_VERDICT_STOP[res.status], message, stamp)
+        if res.status is Verdict.UNDECIDED and res.timed_out:
+            self._soft(StopReason.DEADLINE, message, stamp, now_ns if now_ns is not None else stamp)
+        else:
+            self._latch(_VERDICT_STOP[res.status], message, stamp)
         return self._outcome(stamp, True, res, message, res.time_s)
 
-    def reject(self, stamp_ns: int, message: str, reason: StopReason = StopReason.INVALID_INPUT) -> SampleOutcome:
+    def _recover(self, r, e, stamp: int, now_ns: int | None) -> SampleOutcome:
+        """One attempt to end a soft stop with a proof (module docstring)."""
+        cfg = self.config
+        t0 = time.perf_counter()
+        lin, ang = self._ball(stamp)
+        why = ""
+        if lin <= cfg.recovery_radius_m or self.acquiring:
+            res = self._certify(r, e, lin, ang, cfg.relocalise_budget_s)
+            if res.status is Verdict.UNIQUE:
+                note = self._certified(res, stamp, "certify", now_ns)
+                self.acquiring = bool(note) or not (res.boxes == 0 or res.time_s <= cfg.time_budget_s)
+                msg = f"recovered by certify in the ball of {lin:.4g} m, {ang:.4g} rad: {res.reason}{note}"
+                return self._outcome(stamp, True, res, msg, res.time_s)
+            if res.status is Verdict.NONE:
+                message = f"none: {res.reason} (recovery ball {lin:.4g} m, {ang:.4g} rad)"
+                self._latch(StopReason.NO_SOLUTION, message, stamp)
+                return self._outcome(stamp, True, res, message, res.time_s)
+            why = f"certify in the ball of {lin:.4g} m: {res.status.value} ({res.reason}); "
+        try:
+            sa = self.solver.solve_all(r, e, above_base=cfg.above_base, joint_limits=cfg.joint_limits,
+                                       budget_s=cfg.relocalise_budget_s)
+        except InputError as exc:
+            return self._reject(stamp, StopReason.INVALID_INPUT, str(exc), now_ns)
+        ok, verdict = _solve_all_verdict(sa)
+        spent = time.perf_counter() - t0
+        if ok:
+            res = CertifyResult(Verdict.UNIQUE, sa.solutions, verdict, (Proof.SOLVE_ALL,), sa.time_s, sa.boxes, True)
+            self._busy_s = spent
+            note = self._certified(res, stamp, "solve_all", now_ns)
+            self.acquiring = True  # the next ball spans the relocalisation's own time
+            return self._outcome(stamp, True, res, f"recovered by solve_all: {why}{verdict}{note}", spent)
+        message = f"recovery by solve_all failed: {why}{verdict}"
+        if sa.timed_out:  # time alone: try again on a later sample
+            self._missed_by[StopReason.DEADLINE.value] += 1
+        else:
+            reason = StopReason.NO_SOLUTION if sa.complete and not sa.solutions else (
+                StopReason.NOT_LOCALISED if sa.complete else StopReason.UNDECIDED)
+            self._latch(reason, message, stamp)
+        return self._outcome(stamp, True, None, message, spent)
+
+    def reject(self, stamp_ns: int, message: str, reason: StopReason = StopReason.INVALID_INPUT,
+               now_ns: int | None = None) -> SampleOutcome:
         """Record a sample rejected before it became a :class:`Measurement`
-        (by a message adapter: unknown joint names, an unmatched size, a bad
-        error message). Counted and latched exactly like a rejected sample."""
-        if reason not in (StopReason.INVALID_INPUT, StopReason.TIME_BACKWARDS):
-            raise ValueError(f"a rejection is invalid_input or time_backwards, not {reason.value}")
+        (by a message adapter: unknown joint names, an unmatched size), or
+        an error-bound message that cannot be used
+        (:attr:`StopReason.INVALID_ERRORS`). Counted exactly like a rejected
+        sample: soft reasons are dropped within the grace time, hard ones
+        latch."""
+        if reason not in (StopReason.INVALID_INPUT, StopReason.TIME_BACKWARDS, StopReason.INVALID_ERRORS):
+            raise ValueError(f"a rejection is invalid_input, time_backwards or invalid_errors, not {reason.value}")
         self._samples += 1
-        return self._reject(stamp_ns, reason, message)
+        return self._reject(stamp_ns, reason, message, now_ns)
 
     def check_stale(self, now_ns: int) -> SampleOutcome | None:
-        """Latch :attr:`StopReason.STALE_INPUT` when running and no valid
-        sample has been seen for ``max_sample_gap_s``.
-
-        ``now_ns`` is on the stamps' clock (the node passes its ROS clock;
-        a replay, the record time). A caller that solves on the thread that
-        receives samples cannot receive any while it solves, so the wall time
-        of the tracker's last call is added to the allowed gap. Returns None
-        when nothing changed (already stopped, or not stale).
-        """
-        if self.stopped or self.last_stamp_ns is None:
+        """Publish the soft stop when no sample has been certified for
+        ``max_uncertified_s`` (less the excused stalls) by ``now_ns``, on
+        the stamps' clock (the node passes its ROS clock every 10 ms; a
+        replay, the record time). The cause is the first soft cause since the
+        last certified sample, or :attr:`StopReason.STALE_INPUT` when no
+        sample came. Returns None when nothing changed."""
+        if self.stopped or not self.localised:
             return None
-        gap = (int(now_ns) - self.last_stamp_ns) * 1e-9
-        allowed = self.config.max_sample_gap_s + self._busy_s
-        if gap <= allowed:
+        self._latest_ns = max(self._latest_ns, int(now_ns))
+        if not self._grace_expired(now_ns):
             return None
-        message = f"stale input: no valid sample for {gap:.3f} s (limit {allowed:.3f} s)"
-        self._latch(StopReason.STALE_INPUT, message, now_ns)
-        return self._outcome(now_ns, False, None, message)
+        self._publish_soft(now_ns)
+        return self._outcome(now_ns, False, None, self._stop_cause[0] if self._stop_cause else "stale input")
 
     # -- relocalisation ---------------------------------------------------------
     def localise(
@@ -583,28 +924,31 @@ class Tracker:
         its proofs are ``(Proof.SOLVE_ALL,)``), so a caller can publish it.
 
         With ``now_ns`` (the node's clock) the sample must also be current:
-        one older than ``max_sample_gap_s`` (plus the relocalisation's own
-        time) leaves the stop latched as stale input, so that success means
-        tracking has truly resumed.
+        one older than ``max_uncertified_s`` (plus the relocalisation's own
+        time) leaves the stop published, as stale input, until a current
+        sample is certified (by itself, with ``auto_recover``).
         """
         t0 = time.perf_counter()
         try:
             o = self._localise(m, initial_pose, now_ns)
         finally:
             self._busy_s = time.perf_counter() - t0
-        if now_ns is not None and not o.stop:
-            o = self.check_stale(now_ns + round(self._busy_s * 1e9)) or o
-        if o.stop and self.stop_reason is StopReason.NOT_LOCALISED:
+        if o.stop and not self.latched and not self.localised:
             self._stop_cause = (o.message, o.stamp_ns)  # why this relocalisation did not resume
         return o
 
     def _localise(self, m: Measurement | None, initial_pose: Pose | None, now_ns: int | None = None) -> SampleOutcome:
+        t_start = time.perf_counter()
         self.start_attempted = True
-        if not self.stopped:
-            self._latch(StopReason.NOT_LOCALISED, "relocalising", 0)
-        self.stopped, self.stop_reason, self.acquiring = True, StopReason.NOT_LOCALISED, False
         if initial_pose is not None and not isinstance(initial_pose, Pose):
             raise TypeError(f"initial_pose must be a Pose, got {type(initial_pose).__name__}")
+        if not self.stopped:  # a reset while tracking: a stop of its own
+            self._stops += 1
+            self._stops_by[StopReason.NOT_LOCALISED.value] += 1
+            self._open_episode(StopReason.NOT_LOCALISED, "relocalising", 0, hard=True)
+        self.stopped, self.stop_reason, self.latched, self.acquiring = True, StopReason.NOT_LOCALISED, False, False
+        self.localised = False
+        self._pending = None
         if m is None:
             m = self._last_valid
             if m is None:
@@ -620,6 +964,7 @@ class Tracker:
             return self._outcome(m.stamp_ns, False, None, f"relocalisation refused: {exc}")
         self._last_valid = m
         cfg = self.config
+        timed_out = False
         try:
             if initial_pose is not None:
                 centre = make_pose(initial_pose.position, initial_pose.orientation)
@@ -630,7 +975,7 @@ class Tracker:
                 ok = res.status is Verdict.UNIQUE
                 how = f"around the initial pose ({RESET_LINEAR_RADIUS_M:g} m, {RESET_ANGULAR_RADIUS_RAD:g} rad)"
                 why = res.reason if ok else f"{res.status.value}: {res.reason}"
-                t = res.time_s
+                t, timed_out = res.time_s, res.timed_out
             else:
                 sa = self.solver.solve_all(
                     r, e, above_base=cfg.above_base, joint_limits=cfg.joint_limits,
@@ -638,7 +983,7 @@ class Tracker:
                 )
                 ok, why = _solve_all_verdict(sa)
                 how = "by solve_all"
-                t = sa.time_s
+                t, timed_out = sa.time_s, sa.timed_out
                 res = (
                     CertifyResult(Verdict.UNIQUE, sa.solutions, why, (Proof.SOLVE_ALL,), sa.time_s, sa.boxes, True)
                     if ok else None
@@ -648,13 +993,18 @@ class Tracker:
             return self._outcome(stamp, False, None, f"relocalisation refused: {exc}")
         if not ok:
             self._reloc_fail += 1
-            return self._outcome(stamp, True, None, f"relocalisation {how} failed: {why}", t)
+            message = f"relocalisation {how} failed: {why}"
+            if not timed_out or not cfg.auto_recover:  # a proof of no pose, or of an ambiguity: needs a reset
+                self._latch(StopReason.NOT_LOCALISED, message, stamp)
+            return self._outcome(stamp, True, None, message, t)
         self._reloc_ok += 1
-        self.stopped, self.stop_reason, self.acquiring = False, StopReason.NONE, True
-        self._stop_cause = None
-        self.last_pose, self.last_stamp_ns = res.pose, stamp
-        self._record_solution(res)
-        return self._outcome(stamp, True, res, f"relocalised {how}: {why}", t)
+        self._busy_s = time.perf_counter() - t_start
+        note = self._certified(res, stamp, "reset", now_ns)
+        self.acquiring = True
+        if note:
+            self._stop_cause = (f"relocalised {how}, but the sample is stale input{note}", stamp)
+            self.stop_reason = StopReason.STALE_INPUT
+        return self._outcome(stamp, True, res, f"relocalised {how}: {why}{note}", t)
 
     def reset(
         self, m: Measurement | None = None, initial_pose: Pose | None = None, now_ns: int | None = None
@@ -664,18 +1014,18 @@ class Tracker:
         return (not o.stop, o.message)
 
     def step(self, m: Measurement, initial_pose: Pose | None = None, now_ns: int | None = None) -> SampleOutcome:
-        """:meth:`process` with the start-up rule: until a localisation has
-        been attempted, a valid sample triggers :meth:`localise` on it (with
-        ``initial_pose`` when given). The node and the replay call this.
+        """:meth:`process` with the start-up rule: while not localised and
+        not latched, a valid sample triggers :meth:`localise` on it (with
+        ``initial_pose`` when given): the first sample, and, with
+        ``auto_recover``, every later one after a localisation cut short by
+        its budget. The node and the replay call this.
 
         With ``now_ns`` (the receive time on the stamps' clock: the node's
-        clock, a bag's record time), a sample that leaves the tracker running
-        is then checked with :meth:`check_stale`: a sample already older than
-        ``max_sample_gap_s`` is stale input, and the stale outcome is
-        returned instead (its pose is not published).
+        clock, a bag's record time), the grace time is checked too, as by
+        :meth:`check_stale`.
         """
         o = self.process(m, now_ns)  # validates, counts and remembers the sample
-        if not self.start_attempted and o.accepted:
+        if not self.localised and not self.latched and o.accepted:
             return self.localise(m, initial_pose, now_ns)
         if now_ns is not None and not o.stop:
             o = self.check_stale(now_ns) or o
@@ -694,6 +1044,9 @@ class Tracker:
         lv = self._last_valid
         errs = tuple(float(x) for x in lv.errors) if lv is not None else None
         cause = self._stop_cause if self.stopped else None
+        uncertified = 0.0
+        if self.localised and self.last_stamp_ns and (self._pending is not None or self.stopped):
+            uncertified = max(0.0, (self._latest_ns - self.last_stamp_ns) * 1e-9)
         return TrackerStats(
             samples=self._samples,
             accepted=self._accepted,
@@ -720,6 +1073,18 @@ class Tracker:
             acquiring=self.acquiring,
             stop_message=cause[0] if cause else "",
             stop_stamp_ns=cause[1] if cause else 0,
+            latched=self.latched,
+            missed_by_reason=types.MappingProxyType(dict(self._missed_by)),
+            soft_stops=self._soft_stops,
+            hard_stops=self._hard_stops,
+            rides=self._rides,
+            recoveries=sum(self._recovered_by.values()),
+            recoveries_by=types.MappingProxyType(dict(self._recovered_by)),
+            longest_uncertified_s=self._longest_gap_s,
+            stopped_s=self._stopped_s,
+            excused_stall_s=self._excused_total_s,
+            uncertified_s=uncertified,
+            episodes=tuple(self._episodes),
         )
 
 

@@ -9,6 +9,10 @@ outcome) and nothing else.
   ``std_msgs/Float64MultiArray`` -> half-widths.
 - :mod:`.sync` (plain Python): :class:`LegSynchroniser` for six per-leg
   topics, and the skew widening of the half-widths.
+- :mod:`.cdr` (plain Python): serialized JointState in, serialized
+  PoseStamped and PoseWithCovarianceStamped out, for the 1 kHz path.
+- :mod:`.bounds` (plain): the certified half-widths and the covariance
+  diagonal that carries them.
 - :mod:`.outputs` (rclpy message types): PoseStamped,
   PoseWithCovarianceStamped (bounds as covariance), Bool, Marker,
   DiagnosticArray. Imported on first use, so the input side works without
@@ -19,6 +23,8 @@ from __future__ import annotations
 
 import importlib
 
+from .bounds import bounds_covariance, bounds_diagonal, position_half_widths
+from .cdr import JointStateReader, PoseWriter
 from .errors import AdapterError
 from .inputs import (
     DEFAULT_LEG_NAMES,
@@ -26,6 +32,7 @@ from .inputs import (
     errors_from_multiarray,
     float64_reading,
     joint_state_to_measurement,
+    legs_in_robot_order,
     per_leg_joint_state,
 )
 from .stamps import ns_to_stamp, stamp_to_ns
@@ -33,8 +40,6 @@ from .sync import LegSynchroniser, SyncedSample, SyncStats, skew_inflated_errors
 
 _OUTPUTS = (
     "MARKER_MIN_SCALE_M",
-    "position_half_widths",
-    "bounds_covariance",
     "pose_stamped",
     "pose_with_bounds",
     "stop_msg",
@@ -48,6 +53,7 @@ __all__ = [
     "AdapterError",
     "DEFAULT_LEG_NAMES",
     "check_leg_names",
+    "legs_in_robot_order",
     "joint_state_to_measurement",
     "per_leg_joint_state",
     "float64_reading",
@@ -58,6 +64,11 @@ __all__ = [
     "SyncedSample",
     "SyncStats",
     "skew_inflated_errors",
+    "position_half_widths",
+    "bounds_diagonal",
+    "bounds_covariance",
+    "JointStateReader",
+    "PoseWriter",
     *_OUTPUTS,
 ]
 

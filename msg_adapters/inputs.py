@@ -26,6 +26,7 @@ from .stamps import stamp_to_ns
 __all__ = [
     "DEFAULT_LEG_NAMES",
     "check_leg_names",
+    "legs_in_robot_order",
     "joint_state_to_measurement",
     "per_leg_joint_state",
     "float64_reading",
@@ -62,6 +63,33 @@ def _positions(msg, stamp: int) -> np.ndarray:
         raise AdapterError("position is not an array of numbers", stamp) from None
 
 
+def legs_in_robot_order(names: Sequence[str], n_positions: int, leg_names: Sequence[str], stamp: int = 0) -> list[int] | None:
+    """Where each leg's reading is among a JointState's ``position``: the
+    index of ``leg_names[i]`` in ``names``, robot order; None when ``names``
+    is empty and there are exactly 6 positions (robot order by convention).
+    The rules are those of :func:`joint_state_to_measurement`.
+
+    Raises :class:`AdapterError` with the reason and ``stamp``.
+    """
+    names = list(names)
+    if not names:
+        if n_positions != N_LEGS:
+            raise AdapterError(f"no joint names and {n_positions} positions (need {N_LEGS} in robot order)", stamp)
+        return None
+    if n_positions != len(names):
+        raise AdapterError(f"{len(names)} joint names but {n_positions} positions", stamp)
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise AdapterError(f"duplicate joint names {dup}", stamp)
+    missing = [n for n in leg_names if n not in names]
+    extra = [n for n in names if n not in leg_names]
+    if missing or extra:
+        parts = ([f"missing legs {missing}"] if missing else []) + ([f"unexpected joints {extra}"] if extra else [])
+        raise AdapterError("; ".join(parts) + f" (expected {list(leg_names)})", stamp)
+    index = {n: i for i, n in enumerate(names)}
+    return [index[n] for n in leg_names]
+
+
 def joint_state_to_measurement(msg, leg_names: Sequence[str], errors) -> Measurement:
     """A ``sensor_msgs/JointState`` with the six legs -> :class:`Measurement`.
 
@@ -73,7 +101,7 @@ def joint_state_to_measurement(msg, leg_names: Sequence[str], errors) -> Measure
         :func:`check_leg_names` by the caller, once).
     errors: the half-widths (m) to apply, robot order (the latest known).
 
-    Name matching:
+    Name matching (:func:`legs_in_robot_order`):
 
     - ``name`` lists each of ``leg_names`` exactly once, in any order, and
       nothing else; ``position`` has as many entries as ``name``. The readings
@@ -85,6 +113,9 @@ def joint_state_to_measurement(msg, leg_names: Sequence[str], errors) -> Measure
       only; the order is then the robot's by convention. Any other size is
       rejected.
 
+    The node reads the same message serialized, with
+    :class:`msg_adapters.cdr.JointStateReader`, by the same rules.
+
     Raises
     ------
     AdapterError
@@ -92,23 +123,8 @@ def joint_state_to_measurement(msg, leg_names: Sequence[str], errors) -> Measure
     """
     stamp = stamp_to_ns(msg.header.stamp)
     pos = _positions(msg, stamp)
-    names = list(msg.name)
-    if not names:
-        if pos.size != N_LEGS:
-            raise AdapterError(f"no joint names and {pos.size} positions (need {N_LEGS} in robot order)", stamp)
-        return Measurement(pos, np.asarray(errors, dtype=float), stamp)
-    if pos.size != len(names):
-        raise AdapterError(f"{len(names)} joint names but {pos.size} positions", stamp)
-    dup = sorted({n for n in names if names.count(n) > 1})
-    if dup:
-        raise AdapterError(f"duplicate joint names {dup}", stamp)
-    missing = [n for n in leg_names if n not in names]
-    extra = [n for n in names if n not in leg_names]
-    if missing or extra:
-        parts = ([f"missing legs {missing}"] if missing else []) + ([f"unexpected joints {extra}"] if extra else [])
-        raise AdapterError("; ".join(parts) + f" (expected {list(leg_names)})", stamp)
-    index = {n: i for i, n in enumerate(names)}
-    lengths = pos[[index[n] for n in leg_names]]
+    order = legs_in_robot_order(msg.name, pos.size, leg_names, stamp)
+    lengths = pos if order is None else pos[order]
     return Measurement(lengths, np.asarray(errors, dtype=float), stamp)
 
 

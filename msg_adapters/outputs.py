@@ -1,25 +1,22 @@
 """Tracker outcomes -> ROS messages (imports the rclpy message types).
 
-The numbers come from :func:`position_half_widths` and
-:func:`bounds_covariance`, which are plain, so a bag writer with another
-message library can reuse them.
+The numbers come from :mod:`.bounds` (plain, so a bag writer with another
+message library, or the serialized path of :mod:`.cdr`, reuses them).
 """
 
 from __future__ import annotations
 
 from typing import Mapping
 
-import numpy as np
-
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
 from std_msgs.msg import Bool
 from visualization_msgs.msg import Marker
 
-from gough_dk_ros import rounding as rd
-from gough_dk_ros.results import CertifyResult, Verdict
+from gough_dk_ros.results import CertifyResult
 from gough_dk_ros.tracker import StopReason, TrackerStats
 
+from .bounds import bounds_covariance, position_half_widths, unique_solution as _unique
 from .stamps import ns_to_stamp
 
 __all__ = [
@@ -38,41 +35,6 @@ __all__ = [
 MARKER_MIN_SCALE_M = 1e-6
 """Smallest edge (m) of the enclosure cube, for display only: RViz does not
 draw a zero-size cube. It only ever enlarges the drawn box."""
-
-
-def _unique(result: CertifyResult):
-    if result is None or result.status is not Verdict.UNIQUE:
-        raise ValueError("only a unique verdict has a pose to publish")
-    return result.solutions[0]
-
-
-def position_half_widths(result: CertifyResult) -> list[float]:
-    """The 3 half-widths (m) of the certified position bounds *around the
-    published pose*: ``max(p - lo, hi - p)`` per axis, rounded up (the pose
-    need not be the box centre)."""
-    sol = _unique(result)
-    up = rd.up1
-    return [max(up(p - lo), up(hi - p)) for p, (lo, hi) in zip(sol.pose.position.tolist(), sol.position_bounds.tolist())]
-
-
-def bounds_covariance(result: CertifyResult) -> np.ndarray:
-    """Row-major 6x6 ``covariance`` (36 values) of
-    ``PoseWithCovarianceStamped`` (x, y, z, rot-x, rot-y, rot-z) carrying
-    **certified bounds, not probabilities**.
-
-    The diagonal holds squared half-widths: ``h_x^2, h_y^2, h_z^2`` from
-    :func:`position_half_widths`, then ``theta^2`` three times, ``theta`` the
-    certified orientation bound (largest rotation angle, rad, between the
-    published orientation and any orientation consistent with the readings).
-    The true pose satisfies ``|x - x_pub| <= sqrt(cov[0])`` etc. for every
-    length vector in the error box; off-diagonal terms are 0. A consumer
-    that reads this as a Gaussian covariance gets a very conservative one.
-    """
-    sol = _unique(result)
-    th = float(sol.orientation_bound)
-    cov = np.zeros(36)
-    cov[::7] = [rd.up1(v * v) for v in (*position_half_widths(result), th, th, th)]
-    return cov
 
 
 def _fill_header(header, stamp_ns: int, frame_id: str) -> None:
@@ -141,13 +103,14 @@ def delete_marker(stamp_ns: int, frame_id: str, ns: str = "enclosure") -> Marker
 
 
 def diagnostic_level(stats: TrackerStats) -> bytes:
-    """OK while tracking, WARN when not (yet) localised, ERROR on any other
-    latched stop. In rclpy the level is ``bytes``."""
+    """OK while tracking; WARN when not (yet) localised, or during a soft
+    stop (it recovers by itself); ERROR on a latched stop (it needs
+    ``~/reset``). In rclpy the level is ``bytes``."""
     if not stats.stopped:
         return DiagnosticStatus.OK
-    if stats.stop_reason is StopReason.NOT_LOCALISED:
-        return DiagnosticStatus.WARN
-    return DiagnosticStatus.ERROR
+    if stats.latched and stats.stop_reason is not StopReason.NOT_LOCALISED:
+        return DiagnosticStatus.ERROR
+    return DiagnosticStatus.WARN
 
 
 def _fmt(v) -> str:
@@ -164,6 +127,15 @@ def _fmt(v) -> str:
     return str(v)
 
 
+def _episode_text(e) -> str:
+    if e is None:
+        return "none"
+    kind = "hard" if e.hard else "soft"
+    end = (f"came back by {e.recovered_by} after {e.duration_s * 1e3:.1f} ms without a certified pose"
+           if e.duration_s is not None else ("ended by " + e.recovered_by if e.recovered_by else "open"))
+    return f"{e.cause.value} ({kind}): {end}"
+
+
 def diagnostics(
     stats: TrackerStats,
     node_name: str,
@@ -177,16 +149,19 @@ def diagnostics(
     st.name = f"{node_name}: tracker"
     st.hardware_id = hardware_id
     st.level = diagnostic_level(stats)
-    if stats.stopped:  # the cause, kept until a relocalisation; the latest sample's message is a value
-        st.message = f"STOP ({stats.stop_reason.value}): {stats.stop_message or stats.last_message}"
+    if stats.stopped:  # the cause, kept until the stop ends; the latest sample's message is a value
+        kind = "latched until ~/reset" if stats.latched else "recovering"
+        st.message = f"STOP ({stats.stop_reason.value}, {kind}): {stats.stop_message or stats.last_message}"
     else:
         st.message = f"tracking: {stats.last_message}"
     p50 = None if stats.solve_time_p50_s is None else stats.solve_time_p50_s * 1e3
     p99 = None if stats.solve_time_p99_s is None else stats.solve_time_p99_s * 1e3
     tmax = None if stats.solve_time_max_s is None else stats.solve_time_max_s * 1e3
+    last = stats.episodes[-1] if stats.episodes else None
     values = {
         "stop": stats.stopped,
         "stop_reason": stats.stop_reason,
+        "latched": stats.latched,
         "acquiring": stats.acquiring,
         "last_verdict": stats.last_verdict,
         "last_message": stats.last_message,
@@ -202,6 +177,17 @@ def diagnostics(
         "rejected_by_reason": stats.rejected_by_reason,
         "stops": stats.stops,
         "stops_by_reason": stats.stops_by_reason,
+        "soft_stops": stats.soft_stops,
+        "hard_stops": stats.hard_stops,
+        "recoveries": stats.recoveries,
+        "recoveries_by": stats.recoveries_by,
+        "rides": stats.rides,
+        "missed_by_reason": stats.missed_by_reason,
+        "uncertified_ms": 1e3 * stats.uncertified_s,
+        "longest_uncertified_ms": 1e3 * stats.longest_uncertified_s,
+        "stopped_total_s": stats.stopped_s,
+        "excused_stall_ms": 1e3 * stats.excused_stall_s,
+        "last_episode": _episode_text(last),
         "relocalisations": stats.relocalisations,
         "relocalisation_failures": stats.relocalisation_failures,
         "solve_time_p50_ms": p50,

@@ -2,8 +2,11 @@
 
 - tracking along a smooth IK trajectory with noise inside the error bounds
   keeps the truth inside the certified bounds;
-- every fault latches the stop with the right reason, and the stop stays
-  latched until a successful reset;
+- every hard fault latches the stop with the right reason, and the stop
+  stays latched until a successful reset;
+- soft causes (a missed deadline, a dropped sample, an input gap) publish
+  the stop only after the grace time, and the tracker comes back by itself
+  with a proof (certify in the velocity ball, or solve_all);
 - relocalisation by solve_all and around an initial pose, resuming only on a
   proof of one pose;
 - configuration validation and pinned defaults.
@@ -25,6 +28,7 @@ from gough_dk_ros.kinematics import rotation_angle
 from gough_dk_ros.results import CertifyResult
 from gough_dk_ros.solver import DKSolver
 from gough_dk_ros.tracker import (
+    MAX_EXCUSED_STALL_S,
     RESET_ANGULAR_RADIUS_RAD,
     RESET_LINEAR_RADIUS_M,
     Measurement,
@@ -107,12 +111,16 @@ def test_config_defaults_are_pinned() -> None:
     c = TrackerConfig()
     assert (c.max_linear_velocity, c.max_angular_velocity) == (0.5, 1.0)
     assert (c.linear_margin, c.angular_margin) == (1e-3, 2e-3)
-    assert (c.time_budget_s, c.max_sample_gap_s, c.relocalise_budget_s) == (0.004, 0.05, 10.0)
+    assert (c.time_budget_s, c.max_uncertified_s, c.relocalise_budget_s) == (0.004, 0.02, 10.0)
+    assert c.auto_recover is True and c.recovery_radius_m == 0.1
     assert c.above_base is True and c.joint_limits is True
     assert (RESET_LINEAR_RADIUS_M, RESET_ANGULAR_RADIUS_RAD) == (5e-3, 0.05)
+    assert MAX_EXCUSED_STALL_S == 0.1
     assert [r.value for r in StopReason] == [
-        "none", "not_localised", "multiple", "no_solution", "undecided", "invalid_input", "stale_input", "time_backwards",
+        "none", "not_localised", "multiple", "no_solution", "undecided", "out_of_range", "invalid_errors",
+        "deadline", "invalid_input", "stale_input", "time_backwards",
     ]
+    assert {r.value for r in StopReason if r.soft} == {"deadline", "invalid_input", "stale_input", "time_backwards"}
 
 
 @pytest.mark.parametrize(
@@ -125,7 +133,9 @@ def test_config_defaults_are_pinned() -> None:
         ("angular_margin", math.inf),
         ("angular_margin", 4.0),
         ("time_budget_s", 0.0),
-        ("max_sample_gap_s", -0.1),
+        ("max_uncertified_s", -0.1),
+        ("recovery_radius_m", 0.0),
+        ("auto_recover", 1),
         ("relocalise_budget_s", math.nan),
         ("time_budget_s", True),
         ("max_linear_velocity", "0.5"),
@@ -240,30 +250,46 @@ def _bad(robot, kind, stamp):
         ("nan", "NaN"),
         ("inf", "infinite"),
         ("wrong_size", "6 values"),
-        ("negative", "non-positive length"),
         ("nan_error", "errors"),
         ("negative_error", "negative"),
-        ("beyond_range", "outside its range"),
         ("not_numbers", "not numbers"),
         ("zero_stamp", "not positive"),
         ("float_stamp", "integer nanoseconds"),
     ],
 )
-def test_invalid_sample_latches_invalid_input(solver, robot, kind, match) -> None:
+def test_a_malformed_sample_is_dropped_within_the_grace_time(solver, robot, kind, match) -> None:
+    """A malformed sample carries no information about the pose: it is
+    rejected and counted, and the stop is not published for it alone."""
     tr = running(solver)
     o = tr.process(_bad(robot, kind, tr.last_stamp_ns + PERIOD))
     assert isinstance(o, SampleOutcome)
-    assert not o.accepted and o.stop and o.result is None and o.pose is None
-    assert o.stop_reason is StopReason.INVALID_INPUT and tr.stop_reason is StopReason.INVALID_INPUT
+    assert not o.accepted and not o.stop and o.result is None and o.pose is None
     assert match in o.message
     assert tr.stats.rejected == 1 and tr.stats.rejected_by_reason == {"invalid_input": 1}
+    assert tr.stats.missed_by_reason == {"invalid_input": 1} and tr.stats.stops == 0
+    o = tr.process(meas(robot, TRUTH, tr.last_stamp_ns + 2 * PERIOD))
+    assert not o.stop and o.pose is not None
+    assert tr.stats.rides == 1
+
+
+@pytest.mark.parametrize("kind, match", [("negative", "non-positive length"), ("beyond_range", "outside its range")])
+def test_an_impossible_reading_is_a_hard_stop(solver, robot, kind, match) -> None:
+    """A reading no pose of the robot can produce proves a sensor or model
+    fault: latched at once, until a reset."""
+    tr = running(solver)
+    o = tr.process(_bad(robot, kind, tr.last_stamp_ns + PERIOD))
+    assert not o.accepted and o.stop and o.latched and o.stop_reason is StopReason.OUT_OF_RANGE
+    assert match in o.message
+    o = tr.process(meas(robot, TRUTH, tr.last_stamp_ns + 2 * PERIOD))
+    assert o.stop and o.result is None and "kept for reset" in o.message
+    assert tr.stats.hard_stops == 1 and tr.stats.episodes[-1].hard
 
 
 @pytest.mark.parametrize("delta, match", [(-PERIOD, "before the last valid"), (0, "duplicate")])
 def test_time_backwards_and_duplicates(solver, robot, delta, match) -> None:
     tr = running(solver)
     o = tr.process(meas(robot, TRUTH, tr.last_stamp_ns + delta))
-    assert not o.accepted and o.stop and o.stop_reason is StopReason.TIME_BACKWARDS
+    assert not o.accepted and not o.stop  # dropped: soft
     assert match in o.message
     assert tr.stats.rejected_by_reason == {"time_backwards": 1}
 
@@ -276,7 +302,7 @@ def test_bias_moving_the_solution_out_of_the_ball_is_no_solution(solver, robot) 
     L = inverse_kinematics(robot, TRUTH).copy()
     L[0] += 0.02
     o = tr.process(Measurement(L, robot.sensor_error, tr.last_stamp_ns + PERIOD))
-    assert o.accepted and o.stop and o.stop_reason is StopReason.NO_SOLUTION
+    assert o.accepted and o.stop and o.latched and o.stop_reason is StopReason.NO_SOLUTION
     assert o.result.status is Verdict.NONE and o.pose is None
 
 
@@ -289,13 +315,45 @@ def test_jump_faster_than_the_velocity_limit_is_no_solution(solver, robot) -> No
     assert tr.stats.none == 1
 
 
-def test_undecided_when_the_budget_is_too_small(solver, robot) -> None:
+def test_a_missed_deadline_is_soft_and_publishes_nothing_alone(solver, robot) -> None:
     """A 40 ms gap needs branch-and-prune; with a microsecond budget the core
-    cannot decide, and the tracker stops."""
-    tr = running(solver, TrackerConfig(time_budget_s=1e-6))
-    o = tr.process(meas(robot, TRUTH, tr.last_stamp_ns + 40_000_000))
-    assert o.stop and o.stop_reason is StopReason.UNDECIDED and o.result.status is Verdict.UNDECIDED
-    assert "budget" in o.message
+    cannot decide: the sample is dropped (a soft cause); the stop is
+    published once no sample has been certified for max_uncertified_s, and
+    the tracker comes back by itself."""
+    tr = running(solver, TrackerConfig(time_budget_s=1e-6, max_uncertified_s=0.05))
+    t = tr.last_stamp_ns + 40_000_000
+    o = tr.process(meas(robot, TRUTH, t))
+    assert not o.stop and o.result.status is Verdict.UNDECIDED and o.result.timed_out
+    assert "budget" in o.message and tr.stats.missed_by_reason == {"deadline": 1}
+    assert tr.check_stale(t + 9_000_000) is None  # 49 ms: still within the grace time
+    o = tr.check_stale(t + 11_000_000)  # 51 ms without a certified sample: the stop
+    assert o.stop and not o.latched and o.stop_reason is StopReason.DEADLINE and "max_uncertified_s" in o.message
+    o = tr.process(meas(robot, TRUTH, t + 20_000_000))  # recovery ignores time_budget_s (relocalise_budget_s)
+    assert not o.stop and o.pose is not None and "recovered by" in o.message, o.message
+    (e,) = tr.stats.episodes
+    assert e.cause is StopReason.DEADLINE and not e.hard and e.recovered_by in ("certify", "solve_all")
+    assert e.duration_s == pytest.approx(0.060)
+
+
+def test_undecided_for_a_structural_reason_is_hard(robot) -> None:
+    """An undecided verdict that more time would not change (stubbed core:
+    a real one needs a singular configuration) latches."""
+
+    class Stuck(DKSolver):
+        armed = False
+
+        def certify(self, *a, **kw):
+            res = super().certify(*a, **kw)
+            if not self.armed:
+                return res
+            return CertifyResult(Verdict.UNDECIDED, (), "3 boxes unresolved at the minimum width (near a singularity)",
+                                 (), 0.0, 3, False)
+
+    s = Stuck(robot)
+    tr = running(s)
+    s.armed = True
+    o = tr.process(meas(robot, TRUTH, tr.last_stamp_ns + PERIOD))
+    assert o.stop and o.latched and o.stop_reason is StopReason.UNDECIDED and "singularity" in o.message
 
 
 def test_multiple_latches_multiple(robot) -> None:
@@ -315,28 +373,124 @@ def test_multiple_latches_multiple(robot) -> None:
     tr = running(s)
     s.armed = True
     o = tr.process(meas(robot, TRUTH, tr.last_stamp_ns + PERIOD))
-    assert o.stop and o.stop_reason is StopReason.MULTIPLE and o.pose is None
+    assert o.stop and o.latched and o.stop_reason is StopReason.MULTIPLE and o.pose is None
     assert "multiple" in o.message
 
 
-def test_stale_input(solver, robot) -> None:
+def test_stale_input_is_soft_and_recovers(solver, robot) -> None:
     tr = running(solver)
     last = tr.last_stamp_ns
-    assert tr.check_stale(last + 10_000_000) is None  # 10 ms: fine
+    assert tr.check_stale(last + 10_000_000) is None  # 10 ms: within the grace time
     o = tr.check_stale(last + 1_000_000_000)  # 1 s without a sample
-    assert o is not None and o.stop and o.stop_reason is StopReason.STALE_INPUT and not o.accepted
+    assert o is not None and o.stop and not o.latched and o.stop_reason is StopReason.STALE_INPUT and not o.accepted
     assert "stale" in o.message
     assert tr.check_stale(last + 2_000_000_000) is None  # already stopped: nothing changed
-    assert tr.stats.stops_by_reason == {"stale_input": 1}
+    assert tr.stats.stops_by_reason == {"stale_input": 1} and tr.stats.soft_stops == 1
+    # 1.5 s later the ball is 0.75 m: beyond recovery_radius_m, so solve_all relocalises
+    t = last + 1_500_000_000
+    o = tr.process(meas(robot, TRUTH, t), now_ns=t + 100_000)
+    assert not o.stop and o.pose is not None and "recovered by solve_all" in o.message, o.message
+    assert_truth_inside(TRUTH, o.result)
+    assert tr.stats.recoveries_by == {"solve_all": 1} and tr.acquiring
+    o = tr.process(meas(robot, TRUTH, t + PERIOD))
+    assert not o.stop and o.pose is not None
+
+
+def test_a_200_ms_gap_recovers_by_certify_in_the_velocity_ball(solver, robot) -> None:
+    """The platform moved during the gap, within the velocity bounds: the
+    ball of 0.5 m/s x 0.2 s (about 0.1 m) holds it, and certify in it proves
+    the one pose."""
+    tr = running(solver, TrackerConfig(recovery_radius_m=0.12))
+    t = tr.last_stamp_ns
+    assert tr.check_stale(t + 30_000_000).stop
+    moved = rpy_pose(np.array(TRUTH.position) + [0.03, -0.02, 0.01], (11.0, -6.0, 17.0))  # 0.037 m, 0.04 rad
+    o = tr.process(meas(robot, moved, t + 200_000_000), now_ns=t + 200_500_000)
+    assert not o.stop and "recovered by certify" in o.message, o.message
+    assert_truth_inside(moved, o.result)
+    (e,) = tr.stats.episodes
+    assert e.recovered_by == "certify" and e.duration_s == pytest.approx(0.2)
+    assert tr.stats.longest_uncertified_s == pytest.approx(0.2)
+
+
+def test_a_jump_beyond_the_velocity_bounds_during_a_gap_is_a_hard_stop(solver, robot) -> None:
+    """After 20 ms the platform cannot be 5 cm away: certify in the recovery
+    ball proves no pose there (none), which latches."""
+    tr = running(solver)
+    t = tr.last_stamp_ns
+    assert tr.check_stale(t + 30_000_000).stop
+    jumped = make_pose(np.array(TRUTH.position) + [0.05, 0.0, 0.0], TRUTH.orientation)
+    o = tr.process(meas(robot, jumped, t + 40_000_000))
+    assert o.stop and o.latched and o.stop_reason is StopReason.NO_SOLUTION, o.message
+    (e,) = tr.stats.episodes
+    assert e.hard and e.cause is StopReason.NO_SOLUTION and e.end_ns is None
+
+
+def test_without_auto_recover_a_soft_stop_latches(solver, robot) -> None:
+    tr = running(solver, TrackerConfig(auto_recover=False))
+    t = tr.last_stamp_ns
+    o = tr.check_stale(t + 30_000_000)
+    assert o.stop and o.latched and o.stop_reason is StopReason.STALE_INPUT
+    o = tr.process(meas(robot, TRUTH, t + 31_000_000))
+    assert o.stop and o.result is None and "kept for reset" in o.message
+    ok, why = tr.reset(initial_pose=TRUTH)
+    assert ok, why
+
+
+def test_grace_time_zero_stops_on_the_first_soft_cause(solver, robot) -> None:
+    tr = running(solver, TrackerConfig(max_uncertified_s=0.0))
+    o = tr.process(_bad(robot, "nan", tr.last_stamp_ns + PERIOD), now_ns=tr.last_stamp_ns + PERIOD)
+    assert o.stop and not o.latched and o.stop_reason is StopReason.INVALID_INPUT
+
+
+def test_a_stall_of_the_caller_is_excused_up_to_its_limit(solver, robot) -> None:
+    """A 30 ms freeze of the caller (reported by excuse_stall) does not
+    publish the stop; the same gap without the report does; an excuse is
+    capped at MAX_EXCUSED_STALL_S."""
+    for excused, stops in ((0.03, False), (0.0, True)):
+        tr = running(solver)
+        t = tr.last_stamp_ns
+        tr.excuse_stall(excused)
+        o = tr.check_stale(t + 32_000_000)
+        assert (o is not None and o.stop) is stops, (excused, o)
+    tr = running(solver)
+    tr.excuse_stall(10.0)
+    o = tr.check_stale(tr.last_stamp_ns + round((MAX_EXCUSED_STALL_S + 0.021) * 1e9))
+    assert o is not None and o.stop
+    assert tr.stats.excused_stall_s == 10.0
+
+
+def test_a_single_missed_deadline_is_ridden_out(solver, robot) -> None:
+    """One certify that runs out of time, then tracking as usual: no stop
+    is ever published, and the stretch is counted as a ride."""
+
+    class Once(DKSolver):
+        armed = False
+
+        def certify(self, *a, **kw):
+            res = super().certify(*a, **kw)
+            if not self.armed:
+                return res
+            self.armed = False
+            return CertifyResult(Verdict.UNDECIDED, (), "time budget of 0.004 s exhausted (0 boxes)", (), 0.004, 0,
+                                 False, True)
+
+    s = Once(robot)
+    tr = running(s)
+    t = tr.last_stamp_ns
+    s.armed = True
+    outs = [tr.step(meas(robot, TRUTH, t + k * PERIOD), now_ns=t + k * PERIOD) for k in range(1, 6)]
+    assert not any(o.stop for o in outs)
+    assert outs[0].pose is None and all(o.pose is not None for o in outs[1:])
+    assert tr.stats.rides == 1 and tr.stats.stops == 0 and tr.stats.missed_by_reason == {"deadline": 1}
 
 
 def test_stop_stays_latched_until_reset(solver, robot) -> None:
     tr = running(solver)
     t = tr.last_stamp_ns
-    tr.process(_bad(robot, "nan", t + PERIOD))
+    tr.process(_bad(robot, "beyond_range", t + PERIOD))
     for k in range(2, 6):  # good samples: remembered, not certified
         o = tr.process(meas(robot, TRUTH, t + k * PERIOD))
-        assert o.accepted and o.stop and o.result is None and o.stop_reason is StopReason.INVALID_INPUT
+        assert o.accepted and o.stop and o.result is None and o.stop_reason is StopReason.OUT_OF_RANGE
     assert tr.last_measurement.stamp_ns == t + 5 * PERIOD
     assert tr.check_stale(t + 10**10) is None  # stopped: nothing to latch
     ok, why = tr.reset(initial_pose=TRUTH)  # m=None: the last valid sample
@@ -344,6 +498,8 @@ def test_stop_stays_latched_until_reset(solver, robot) -> None:
     assert not tr.stopped and tr.stop_reason is StopReason.NONE and tr.last_stamp_ns == t + 5 * PERIOD
     o = tr.process(meas(robot, TRUTH, t + 6 * PERIOD))
     assert not o.stop and o.pose is not None
+    (e,) = tr.stats.episodes
+    assert e.hard and e.recovered_by == "reset" and e.cause is StopReason.OUT_OF_RANGE
 
 
 def test_never_raises_on_garbage(solver) -> None:
@@ -355,7 +511,7 @@ def test_never_raises_on_garbage(solver) -> None:
         Measurement([0.5] * 6, [0.0] * 6, True),
     ):
         o = tr.process(m)
-        assert not o.accepted and o.stop and o.stop_reason is StopReason.NOT_LOCALISED
+        assert not o.accepted and o.stop and o.stop_reason is StopReason.NOT_LOCALISED and not o.latched
     assert tr.stats.rejected == 4
     with pytest.raises(TypeError):
         tr.process((1, 2, 3))  # not a Measurement: a programming error
@@ -447,14 +603,36 @@ def test_startup_rule_localises_the_first_valid_sample_once(solver, robot) -> No
     assert not o.stop and o.pose is not None
 
 
-def test_failed_startup_is_not_retried(solver, robot) -> None:
+def test_a_startup_that_proved_no_pose_is_not_retried(solver, robot) -> None:
     tr = Tracker(solver)
     far = make_pose(np.array(TRUTH.position) + [0.03, 0.0, 0.0], TRUTH.orientation)
     o = tr.step(meas(robot, TRUTH, T0), initial_pose=far)
-    assert o.stop and "failed" in o.message
+    assert o.stop and o.latched and "failed" in o.message
     o = tr.step(meas(robot, TRUTH, T0 + PERIOD), initial_pose=TRUTH)
     assert o.stop and o.result is None  # only a reset relocalises now
     assert tr.reset(initial_pose=TRUTH)[0]
+
+
+def test_a_startup_cut_short_by_its_budget_is_retried(solver, robot) -> None:
+    tr = Tracker(solver, TrackerConfig(relocalise_budget_s=1e-6))
+    o = tr.step(meas(robot, TRUTH, T0))  # solve_all cannot finish in a microsecond
+    assert o.stop and not o.latched and "failed" in o.message
+    tr.config = TrackerConfig()
+    o = tr.step(meas(robot, TRUTH, T0 + PERIOD), now_ns=T0 + PERIOD)
+    assert not o.stop and o.pose is not None, o.message
+
+
+def test_a_slow_start_recovers_by_itself(solver, robot) -> None:
+    """The field report: localised on the first sample, the second 0.27 s
+    later. Stale input then, and back by itself on the second sample."""
+    tr = Tracker(solver)
+    assert not tr.step(meas(robot, TRUTH, T0), initial_pose=TRUTH, now_ns=T0).stop
+    assert tr.check_stale(T0 + 30_000_000).stop
+    t = T0 + 270_000_000
+    o = tr.step(meas(robot, TRUTH, t), initial_pose=TRUTH, now_ns=t + 200_000)
+    assert not o.stop and o.pose is not None and "recovered" in o.message, o.message
+    o = tr.step(meas(robot, TRUTH, t + PERIOD), initial_pose=TRUTH, now_ns=t + PERIOD)
+    assert not o.stop and o.pose is not None
 
 
 def test_acquisition_after_a_slow_relocalisation(solver, robot) -> None:
@@ -481,7 +659,8 @@ def test_step_with_receive_time_catches_an_old_sample(solver, robot) -> None:
     assert not o.stop and o.pose is not None
     t += PERIOD
     o = tr.step(meas(robot, TRUTH, t), now_ns=t + 500_000_000)  # received 0.5 s late
-    assert o.stop and o.stop_reason is StopReason.STALE_INPUT and o.pose is None
+    assert o.stop and not o.latched and o.pose is None, o.message
+    assert o.stop_reason in (StopReason.STALE_INPUT, StopReason.DEADLINE)
 
 
 # -- stamps from the future, and what latched the stop (field report) -----------------
@@ -492,10 +671,9 @@ def test_a_future_stamp_is_rejected_and_does_not_disable_the_tracker(solver, ahe
     tr = running(solver)
     now = tr.last_stamp_ns + PERIOD
     o = tr.step(meas(solver.robot, TRUTH, now + ahead_ns), now_ns=now)
-    assert not o.accepted and o.stop and o.stop_reason is StopReason.INVALID_INPUT
+    assert not o.accepted and not o.stop  # dropped: soft
     assert "ahead of the clock" in o.message and "max_future_s" in o.message
-    ok, why = tr.reset(now_ns=now)
-    assert ok, why
+    assert tr.stats.rejected_by_reason == {"invalid_input": 1}
     # the next real sample is accepted, not "time going backwards"
     o = tr.step(meas(solver.robot, TRUTH, now + PERIOD), now_ns=now + PERIOD)
     assert o.accepted and not o.stop and o.result.status is Verdict.UNIQUE, o.message
@@ -520,8 +698,8 @@ def test_a_stamp_within_max_future_s_is_accepted(solver) -> None:
 def test_reset_reports_success_only_on_a_current_sample(solver) -> None:
     tr = running(solver)
     t = tr.last_stamp_ns
-    tr.step(meas(solver.robot, TRUTH, t + PERIOD, noise=np.array([np.nan, 0, 0, 0, 0, 0])))
-    assert tr.stopped
+    tr.step(meas(solver.robot, TRUTH, t + PERIOD, noise=np.array([0.1, 0, 0, 0, 0, 0])))  # out of range: latched
+    assert tr.stopped and tr.latched
     # the last valid sample is 5 s old by the node's clock: relocalising on it is not "resumed"
     ok, why = tr.reset(now_ns=t + 5 * 10**9)
     assert not ok and "stale" in why and tr.stopped
@@ -534,12 +712,12 @@ def test_the_stop_keeps_its_cause_until_reset(solver) -> None:
     tr = running(solver)
     t = tr.last_stamp_ns
     bad = t + PERIOD
-    tr.step(meas(solver.robot, TRUTH, bad, noise=np.array([0, 0, 0, np.nan, 0, 0])))
+    tr.step(meas(solver.robot, TRUTH, bad, noise=np.array([0, 0, 0, -0.2, 0, 0])))
     for k in range(2, 5):  # later valid samples do not overwrite it
         tr.step(meas(solver.robot, TRUTH, t + k * PERIOD))
     st = tr.stats
-    assert st.stopped and st.stop_reason is StopReason.INVALID_INPUT
-    assert "leg 3 is nan" in st.stop_message and st.stop_stamp_ns == bad
+    assert st.stopped and st.stop_reason is StopReason.OUT_OF_RANGE
+    assert "leg 3 length" in st.stop_message and st.stop_stamp_ns == bad
     assert "sample kept for reset" in st.last_message
     ok, why = tr.reset()
     assert ok, why

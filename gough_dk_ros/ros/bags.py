@@ -32,6 +32,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..kinematics import rotation_angle
+from ..tracker import Measurement
 from .bagio import STORAGES, BagError, BagWriter, matching, open_reader, select, to_rosbags
 
 if TYPE_CHECKING:
@@ -119,21 +120,35 @@ class ReplayRecord:
 
 @dataclass(frozen=True)
 class Episode:
-    """One stop during a replay, and what ended it.
+    """One stop during a replay, and what ended it (the tracker's
+    :class:`~gough_dk_ros.tracker.Episode`, in seconds of the bag).
 
     Attributes
     ----------
-    start_s: when the stop latched, seconds after the first sample.
+    start_s: when the stop was published, seconds after the first sample.
     reason: the :class:`~gough_dk_ros.tracker.StopReason` value.
-    message: what latched it (the sample's or the check's message).
-    resumed_after_s: seconds until tracking resumed after a relocalisation
-        (``reset_after_s``), or None when it did not resume.
+    message: what published it (the sample's or the check's message).
+    resumed_after_s: seconds from the stop until a certified pose ended it,
+        None when it did not end.
+    hard: True when it latched (it needed a reset: ``reset_after_s``).
+    recovered_by: ``certify``, ``solve_all`` (by itself, after a soft
+        stop), ``reset`` (a relocalisation of ``reset_after_s``), or None.
+    uncertified_s: time without a certified pose, from the last certified
+        sample before the stop to the one that ended it (None when open).
     """
 
     start_s: float
     reason: str
     message: str
     resumed_after_s: float | None = None
+    hard: bool = False
+    recovered_by: str | None = None
+    uncertified_s: float | None = None
+
+    @classmethod
+    def of(cls, e: Any, t_first_ns: int) -> "Episode":
+        return cls((e.stop_ns - t_first_ns) * 1e-9, e.cause.value, e.message,
+                   None if e.end_ns is None else (e.end_ns - e.stop_ns) * 1e-9, e.hard, e.recovered_by, e.duration_s)
 
 
 @dataclass(frozen=True)
@@ -163,9 +178,9 @@ class ReplaySummary:
     rejections: the rejected samples' reasons (stamps elided) with counts.
     stopped_at_end, stop_reason_at_end, stop_message_at_end: the stop at
         the last sample and what latched it.
-    episodes: every stop, in order (:class:`Episode`); with
-        ``reset_after_s`` each is followed by a relocalisation, as an
-        operator would do it.
+    episodes: every stop, in order (:class:`Episode`): a soft one ends by
+        itself; with ``reset_after_s`` a latched one is followed by a
+        relocalisation, as an operator would do it.
     time_budget_s: the tracker's real-time budget (for the plot).
     """
 
@@ -215,8 +230,11 @@ class ReplaySummary:
         for why, k in sorted(self.rejections.items(), key=lambda kv: -kv[1]):
             lines.append(f"rejected:     {k} x {why}")
         for e in self.episodes:
-            after = ("not resumed" if e.resumed_after_s is None else f"tracking resumed {e.resumed_after_s:.3f} s later")
-            lines.append(f"episode:      at {e.start_s:.3f} s, {e.reason}: {e.message}; {after}")
+            kind = "hard" if e.hard else "soft"
+            after = ("not resumed" if e.resumed_after_s is None else
+                     f"came back by {e.recovered_by} {e.resumed_after_s:.3f} s later"
+                     + (f" ({e.uncertified_s:.3f} s without a certified pose)" if e.uncertified_s is not None else ""))
+            lines.append(f"episode:      at {e.start_s:.3f} s, {e.reason} ({kind}): {e.message}; {after}")
         if math.isfinite(self.solve_time_p50_s):
             lines.append(f"solve time:   p50 {1e3 * self.solve_time_p50_s:.3f} ms, p99 {1e3 * self.solve_time_p99_s:.3f} ms, "
                          f"max {1e3 * self.solve_time_max_s:.3f} ms")
@@ -336,11 +354,12 @@ def replay(
     legs_topic, truth_topic: topic names; a relative name matches in any
         namespace.
     progress: show a progress bar on long bags (on a terminal).
-    reset_after_s: None (default): the node's own behaviour, the stop stays
-        latched. A number: an analysis mode that relocalises (``~/reset``)
-        at the first sample at least this long after each stop, as an
-        operator would, so that every fault of the bag shows as an
-        :class:`Episode` (0: at the next sample).
+    reset_after_s: None (default): the node's own behaviour, a hard stop
+        stays latched (a soft one recovers by itself). A number: an analysis
+        mode that relocalises (``~/reset``) at the first sample at least this
+        long after each latched stop, as an operator would, so that every
+        fault of the bag shows as an :class:`Episode` (0: at the next
+        sample).
 
     Raises
     ------
@@ -348,9 +367,6 @@ def replay(
         When the bag cannot be read, lacks the legs topic, or the output
         bag cannot be created.
     """
-    from rclpy.serialization import deserialize_message
-    from sensor_msgs.msg import JointState
-
     reader = open_reader(bag)
     try:
         legs_conns = select(reader, legs_topic, "sensor_msgs/msg/JointState", required=True)
@@ -362,27 +378,26 @@ def replay(
         writer = BagWriter(out_bag, out_storage) if out_bag is not None else None
         records: list[ReplayRecord] = []
         rejections: dict[str, int] = {}
-        episodes: list[dict] = []  # start_ns, reason, message, resumed_ns
+        episodes: list[Any] = []  # the tracker's, every one
         t_first = None
         bar = _Progress(total, progress)
         try:
+            tracker = session.tracker
             for _, t_ns, raw in reader.messages(connections=legs_conns):
                 t_first = t_ns if t_first is None else t_first
-                was_running = not session.stopped
-                outcomes, outputs = session.step(deserialize_message(raw, JointState), t_ns)
+                outcomes, outputs = session.step(raw, t_ns)
                 for o in outcomes:
                     if not o.accepted and o.message.startswith("rejected: "):
                         why = _elide_stamps(o.message[len("rejected: "):])
                         rejections[why] = rejections.get(why, 0) + 1
-                if was_running and session.stopped:
-                    st = session.tracker.stats
-                    episodes.append(dict(start=t_ns, reason=st.stop_reason.value, message=st.stop_message, resumed=None))
-                if (reset_after_s is not None and session.stopped and episodes and episodes[-1]["resumed"] is None
-                        and session.tracker.start_attempted and (t_ns - episodes[-1]["start"]) * 1e-9 >= reset_after_s):
+                _follow(tracker, episodes)
+                last = tracker.last_episode
+                if (reset_after_s is not None and tracker.latched and last is not None and last.end_ns is None
+                        and tracker.start_attempted and (t_ns - last.stop_ns) * 1e-9 >= reset_after_s):
                     o, more = session.reset(t_ns)
                     outputs += more
+                    _follow(tracker, episodes)
                     if not o.stop:
-                        episodes[-1]["resumed"] = t_ns
                         outcomes.append(o)
                 records.append(_record(outcomes[-1]))
                 if writer is not None:
@@ -396,16 +411,21 @@ def replay(
     finally:
         reader.close()
     t_first = t_first or 0
-    eps = tuple(
-        Episode((e["start"] - t_first) * 1e-9, e["reason"], e["message"],
-                None if e["resumed"] is None else (e["resumed"] - e["start"]) * 1e-9)
-        for e in episodes
-    )
+    eps = tuple(Episode.of(e, t_first) for e in episodes)
     summary = _summarise(os.fspath(bag), records, truth, session.tracker.stats, out_bag, plot)
     summary = replace(summary, rejections=rejections, episodes=eps, time_budget_s=session.tracker.config.time_budget_s)
     if plot is not None:
         plot_records(records, plot, summary=summary, truth=truth)
     return summary
+
+
+def _follow(tracker: Any, episodes: list[Any]) -> None:
+    """Keep every episode of the tracker in ``episodes`` (it keeps only the
+    last ones): a new one is appended, a changed open one replaced."""
+    if tracker.episodes_opened > len(episodes):
+        episodes.append(tracker.last_episode)
+    elif episodes and episodes[-1] is not tracker.last_episode:
+        episodes[-1] = tracker.last_episode
 
 
 def _elide_stamps(message: str) -> str:
@@ -601,6 +621,7 @@ class _ReplaySession:
         self.ad = ad
         self.robot = robot if robot is not None else load_robot_param(get("robot_file"))
         self.leg_names = ad.check_leg_names(get("leg_names"))
+        self.reader = ad.JointStateReader(self.leg_names)
         self.errors = parse_sensor_error(get("sensor_error"), self.robot)
         self.initial_pose = parse_initial_pose(get("initial_pose"))
         self.frame_id = frame_id or get("frame_id")
@@ -611,9 +632,10 @@ class _ReplaySession:
     def stopped(self) -> bool:
         return self.tracker.stopped
 
-    def step(self, msg: Any, record_ns: int) -> tuple[list[Any], list[tuple[str, Any, bool, int]]]:
-        """One ``legs`` message recorded at ``record_ns``: the outcomes (a
-        stale-input one, if any, then the sample's) and the node's outputs
+    def step(self, raw: bytes, record_ns: int) -> tuple[list[Any], list[tuple[str, Any, bool, int]]]:
+        """One serialized ``legs`` message recorded at ``record_ns`` (read by
+        the node's own :class:`msg_adapters.JointStateReader`): the outcomes
+        (a stale-input one, if any, then the sample's) and the node's outputs
         ``(topic, message, latched, t_ns)`` in publish order, ``t_ns`` the
         stamp of the sample they answer."""
         outcomes, outputs = [], []
@@ -624,11 +646,11 @@ class _ReplaySession:
         if stale is not None:
             outcomes.append(stale)
         try:
-            m = self.ad.joint_state_to_measurement(msg, self.leg_names, self.errors)
+            stamp, lengths = self.reader.read(raw)
         except self.ad.AdapterError as exc:
-            outcomes.append(self.tracker.reject(exc.stamp_ns, str(exc)))
-        else:
-            outcomes.append(self.tracker.step(m, self.initial_pose, now_ns=record_ns))  # the node passes its clock
+            outcomes.append(self.tracker.reject(exc.stamp_ns, str(exc), now_ns=record_ns))
+        else:  # the node passes its clock
+            outcomes.append(self.tracker.step(Measurement(lengths, self.errors, stamp), self.initial_pose, now_ns=record_ns))
         self._outputs(outcomes, record_ns, outputs)
         return outcomes, outputs
 

@@ -40,11 +40,11 @@ no tf2_ros).
 
 from __future__ import annotations
 
-import gc
 import math
 import signal
 import sys
 import threading
+import time
 import traceback
 from dataclasses import dataclass
 from typing import Any, Callable
@@ -77,7 +77,8 @@ from ..errors import GoughDKError, InputError
 from ..kinematics import Pose, make_pose
 from ..robot import Robot, default_robot, load_robot
 from ..solver import DKSolver
-from ..tracker import Measurement, SampleOutcome, Tracker, TrackerConfig, leg_speed_bounds
+from ..realtime import CollectorPolicy, LoopMonitor, RealtimeRequest, RealtimeStatus, apply_realtime
+from ..tracker import Measurement, SampleOutcome, StopReason, Tracker, TrackerConfig, leg_speed_bounds
 
 __all__ = [
     "DKNode", "ParameterError", "NODE_NAME", "INPUT_MODES", "STOP_QOS", "STALE_CHECK_PERIOD_S", "main", "make_executor", "spin",
@@ -86,8 +87,10 @@ __all__ = [
 NODE_NAME = "gough_dk"
 INPUT_MODES = ("joint_state", "per_leg_joint_state", "per_leg_float64")
 STALE_CHECK_PERIOD_S = 0.01
-"""Period of the stale-input check: stale input is latched at most 10 ms
-after ``max_sample_gap_s``."""
+"""Period of the grace-time check (:meth:`Tracker.check_stale`): with no
+sample at all, the stop is published at most 10 ms after
+``max_uncertified_s``. It is also the loop's heartbeat: a longer silence
+between callbacks is a stall of the process (:class:`LoopMonitor`)."""
 
 STOP_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 """Latched stop: a subscriber created after the publish still receives it."""
@@ -108,7 +111,9 @@ _TRACKER_FIELDS = (
     "linear_margin",
     "angular_margin",
     "time_budget_s",
-    "max_sample_gap_s",
+    "max_uncertified_s",
+    "auto_recover",
+    "recovery_radius_m",
     "above_base",
     "joint_limits",
     "relocalise_budget_s",
@@ -176,8 +181,22 @@ PARAMETERS: dict[str, _Decl] = {
         constraints="empty, or a list of 7 finite doubles, quaternion not zero",
         dynamic=True,
     ),
-    "time_budget_s": _Decl(0.004, "Per-sample certify budget [s]; over it the verdict is undecided (stop).", False, (1e-5, 10.0)),
-    "max_sample_gap_s": _Decl(0.05, "No valid sample for this long [s] = stale input (stop).", False, (1e-4, 10.0)),
+    "time_budget_s": _Decl(
+        0.004, "Per-sample certify budget [s]; a sample not decided in time is dropped (a soft cause).", False, (1e-5, 10.0)),
+    "max_uncertified_s": _Decl(
+        0.02,
+        "Grace time [s]: the stop is published when no sample has been certified for this long (missed deadlines, "
+        "input gaps, dropped samples); the node's own stalls do not count. 0 = the first soft cause stops.",
+        False, (0.0, 10.0)),
+    "auto_recover": _Decl(
+        True,
+        "After a soft stop (time alone: deadlines, input gaps, dropped samples) come back by itself with a proof; "
+        "false = every stop latches until ~/reset."),
+    "recovery_radius_m": _Decl(
+        0.1,
+        "Largest linear radius [m] of the ball in which a soft stop is recovered by certify (the velocity bounds times "
+        "the elapsed time); beyond it, by solve_all with the filters.",
+        False, (1e-6, 10.0)),
     "max_future_s": _Decl(0.1, "A stamp further ahead of the node's clock [s] is invalid input (stop).", False, (1e-6, 60.0)),
     "relocalise_budget_s": _Decl(10.0, "Budget of a relocalisation (start-up, ~/reset) [s].", False, (1e-3, 600.0)),
     "frame_id": _Decl("base", "Frame of the published poses and marker (the base frame).", True),
@@ -186,7 +205,20 @@ PARAMETERS: dict[str, _Decl] = {
     "joint_limits": _Decl(True, "Relocalisation keeps only poses within the base joint limits (if the robot has them)."),
     "diagnostics_period_s": _Decl(0.5, "Period of /diagnostics and of the periodic stop republish [s].", True, (0.01, 60.0)),
     "publish_pose_with_bounds": _Decl(True, "Publish pose_with_bounds (the certified bounds as covariance) on each unique verdict."),
-    "publish_marker": _Decl(True, "Publish enclosure_marker (an RViz cube of the position bounds) on each unique verdict."),
+    "publish_marker": _Decl(True, "Publish enclosure_marker (an RViz cube of the position bounds)."),
+    "marker_period_s": _Decl(
+        0.1, "Least time [s] between two enclosure_marker messages (a display needs no more than 10 Hz); "
+        "0 = on every unique verdict.", True, (0.0, 60.0)),
+    "rt_priority": _Decl(
+        0, "SCHED_FIFO priority (1..99) of every thread of the node, set at start; 0 = the normal scheduler. "
+        "Needs rtprio in /etc/security/limits.conf or CAP_SYS_NICE; refused: a warning, and the node runs on.", True,
+        constraints="integer in [0, 99]"),
+    "cpu_affinity": _Decl(
+        [], "CPUs the node may run on, set at start; empty = all.", True,
+        constraints="a list of distinct CPU numbers", dynamic=True),
+    "lock_memory": _Decl(
+        False, "mlockall(MCL_CURRENT | MCL_FUTURE) at start: no page fault in the loop. Needs memlock in "
+        "/etc/security/limits.conf or CAP_IPC_LOCK; refused: a warning, and the node runs on.", True),
 }
 
 
@@ -256,6 +288,20 @@ def load_robot_param(path: str) -> Robot:
         raise ParameterError(f"robot_file {path!r}: {exc}") from None
 
 
+def realtime_request(get: Callable[[str], Any]) -> RealtimeRequest:
+    """The :class:`RealtimeRequest` of ``rt_priority``, ``cpu_affinity`` and
+    ``lock_memory``; ParameterError naming the parameter."""
+    cpus = get("cpu_affinity")
+    if cpus is None or isinstance(cpus, (str, bytes, bool, int, float)) or not all(
+        isinstance(c, int) and not isinstance(c, bool) for c in list(cpus)
+    ):
+        raise ParameterError(f"cpu_affinity: expected a list of CPU numbers, got {cpus!r}")
+    try:
+        return RealtimeRequest(get("rt_priority"), tuple(cpus), get("lock_memory"))
+    except ValueError as exc:
+        raise ParameterError(str(exc)) from None
+
+
 # --------------------------------------------------------------------------- #
 # The node
 # --------------------------------------------------------------------------- #
@@ -304,10 +350,19 @@ class DKNode(Node):
         self.initial_pose = parse_initial_pose(get("initial_pose"))
         self.publish_pose_with_bounds = bool(get("publish_pose_with_bounds"))
         self.publish_marker = bool(get("publish_marker"))
+        self.marker_period_ns = round(get("marker_period_s") * 1e9)
+        self.realtime = realtime_request(get)
+        self.realtime_status: RealtimeStatus | None = None  # set by apply_realtime(), from main()
+        self.collector: CollectorPolicy | None = None  # set by main()
         self.tracker = Tracker(DKSolver(self.robot), tracker_config(get))
+        self.loop = LoopMonitor(STALE_CHECK_PERIOD_S)
         self._stop_published: bool | None = None
+        self._latched_logged = False  # a latched stop was logged
+        self._marker_ns = 0  # stamp of the last marker published
+        self._last_sample_mono = time.monotonic()
 
-        self._msg_pose, self._msg_bounds, self._msg_marker = PoseStamped(), PoseWithCovarianceStamped(), Marker()
+        self._msg_marker = Marker()
+        self._writer = ad.PoseWriter(self.frame_id)
         self.pub_pose = self.create_publisher(PoseStamped, "pose", 10)
         self.pub_bounds = self.create_publisher(PoseWithCovarianceStamped, "pose_with_bounds", 10)
         self.pub_stop = self.create_publisher(Bool, "stop", STOP_QOS)
@@ -320,7 +375,9 @@ class DKNode(Node):
             if not (isinstance(depth, int) and 1 <= depth <= 100):
                 raise ParameterError(f"legs_queue_depth: expected an integer in [1, 100], got {depth!r}")
             qos = QoSProfile(depth=depth, reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE)
-            self.create_subscription(JointState, "legs", self._on_legs, qos)
+            self._reader = ad.JointStateReader(self.leg_names)
+            # serialized: the readings are read from the bytes, no Python message is built
+            self.create_subscription(JointState, "legs", self._on_legs, qos, raw=True)
         else:
             self.sync = ad.LegSynchroniser(get("sync_tolerance_s"))
             cls, cb = (JointState, self._on_leg_joint_state) if self.input_mode == "per_leg_joint_state" else (Float64, self._on_leg_float64)
@@ -339,62 +396,101 @@ class DKNode(Node):
             f"robot {self.robot.name!r}, input {self.input_mode}; stopped until the first valid sample localises {how}"
         )
 
+    def apply_realtime(self) -> RealtimeStatus:
+        """Apply ``rt_priority``, ``cpu_affinity`` and ``lock_memory`` to
+        every thread of the process (call it once the middleware's threads
+        exist), with a log line each; a refusal is a warning, never an
+        error."""
+        log = self.get_logger()
+        self.realtime_status = apply_realtime(self.realtime, log.info, log.warning)
+        return self.realtime_status
+
     # -- helpers ------------------------------------------------------------------
     def _param(self, name: str):
         return self.get_parameter_or(name, Parameter(name, value=None)).value
 
     def _now_ns(self) -> int:
-        return self.get_clock().now().nanoseconds
+        clock = self.get_clock()
+        # ROS time is the system time unless simulated time is active
+        return clock.now().nanoseconds if clock.ros_time_is_active else time.time_ns()
+
+    def _enter(self) -> None:
+        """Start of a callback: a stall of the process since the last one
+        (:class:`LoopMonitor`) is not held against the tracker's grace time."""
+        stall = self.loop.enter()
+        if stall:
+            self.tracker.excuse_stall(stall)
 
     def _publish_stop(self, stop: bool) -> None:
         self.pub_stop.publish(ad.stop_msg(stop))
         self._stop_published = stop
 
     def _publish(self, o: SampleOutcome) -> None:
-        """Adapters out: pose and bounds on a unique verdict; the stop on change."""
-        if o.pose is not None:  # the messages are reused: publish() serialises them at once
-            self.pub_pose.publish(ad.pose_stamped(o.result, o.stamp_ns, self.frame_id, self._msg_pose))
+        """Adapters out: pose and bounds of a certified current pose (as
+        serialized bytes); the marker at most every ``marker_period_s``;
+        the stop on change."""
+        if o.pose is not None:
+            self.pub_pose.publish(self._writer.pose_stamped(o.result, o.stamp_ns))
             if self.publish_pose_with_bounds:
-                self.pub_bounds.publish(ad.pose_with_bounds(o.result, o.stamp_ns, self.frame_id, self._msg_bounds))
-            if self.publish_marker:
+                self.pub_bounds.publish(self._writer.pose_with_bounds(o.result, o.stamp_ns))
+            if self.publish_marker and o.stamp_ns - self._marker_ns >= self.marker_period_ns:
+                self._marker_ns = o.stamp_ns
                 self.pub_marker.publish(
                     ad.enclosure_marker(o.result, o.stamp_ns, self.frame_id, self.child_frame_id, self._msg_marker)
                 )
         if o.stop != self._stop_published:
             self._publish_stop(o.stop)
             if o.stop:
+                self._marker_ns = 0
                 self.pub_marker.publish(ad.delete_marker(o.stamp_ns, self.frame_id, self.child_frame_id))
-                self.get_logger().warning(f"STOP ({o.stop_reason.value}): {o.message}")
+                kind = "latched until ~/reset" if o.latched else "recovers by itself"
+                self.get_logger().warning(f"STOP ({o.stop_reason.value}, {kind}): {o.message}")
             else:
                 self.get_logger().info(f"tracking: {o.message}")
+        elif o.stop and o.latched and not self._latched_logged:  # a soft stop that turned hard
+            self.get_logger().warning(f"STOP ({o.stop_reason.value}) now latched until ~/reset: {o.message}")
+        self._latched_logged = o.stop and o.latched
 
     def _step(self, m: Measurement) -> None:
+        self._last_sample_mono = time.monotonic()
         self._publish(self.tracker.step(m, self.initial_pose, now_ns=self._now_ns()))
 
-    def _reject(self, exc: ad.AdapterError) -> None:
-        self._publish(self.tracker.reject(exc.stamp_ns, str(exc)))
+    def _reject(self, exc: ad.AdapterError, reason: StopReason = StopReason.INVALID_INPUT) -> None:
+        self._publish(self.tracker.reject(exc.stamp_ns, str(exc), reason, now_ns=self._now_ns()))
 
     # -- inputs -------------------------------------------------------------------
-    def _on_legs(self, msg: JointState) -> None:
+    def _on_legs(self, raw: bytes) -> None:
+        self._enter()
         try:
-            m = ad.joint_state_to_measurement(msg, self.leg_names, self.errors)
-        except ad.AdapterError as exc:
-            return self._reject(exc)
-        self._step(m)
+            try:
+                stamp, lengths = self._reader.read(raw)
+            except ad.AdapterError as exc:
+                return self._reject(exc)
+            self._step(Measurement(lengths, self.errors, stamp))
+        finally:
+            self.loop.leave(sample=True)
 
     def _on_leg_joint_state(self, leg: int, msg: JointState) -> None:
+        self._enter()
         try:
-            value, stamp = ad.per_leg_joint_state(msg, self.leg_names[leg])
-        except ad.AdapterError as exc:
-            return self._reject(exc)
-        self._on_reading(leg, value, stamp)
+            try:
+                value, stamp = ad.per_leg_joint_state(msg, self.leg_names[leg])
+            except ad.AdapterError as exc:
+                return self._reject(exc)
+            self._on_reading(leg, value, stamp)
+        finally:
+            self.loop.leave()
 
     def _on_leg_float64(self, leg: int, msg: Float64) -> None:
+        self._enter()
         try:
-            value, stamp = ad.float64_reading(msg, self._now_ns())
-        except ad.AdapterError as exc:
-            return self._reject(exc)
-        self._on_reading(leg, value, stamp)
+            try:
+                value, stamp = ad.float64_reading(msg, self._now_ns())
+            except ad.AdapterError as exc:
+                return self._reject(exc)
+            self._on_reading(leg, value, stamp)
+        finally:
+            self.loop.leave()
 
     def _on_reading(self, leg: int, value: float, stamp_ns: int) -> None:
         s = self.sync.add(leg, value, stamp_ns)
@@ -404,39 +500,69 @@ class DKNode(Node):
         self._step(Measurement(s.lengths, ad.skew_inflated_errors(self.errors, s.skew_s, speeds), s.stamp_ns))
 
     def _on_leg_errors(self, msg: Float64MultiArray) -> None:
+        self._enter()
         try:
             self.errors = ad.errors_from_multiarray(msg)
         except ad.AdapterError as exc:
-            self._reject(exc)  # unknown accuracy: stop; the previous half-widths stay
+            self._reject(exc, StopReason.INVALID_ERRORS)  # unknown accuracy: a hard stop; the previous half-widths stay
+        finally:
+            self.loop.leave()
 
     # -- timers and service -----------------------------------------------------------
     def _on_stale_timer(self) -> None:
-        o = self.tracker.check_stale(self._now_ns())
-        if o is not None:
-            self._publish(o)
+        self._enter()
+        try:
+            o = self.tracker.check_stale(self._now_ns())
+            if o is not None:
+                self._publish(o)
+        finally:
+            self.loop.leave()
 
     def _on_diagnostics_timer(self) -> None:
-        extra: dict[str, object] = {
-            "fast_path": kernel.status(),
-            "input_mode": self.input_mode,
-            "robot": self.robot.name,
-            "relocalisation": "initial_pose" if self.initial_pose is not None else "solve_all",
-        }
-        if self.sync is not None:
-            st = self.sync.stats
-            extra.update(sync_matched=st.matched, sync_unmatched=st.unmatched, sync_unmatched_by_leg=st.unmatched_by_leg)
-        self.pub_diag.publish(
-            ad.diagnostics(self.tracker.stats, self.get_name(), self._now_ns(), f"{self.robot.name}/{self.child_frame_id}", extra)
-        )
-        self._publish_stop(self.tracker.stopped)
+        self._enter()
+        try:
+            self._collect()
+            extra: dict[str, object] = {
+                "fast_path": kernel.status(),
+                "input_mode": self.input_mode,
+                "robot": self.robot.name,
+                "relocalisation": "initial_pose" if self.initial_pose is not None else "solve_all",
+                **self.loop.as_dict(),
+                **(self.realtime_status.as_dict() if self.realtime_status is not None else {}),
+                **(self.collector.as_dict() if self.collector is not None else {}),
+            }
+            if self.sync is not None:
+                st = self.sync.stats
+                extra.update(sync_matched=st.matched, sync_unmatched=st.unmatched, sync_unmatched_by_leg=st.unmatched_by_leg)
+            self.pub_diag.publish(
+                ad.diagnostics(self.tracker.stats, self.get_name(), self._now_ns(), f"{self.robot.name}/{self.child_frame_id}", extra)
+            )
+            self._publish_stop(self.tracker.stopped)
+        finally:
+            self.loop.leave()
+
+    def _collect(self) -> None:
+        """The garbage collector's turn, between two samples: the young
+        generations (tens of microseconds), or everything once no sample
+        has come for :data:`IDLE_COLLECT_S`."""
+        if self.collector is None:
+            return
+        if time.monotonic() - self._last_sample_mono > IDLE_COLLECT_S:
+            self.collector.collect_idle()
+        else:
+            self.collector.collect_young()
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
-        # with the clock: resumes only on a current sample (stale input otherwise)
-        o = self.tracker.localise(None, self.initial_pose, self._now_ns())
-        self._publish(o)
-        response.success, response.message = (not o.stop), o.message
-        self.get_logger().info(f"~/reset: {'resumed' if response.success else 'refused'}: {o.message}")
-        return response
+        self._enter()
+        try:
+            # with the clock: resumes only on a current sample (stale input otherwise)
+            o = self.tracker.localise(None, self.initial_pose, self._now_ns())
+            self._publish(o)
+            response.success, response.message = (not o.stop), o.message
+            self.get_logger().info(f"~/reset: {'resumed' if response.success else 'refused'}: {o.message}")
+            return response
+        finally:
+            self.loop.leave()
 
     # -- parameters ------------------------------------------------------------------
     def _candidate(self, params: list[Parameter]) -> Callable[[str], Any]:
@@ -468,14 +594,9 @@ class DKNode(Node):
         self.publish_marker = bool(get("publish_marker"))
 
 
-# Garbage collection and latency: a full (generation 2) collection scans
-# every object the process holds; with rclpy and numpy loaded that takes
-# 20-40 ms here, about once a minute at 1 kHz: long enough to skip samples and
-# to widen the next ball past what the fast path decides. ``gc.freeze()``
-# after start-up moves the objects that exist then (modules, robot, solver)
-# to a permanent generation that collections skip; what the node allocates
-# per sample is short-lived and freed by reference counting. sim_legs does
-# the same for its publisher.
+IDLE_COLLECT_S = 1.0
+"""No sample for this long [s]: the diagnostics timer runs a full garbage
+collection (otherwise only the young generations)."""
 
 
 def make_executor(context=None):
@@ -549,7 +670,9 @@ def main(args=None) -> int:
             executor = make_executor()
             node = DKNode()
             executor.add_node(node)
-            gc.freeze()  # start-up's objects out of the collector's full passes (see above)
+            node.apply_realtime()
+            node.collector = CollectorPolicy()
+            node.collector.start()  # no automatic collection inside a sample (gough_dk_ros.realtime)
             spin(executor, stop=stopping)
         except (KeyboardInterrupt, ExternalShutdownException):
             pass

@@ -44,7 +44,6 @@ from __future__ import annotations
 import csv
 import enum
 import functools
-import gc
 import math
 import os
 import sys
@@ -58,6 +57,7 @@ import yaml
 
 from ..errors import InputError
 from ..kinematics import Pose, inverse_kinematics, make_pose
+from ..realtime import CollectorPolicy, RealtimeRequest, apply_realtime
 from ..robot import Robot, default_robot
 
 __all__ = [
@@ -575,6 +575,7 @@ def _start(value: float) -> float | None:
 def _define_node_class() -> type:
     """Build :class:`SimLegsNode` (deferred so that the generator needs no rclpy)."""
     from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+    from rclpy.exceptions import ParameterException
     from rclpy.node import Node
     from rclpy.qos import qos_profile_sensor_data
     from rclpy.serialization import serialize_message
@@ -584,8 +585,10 @@ def _define_node_class() -> type:
 
     from ..robot import load_robot
 
-    def desc(text: str, lo: float | None = None, hi: float | None = None, integer: bool = False) -> ParameterDescriptor:
-        d = ParameterDescriptor(description=text, read_only=True)
+    def desc(text: str, lo: float | None = None, hi: float | None = None, integer: bool = False,
+             dynamic: bool = False) -> ParameterDescriptor:
+        # dynamic: an empty list has no type of its own in rclpy (see gough_dk_ros.ros.node._Decl)
+        d = ParameterDescriptor(description=text, read_only=True, dynamic_typing=dynamic)
         if lo is not None:
             if integer:
                 d.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=1)]
@@ -628,6 +631,10 @@ def _define_node_class() -> type:
         ("singularity_yaw_rad", defaults_f.singularity_yaw_rad, desc("fault: rotation about z at the end of the sweep [rad]", -2 * math.pi, 2 * math.pi)),
         ("bag_path", "", desc("also write everything published to this rosbag2 folder; empty: no bag")),
         ("bag_storage", "mcap", desc("storage of bag_path: mcap | sqlite3")),
+        ("rt_priority", 0, desc("SCHED_FIFO priority (1..99) of every thread, set at start; 0: the normal scheduler",
+                                0, 99, integer=True)),
+        ("cpu_affinity", [], desc("CPUs the simulator may run on, set at start; []: all", dynamic=True)),
+        ("lock_memory", False, desc("mlockall(MCL_CURRENT | MCL_FUTURE) at start")),
     ]
 
     class SimLegsNode(Node):
@@ -658,7 +665,10 @@ def _define_node_class() -> type:
 
         def _setup(self) -> None:
             for name, default, descriptor in params:
-                self.declare_parameter(name, default, descriptor)
+                try:
+                    self.declare_parameter(name, default, descriptor)
+                except (ParameterException, TypeError, ValueError) as exc:
+                    raise InputError(f"{name}: {exc}") from None
             p = {name: self.get_parameter(name).value for name, _, _ in params}
             robot = load_robot(p["robot_file"]) if p["robot_file"] else default_robot()
             if len(p["leg_names"]) != 6:
@@ -701,6 +711,15 @@ def _define_node_class() -> type:
                     singularity_yaw_rad=p["singularity_yaw_rad"],
                 ),
             )
+            cpus = p["cpu_affinity"]
+            if isinstance(cpus, (str, bytes, bool, int, float)) or not all(
+                isinstance(c, int) and not isinstance(c, bool) for c in cpus
+            ):
+                raise InputError(f"cpu_affinity: expected a list of CPU numbers, got {cpus!r}")
+            try:
+                self.realtime = RealtimeRequest(p["rt_priority"], tuple(cpus), p["lock_memory"])
+            except ValueError as exc:
+                raise InputError(str(exc)) from None
             self.leg_names = tuple(p["leg_names"])
             self.frame_id = p["frame_id"]
             self.duration_s = float(p["duration_s"])
@@ -720,6 +739,9 @@ def _define_node_class() -> type:
             self.legs_pub = self.create_publisher(JointState, "legs", qos_profile_sensor_data)
             self.truth_pub = self.create_publisher(PoseStamped, "ground_truth", qos_profile_sensor_data)
             self._warm_up()
+            log = self.get_logger()
+            # before the publisher thread, which inherits it; mlockall would pause it otherwise
+            self.realtime_status = apply_realtime(self.realtime, log.info, log.warning)
             self._halt = threading.Event()
             self._thread = threading.Thread(target=self._run, name="sim_legs publisher", daemon=True)
             self._thread.start()
@@ -838,16 +860,26 @@ def lateness_summary(node) -> str:
     return f"sim_legs: published {node.published} samples, skipped {node.skipped} (ticks missed); {how}"
 
 
-def spin_until_finished(executor, node, context=None) -> None:
+def spin_until_finished(executor, node, context=None, collect=None) -> None:
     """Serve the node's services until it has published everything (or the
-    context shuts down): ``spin_once`` in a loop. Not
+    context shuts down): ``spin_once`` in a loop, and ``collect()`` (the
+    young generations of the garbage collector) every 0.5 s. Not
     ``spin_until_future_complete(node.finished)``: that adds a
     done-callback to the future on every iteration, which grew the process
     by about 120 KB/s at 500 Hz."""
     import rclpy
 
+    next_collect = time.monotonic() + COLLECT_PERIOD_S
     while rclpy.ok(context=context) and not node.finished.done():
         executor.spin_once(timeout_sec=0.1)
+        if collect is not None and time.monotonic() >= next_collect:
+            next_collect += COLLECT_PERIOD_S
+            collect()
+
+
+COLLECT_PERIOD_S = 0.5
+"""Period of the young-generation garbage collections in ``sim_legs``
+(automatic collection is off: :class:`gough_dk_ros.realtime.CollectorPolicy`)."""
 
 
 def main(args: Sequence[str] | None = None) -> int:
@@ -862,12 +894,13 @@ def main(args: Sequence[str] | None = None) -> int:
 
     rclpy.init(args=args)
     node = None
+    collector = CollectorPolicy()
     try:
         node = __getattr__("SimLegsNode")()
         executor = SingleThreadedExecutor()
         executor.add_node(node)
-        gc.freeze()  # no 20-40 ms full collection pauses the publisher (see gough_dk_ros.ros.node)
-        spin_until_finished(executor, node)
+        collector.start()  # no automatic collection pauses the publisher (gough_dk_ros.realtime)
+        spin_until_finished(executor, node, collect=collector.collect_young)
     except GoughDKError as exc:
         print(f"sim_legs: {exc}", file=sys.stderr)
         return 2
