@@ -39,5 +39,5 @@ gough_dk:
     marker_period_s: 0.1           # s between two markers; 0 = every certified sample
     # Real-time process (each applied at start with a log line; refused = a warning):
     rt_priority: 0                 # SCHED_FIFO priority 1..99 of every thread; 0 = normal scheduler
-    cpu_affinity: []               # CPUs the node may run on; [] = all
+    # cpu_affinity: [1]            # CPUs the node may run on; unset = all
     lock_memory: false             # mlockall(MCL_CURRENT | MCL_FUTURE)

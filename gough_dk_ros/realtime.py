@@ -261,10 +261,12 @@ class LoopMonitor:
 
     Call :meth:`enter` at the start of every callback and :meth:`leave` at
     its end (``sample=True`` for a callback that handled a sample).
-    :meth:`enter` returns the *stall* since the last callback ended: the
-    idle time beyond ``timer_period_s + slack_s``. In that time the timer
-    itself should have run, so the process was not running (module
-    docstring). Counters: ``stalls``, ``stall_total_s``,
+    :meth:`enter` returns the *stall* since the last callback began: the
+    idle time beyond ``timer_period_s + slack_s`` (the timer itself should
+    have run in it, so the process was not running), plus the time the last
+    callback spent off the CPU beyond ``slack_s`` (its wall time less its
+    thread's CPU time: frozen or starved in the middle of its work; the
+    callbacks do no blocking I/O). Module docstring. Counters: ``stalls``, ``stall_total_s``,
     ``longest_gap_s`` (idle time between two callbacks),
     ``longest_sample_interval_s`` (between the starts of two sample
     callbacks), ``longest_callback_s``, and the CPU time of the last
@@ -278,9 +280,11 @@ class LoopMonitor:
         self._clock = clock
         self._last_end: float | None = None
         self._start = 0.0
+        self.slack_s = float(slack_s)
         self._cpu0 = 0
         self._cpu = [0] * self.CPU_WINDOW  # ns, a ring: no allocation per sample
         self._cpu_n = 0
+        self._off_cpu_s = 0.0  # the last callback's stall, reported by the next enter()
         self._last_sample: float | None = None
         self.stalls = 0
         self.stall_total_s = 0.0
@@ -292,25 +296,32 @@ class LoopMonitor:
         now = self._clock()
         self._start = now
         self._cpu0 = time.thread_time_ns()
+        inside, self._off_cpu_s = self._off_cpu_s, 0.0
         if self._last_end is None:
-            return 0.0
+            return inside
         gap = now - self._last_end
         if gap > self.longest_gap_s:
             self.longest_gap_s = gap
         stall = gap - self.expected_s
         if stall <= 0.0:
-            return 0.0
+            return inside
         self.stalls += 1
         self.stall_total_s += stall
-        return stall
+        return stall + inside
 
     def leave(self, sample: bool = False) -> None:
         now = self._clock()
+        cpu = time.thread_time_ns() - self._cpu0
         d = now - self._start
         if d > self.longest_callback_s:
             self.longest_callback_s = d
+        off = d - cpu * 1e-9 - self.slack_s
+        if off > 0.0:
+            self.stalls += 1
+            self.stall_total_s += off
+            self._off_cpu_s = off
         if sample:
-            self._cpu[self._cpu_n % self.CPU_WINDOW] = time.thread_time_ns() - self._cpu0
+            self._cpu[self._cpu_n % self.CPU_WINDOW] = cpu
             self._cpu_n += 1
             if self._last_sample is not None and self._start - self._last_sample > self.longest_sample_interval_s:
                 self.longest_sample_interval_s = self._start - self._last_sample

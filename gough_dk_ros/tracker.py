@@ -47,7 +47,8 @@ two kinds:
   information: malformed (:attr:`~StopReason.INVALID_INPUT`) or out of
   order (:attr:`~StopReason.TIME_BACKWARDS`). Such a sample is dropped.
   The stop is published only when **no sample has been certified for
-  ``max_uncertified_s``** (the grace time), so a single missed deadline or
+  ``max_uncertified_s``** (the grace time; at least :data:`GRACE_PERIODS`
+  periods of the input, for slower sensors), so a single missed deadline or
   a dropped sample publishes nothing. Time in which the caller itself did
   not run (a freeze of its process, reported by :meth:`excuse_stall`, at
   most :data:`MAX_EXCUSED_STALL_S` a stretch) does not count against it.
@@ -59,12 +60,14 @@ stop each valid sample tries to come back:
   the last certified pose (sound as long as the bounds hold), when its
   linear radius is at most ``recovery_radius_m``, with
   ``relocalise_budget_s``;
-- otherwise, or when that ball holds several poses or cannot be decided,
+- otherwise, or when that ball holds several poses or its budget ran out,
   by the relocalisation rule: :meth:`DKSolver.solve_all` with the filters,
   and exactly one solution.
 
 ``none`` there is a hard stop (no pose in reach: motion beyond the limits,
-or a fault), an ambiguous relocalisation too. The stop is released only on
+or a fault), and so is ``undecided`` for a structural reason (near a
+singularity: a later ball, larger still, keeps it), and an ambiguous or
+empty relocalisation. The stop is released only on
 a certified pose whose sample is current (at most ``max_uncertified_s``
 old, plus the time the proof took). With ``auto_recover`` off, a soft stop
 latches like a hard one, as in earlier releases.
@@ -131,6 +134,7 @@ __all__ = [
     "STATS_WINDOW",
     "EPISODES_KEPT",
     "MAX_EXCUSED_STALL_S",
+    "GRACE_PERIODS",
     "leg_speed_bounds",
 ]
 
@@ -152,6 +156,11 @@ STATS_WINDOW = 1000
 EPISODES_KEPT = 100
 """Stop episodes kept in :attr:`TrackerStats.episodes` (the counters count
 them all)."""
+
+GRACE_PERIODS = 3
+"""The grace time is at least this many periods of the input (the median
+interval between the last 16 valid samples): ``max_uncertified_s`` is meant
+for 1 kHz, and a 50 Hz sensor would otherwise outrun it on every sample."""
 
 MAX_EXCUSED_STALL_S = 0.1
 """Most stall time (s) of the caller that one uncertified stretch may leave
@@ -532,7 +541,10 @@ class Tracker:
         self._busy_s = 0.0
         self._pending: tuple[StopReason, str, int] | None = None  # first soft cause since the last certified sample
         self._excused_s = 0.0
+        self._excused_until_ns = 0  # when the last excused stall ended (the caller's clock)
         self._latest_ns = 0  # the latest time seen (a sample's stamp or a check's clock)
+        self._intervals: collections.deque[int] = collections.deque(maxlen=16)  # ns between valid samples
+        self._period_s = 0.0  # their median
         self._samples = self._accepted = self._rejected = self._stops = 0
         self._verdicts = {v: 0 for v in Verdict}
         self._rejected_by: collections.Counter[str] = collections.Counter()
@@ -680,7 +692,7 @@ class Tracker:
             reason, message = StopReason.STALE_INPUT, "stale input: no valid sample"
             self._missed_by[reason.value] += 1
         gap = (_int_stamp(stamp) - (self.last_stamp_ns or 0)) * 1e-9
-        message = f"{message} (no certified sample for {gap:.3f} s, max_uncertified_s = {self.config.max_uncertified_s:g} s)"
+        message = f"{message} (no certified sample for {gap:.3f} s, grace time {self.grace_s:.3g} s)"
         if not self.config.auto_recover:
             return self._latch(reason, message, stamp)
         self.stopped = True
@@ -703,11 +715,22 @@ class Tracker:
         if self.localised and not self.stopped and self._grace_expired(t_ns):
             self._publish_soft(t_ns)
 
+    def _note_interval(self, dt_ns: int) -> None:
+        self._intervals.append(dt_ns)
+        if len(self._intervals) == self._intervals.maxlen and self._accepted % 16 == 0:
+            self._period_s = sorted(self._intervals)[8] * 1e-9
+
+    @property
+    def grace_s(self) -> float:
+        """The grace time in effect: ``max_uncertified_s``, or
+        :data:`GRACE_PERIODS` periods of the input when that is longer."""
+        return max(self.config.max_uncertified_s, GRACE_PERIODS * self._period_s)
+
     def _grace_expired(self, t_ns: int) -> bool:
         if self.last_stamp_ns is None:
             return True
         excused = min(self._excused_s, MAX_EXCUSED_STALL_S)
-        return (int(t_ns) - self.last_stamp_ns) * 1e-9 - excused > self.config.max_uncertified_s
+        return (int(t_ns) - self.last_stamp_ns) * 1e-9 - excused > self.grace_s
 
     def _certified(self, res: CertifyResult, stamp: int, how: str | None, now_ns: int | None) -> str:
         """A certified pose at ``stamp``: tracking from it. Releases a
@@ -721,11 +744,12 @@ class Tracker:
         self.last_pose, self.last_stamp_ns = res.pose, stamp
         self._record_solution(res)
         self._pending = None
-        self._excused_s = 0.0
+        if stamp >= self._excused_until_ns:  # a stall after this sample was taken still stands
+            self._excused_s = 0.0
         if not self.stopped:
             return ""
         age = 0.0 if now_ns is None else (int(now_ns) - stamp) * 1e-9
-        if age > self.config.max_uncertified_s + self._busy_s:
+        if age > self.grace_s + self._busy_s:
             self._pending = (StopReason.STALE_INPUT, f"stale input: the certified sample is {age:.3f} s old", stamp)
             return f"; stale input: the sample is {age:.3f} s old, the stop stays until a current sample is certified"
         if self._episode is not None and self._episode.end_ns is None:
@@ -761,16 +785,21 @@ class Tracker:
         self._last_hw = max(max(p - lo, hi - p) for p, (lo, hi) in zip(sol.pose.position.tolist(), b))
         self._last_ob = float(sol.orientation_bound)
 
-    def excuse_stall(self, seconds: float) -> None:
-        """The caller did not run for ``seconds`` (its process was frozen or
-        starved: :class:`gough_dk_ros.realtime.LoopMonitor`): that time is
-        not counted against the grace time of the present uncertified
-        stretch (at most :data:`MAX_EXCUSED_STALL_S` of it). No effect on
-        any ball: those come from the stamps."""
+    def excuse_stall(self, seconds: float, now_ns: int | None = None) -> None:
+        """The caller did not run for ``seconds`` until ``now_ns`` (its
+        process was frozen or starved:
+        :class:`gough_dk_ros.realtime.LoopMonitor`): that time is not counted
+        against the grace time of the present uncertified stretch (at most
+        :data:`MAX_EXCUSED_STALL_S` of it), nor of the next one when the next
+        certified sample was taken before the stall ended (a sample that
+        waited in a queue through it). No effect on any ball: those come from
+        the stamps."""
         s = float(seconds)
         if s > 0 and math.isfinite(s) and self.localised and not self.stopped:
             self._excused_s += s
             self._excused_total_s += s
+            if now_ns is not None:
+                self._excused_until_ns = max(self._excused_until_ns, int(now_ns))
 
     # -- per sample ---------------------------------------------------------------
     def process(self, m: Measurement, now_ns: int | None = None) -> SampleOutcome:
@@ -811,6 +840,8 @@ class Tracker:
         except _Rejected as exc:
             return self._reject(m.stamp_ns, exc.reason, str(exc), now_ns)
         self._accepted += 1
+        if self._last_valid is not None:
+            self._note_interval(stamp - self._last_valid.stamp_ns)
         self._last_valid = m
         self._latest_ns = max(self._latest_ns, stamp)
         if self.latched:
@@ -819,11 +850,13 @@ class Tracker:
             return self._outcome(stamp, True, None, "not localised: sample kept, not certified")
         if self.stopped:
             return self._recover(r, e, stamp, now_ns)
-        if self._grace_expired(now_ns if now_ns is not None else stamp):  # a sample after a long gap: recover at once
-            self._publish_soft(now_ns if now_ns is not None else stamp)
-            if self.stopped and not self.latched:
-                return self._recover(r, e, stamp, now_ns)
-            return self._outcome(stamp, True, None, f"stopped ({self.stop_reason.value}): sample kept for reset, not certified")
+        if self._grace_expired(now_ns if now_ns is not None else stamp):
+            # the first sample after a long silence (the caller could not check meanwhile: it was frozen, or
+            # this is a replay): try to recover on it at once; the stop is published only if that fails
+            if self._pending is None:
+                self._pending = (StopReason.STALE_INPUT, "stale input: no valid sample", stamp)
+                self._missed_by[StopReason.STALE_INPUT.value] += 1
+            return self._recover(r, e, stamp, now_ns)
         cfg = self.config
         lin, ang = self._ball(stamp)
         budget = cfg.relocalise_budget_s if self.acquiring else cfg.time_budget_s
@@ -844,7 +877,8 @@ class Tracker:
         return self._outcome(stamp, True, res, message, res.time_s)
 
     def _recover(self, r, e, stamp: int, now_ns: int | None) -> SampleOutcome:
-        """One attempt to end a soft stop with a proof (module docstring)."""
+        """One attempt to end a soft stop (or an uncertified stretch past its
+        grace time) with a proof (module docstring)."""
         cfg = self.config
         t0 = time.perf_counter()
         lin, ang = self._ball(stamp)
@@ -856,9 +890,10 @@ class Tracker:
                 self.acquiring = bool(note) or not (res.boxes == 0 or res.time_s <= cfg.time_budget_s)
                 msg = f"recovered by certify in the ball of {lin:.4g} m, {ang:.4g} rad: {res.reason}{note}"
                 return self._outcome(stamp, True, res, msg, res.time_s)
-            if res.status is Verdict.NONE:
-                message = f"none: {res.reason} (recovery ball {lin:.4g} m, {ang:.4g} rad)"
-                self._latch(StopReason.NO_SOLUTION, message, stamp)
+            if res.status is Verdict.NONE or (res.status is Verdict.UNDECIDED and not res.timed_out):
+                # no pose in reach, or a structural reason (a singularity) that a later, larger ball keeps
+                message = f"{res.status.value}: {res.reason} (recovery ball {lin:.4g} m, {ang:.4g} rad)"
+                self._latch(_VERDICT_STOP[res.status], message, stamp)
                 return self._outcome(stamp, True, res, message, res.time_s)
             why = f"certify in the ball of {lin:.4g} m: {res.status.value} ({res.reason}); "
         try:
@@ -877,6 +912,8 @@ class Tracker:
         message = f"recovery by solve_all failed: {why}{verdict}"
         if sa.timed_out:  # time alone: try again on a later sample
             self._missed_by[StopReason.DEADLINE.value] += 1
+            if not self.stopped:
+                self._publish_soft(now_ns if now_ns is not None else stamp)
         else:
             reason = StopReason.NO_SOLUTION if sa.complete and not sa.solutions else (
                 StopReason.NOT_LOCALISED if sa.complete else StopReason.UNDECIDED)

@@ -341,9 +341,23 @@ def test_diagnostics(robot) -> None:
     assert st.level == DiagnosticStatus.OK and kv["stop"] == "False" and kv["unique"] == "1"
     assert float(kv["solve_time_p50_ms"]) > 0 and float(kv["position_half_width_max_m"]) > 0
     assert kv["errors_m"].startswith("[5e-06")
-    tr.process(Measurement([math.nan] * 6, robot.sensor_error, 10**9 + 4_000_000))
+    # NaN samples for longer than the grace time: a soft stop (WARN, recovering)
+    tr.process(Measurement([math.nan] * 6, robot.sensor_error, 10**9 + 4_000_000), now_ns=10**9 + 4_000_000)
+    assert not tr.stopped
+    tr.process(Measurement([math.nan] * 6, robot.sensor_error, 10**9 + 30_000_000), now_ns=10**9 + 30_000_000)
     st = ad.diagnostics(tr.stats, "gough_dk", 10**9).status[0]
     kv = {k.key: k.value for k in st.values}
-    assert st.level == DiagnosticStatus.ERROR
-    assert kv["stop_reason"] == StopReason.INVALID_INPUT.value and kv["rejected_by_reason"] == "invalid_input=1"
-    assert "NaN" in st.message and st.message.startswith("STOP (invalid_input)")
+    assert st.level == DiagnosticStatus.WARN
+    assert kv["stop_reason"] == StopReason.INVALID_INPUT.value and kv["rejected_by_reason"] == "invalid_input=2"
+    assert kv["latched"] == "False" and kv["soft_stops"] == "1" and kv["missed_by_reason"] == "invalid_input=2"
+    assert "NaN" in st.message and st.message.startswith("STOP (invalid_input, recovering)")
+    assert kv["last_episode"] == "invalid_input (soft): open"
+    # a reading no pose can produce: a hard stop (ERROR, latched)
+    tr.process(Measurement(L, robot.sensor_error, 10**9 + 32_000_000), now_ns=10**9 + 32_000_000)  # recovered
+    bad = L.copy()
+    bad[0] = 0.7
+    tr.process(Measurement(bad, robot.sensor_error, 10**9 + 34_000_000), now_ns=10**9 + 34_000_000)
+    st = ad.diagnostics(tr.stats, "gough_dk", 10**9).status[0]
+    kv = {k.key: k.value for k in st.values}
+    assert st.level == DiagnosticStatus.ERROR and kv["latched"] == "True" and kv["hard_stops"] == "1"
+    assert st.message.startswith("STOP (out_of_range, latched until ~/reset)")

@@ -65,7 +65,7 @@ def direct_labels(config: SimConfig, duration_s: float) -> list[str]:
     labels = []
     for s in LegSimulator(ROBOT, config, START_NS).samples(duration_s):
         tracker.check_stale(s.stamp_ns)
-        o = tracker.step(Measurement(s.lengths, ROBOT.sensor_error, s.stamp_ns), HOME_POSE)
+        o = tracker.step(Measurement(s.lengths, ROBOT.sensor_error, s.stamp_ns), HOME_POSE, now_ns=s.stamp_ns)
         labels.append(o.result.status.value if o.result else ("stopped" if o.accepted else "rejected"))
     return labels
 
@@ -142,12 +142,15 @@ def test_replay_equals_the_tracker_on_the_same_samples(tmp_path, storage):
     assert "samples:      200" in text and "truth always inside bounds: yes" in text
 
 
-def test_replay_of_a_dropout_latches_stale_input(tmp_path):
+def test_replay_of_a_dropout_stops_and_comes_back(tmp_path):
     config = SimConfig(rate_hz=200.0, faults=FaultConfig(dropout_start_s=0.3, dropout_duration_s=0.2))
     write_sim_bag(tmp_path / "in", LegSimulator(ROBOT, config, START_NS), 0.7)
     summary = replay(tmp_path / "in", params=PARAMS, progress=False)
-    assert summary.stops_by_reason == {"stale_input": 1}
+    assert summary.stops_by_reason == {"stale_input": 1} and not summary.stopped_at_end
+    (e,) = summary.episodes
+    assert not e.hard and e.recovered_by in ("certify", "solve_all") and e.uncertified_s == pytest.approx(0.205, abs=0.006)
     assert summary.labels == direct_labels(config, 0.7)
+    assert summary.truth_inside is True
 
 
 def test_replay_cli_prints_the_summary_and_plots(tmp_path, capsys):
@@ -205,7 +208,7 @@ def test_live_node_and_replay_agree(ros, tmp_path):
     ctx, ex = ros
     # tight velocity limits, so the bias is caught whatever the executor's
     # timing; a long stale limit, so a scheduling hiccup cannot stop it
-    params = {**PARAMS, "max_linear_velocity": 0.05, "max_angular_velocity": 0.2, "max_sample_gap_s": 1.0, "legs_queue_depth": 100}
+    params = {**PARAMS, "max_linear_velocity": 0.05, "max_angular_velocity": 0.2, "max_uncertified_s": 1.0, "legs_queue_depth": 100}
     # 50 Hz: the backlog while the node localises (one executor: the sim
     # waits, then publishes what is due) stays within the queue depth (100)
     sim_params = {"rate_hz": 50.0, "duration_s": 2.0, "bias_start_s": 1.4, "bias_m": 0.01, "bag_path": str(tmp_path / "live")}
@@ -225,7 +228,7 @@ def test_live_node_and_replay_agree(ros, tmp_path):
         ex.spin_once(timeout_sec=0.01)  # the node must hear the first sample: its time starts at the first tick
     ex.add_node(sim)
     ex.spin_until_future_complete(sim.finished, timeout_sec=20)
-    deadline = time.monotonic() + 0.5  # the last samples are still on their way (the stale limit is 1 s)
+    deadline = time.monotonic() + 0.5  # the last samples are still on their way (the grace time is 1 s)
     while dk.tracker.stats.samples < sim.published and time.monotonic() < deadline:
         ex.spin_once(timeout_sec=0.01)
     live = dk.tracker.stats
@@ -309,23 +312,28 @@ def test_bag_io_has_a_module_of_its_own() -> None:
 
 
 def test_replay_with_resets_lists_every_episode(tmp_path, capsys):
-    """Faults at 0.3 s (a NaN) and 0.6 s (a 4.5 mm jump, beyond the 3.5 mm ball): the node's own
-    behaviour stops at the first and shows the rest as "stopped"; the
-    analysis mode relocalises after each stop and lists both episodes."""
-    config = SimConfig(rate_hz=200.0, faults=FaultConfig(nan_start_s=0.3, jump_start_s=0.6, jump_m=0.0045))
+    """NaN readings for 0.1 s from 0.3 s (a soft stop: back by itself once
+    the readings are valid again) and a 4.5 mm jump at 0.7 s (beyond the
+    3.5 mm ball: a hard stop). The node's own behaviour recovers from the
+    first and stays latched after the second; the analysis mode relocalises
+    after the second too, and lists both episodes."""
+    config = SimConfig(rate_hz=200.0, faults=FaultConfig(nan_start_s=0.3, nan_samples=20, jump_start_s=0.7, jump_m=0.0045))
     write_sim_bag(tmp_path / "in", LegSimulator(ROBOT, config, START_NS), 1.0)
     plain = replay(tmp_path / "in", params=PARAMS, progress=False)
-    assert len(plain.episodes) == 1 and plain.episodes[0].reason == "invalid_input" and plain.episodes[0].resumed_after_s is None
-    assert plain.labels[-1] == "stopped" and plain.stopped_at_end
+    assert [(e.reason, e.hard) for e in plain.episodes] == [("invalid_input", False), ("no_solution", True)]
+    first, second = plain.episodes
+    assert first.recovered_by in ("certify", "solve_all") and first.resumed_after_s < 0.1
+    assert first.uncertified_s == pytest.approx(0.105, abs=0.011) and "nan" in first.message
+    assert second.resumed_after_s is None and plain.labels[-1] == "stopped" and plain.stopped_at_end
     res = replay(tmp_path / "in", params=PARAMS, progress=False, reset_after_s=0.0, plot=tmp_path / "r.png")
     assert [e.reason for e in res.episodes] == ["invalid_input", "no_solution"]
-    assert res.episodes[0].start_s == pytest.approx(0.3, abs=0.011) and res.episodes[1].start_s == pytest.approx(0.6, abs=0.011)
-    assert "nan" in res.episodes[0].message and all(e.resumed_after_s is not None and e.resumed_after_s < 0.02 for e in res.episodes)
+    assert res.episodes[0].start_s == pytest.approx(0.32, abs=0.011) and res.episodes[1].start_s == pytest.approx(0.7, abs=0.011)
+    assert res.episodes[1].recovered_by == "reset" and res.episodes[1].resumed_after_s < 0.02
     assert res.labels[-1] == "unique" and not res.stopped_at_end
     assert res.counts["unique"] > plain.counts["unique"]
     assert cli.main(["replay", str(tmp_path / "in"), "--auto-reset", "--no-progress"] + _params_args(tmp_path)) == 0
     text = capsys.readouterr().out
-    assert text.count("episode:") == 2 and "tracking resumed" in text and "running at the end" in text
+    assert text.count("episode:") == 2 and "came back by reset" in text and "running at the end" in text
 
 
 def _params_args(tmp_path) -> list[str]:

@@ -174,7 +174,7 @@ def moving(k: int):
 
 # Generous budgets: these tests check behaviour, not real-time performance,
 # and the stamps come from the wall clock of a possibly loaded machine.
-BASE = {"initial_pose": TRUTH_PARAM, "max_sample_gap_s": 1.0, "time_budget_s": 1.0, "diagnostics_period_s": 0.05}
+BASE = {"initial_pose": TRUTH_PARAM, "max_uncertified_s": 1.0, "time_budget_s": 1.0, "diagnostics_period_s": 0.05}
 
 
 # -- tests -------------------------------------------------------------------------------------
@@ -196,7 +196,7 @@ def test_poses_with_bounds_contain_the_truth(ros) -> None:
         assert got == (stamps[k], stamps[k]), (k, got, stamps[: k + 2], [ad.stamp_to_ns(b.header.stamp) for b in rig.bounds[: k + 2]])
         assert pb.header.frame_id == "base" and ps.header.frame_id == "base"
         assert_truth_in_bounds(moving(k), pb)
-    assert spin_until(rig.ex, lambda: len(rig.markers) >= n)
+    assert spin_until(rig.ex, lambda: len(rig.markers) >= 1)  # at most every marker_period_s (0.1 s)
     m = rig.markers[-1]
     assert m.type == Marker.CUBE and m.header.frame_id == "base" and m.color.a > 0 and m.scale.x > 0
     st = rig.last_status()
@@ -206,38 +206,50 @@ def test_poses_with_bounds_contain_the_truth(ros) -> None:
     assert d["unique"] == str(n - 1) and d["relocalisations"] == "1" and d["stop"] == "False" and float(d["solve_time_p99_ms"]) > 0
 
 
-def test_bad_messages_latch_the_stop_with_a_reason(ros) -> None:
-    rig = Rig(*ros, BASE)
+def test_bad_messages_are_dropped_and_impossible_readings_latch(ros) -> None:
+    """A malformed sample is dropped (no stop for it alone), a stream of
+    them publishes a soft stop after the grace time, and a reading no pose
+    can produce latches a hard stop, with the reason in /diagnostics."""
+    rig = Rig(*ros, {**BASE, "max_uncertified_s": 0.2})
     rig.send_pose(TRUTH)
     assert rig.wait_pose(1) and rig.wait_stop(False)
     L = inverse_kinematics(ROBOT, moving(1)).copy()
     L[2] = math.nan
     rig.send(L)
-    assert rig.wait_stop(True)
-    st = rig.last_status()
-    assert st.level == DiagnosticStatus.ERROR and isinstance(st.level, bytes)
-    d = kv(st)
-    assert d["stop_reason"] == "invalid_input" and "NaN" in d["last_message"] and "NaN" in st.message
-    # more bad messages: counted, never a pose, the stop stays. The legs
-    # subscription keeps only the newest sample, so send one at a time.
     sends = [
         lambda: rig.send(inverse_kinematics(ROBOT, moving(2)), names=NAMES[:5] + ["other"]),
         lambda: rig.send(inverse_kinematics(ROBOT, moving(3))[:5], names=NAMES[:5]),
         lambda: rig.send(inverse_kinematics(ROBOT, moving(4)), stamp=1),  # time went backwards
-        lambda: rig.send(inverse_kinematics(ROBOT, moving(5))),  # a good one: remembered, not certified
     ]
-    for k, send in enumerate(sends):
+    assert spin_until(rig.ex, lambda: rig.dk.tracker.stats.samples == 2)
+    for k, send in enumerate(sends):  # the legs subscription keeps only the newest sample: one at a time
         send()
         assert spin_until(rig.ex, lambda k=k: rig.dk.tracker.stats.samples == 3 + k)
+    assert rig.stops[-1] is False and len(rig.poses) == 1  # dropped, within the grace time
     d = kv(rig.last_status())
     assert d["rejected"] == "4" and d["rejected_by_reason"] == "invalid_input=3, time_backwards=1"
-    assert len(rig.poses) == 1 and rig.stops[-1] is True
+    assert rig.wait_stop(True)  # 0.2 s without a certified sample: the soft stop
+    st = rig.last_status()
+    assert st.level == DiagnosticStatus.WARN and "recovering" in st.message and "NaN" in st.message
+    rig.send_pose(moving(5))  # a valid sample: back by itself, with a proof
+    assert rig.wait_stop(False) and rig.wait_pose(2), rig.dk.tracker.stats.last_message
+    assert_truth_in_bounds(moving(5), rig.bounds[-1])
+    L = inverse_kinematics(ROBOT, moving(6)).copy()
+    L[0] = 0.7  # outside the stroke [0.45, 0.6]
+    rig.send(L)
+    assert rig.wait_stop(True)
+    st = rig.last_status()
+    assert st.level == DiagnosticStatus.ERROR and isinstance(st.level, bytes)
+    assert kv(st)["stop_reason"] == "out_of_range" and "latched until ~/reset" in st.message
+    rig.send_pose(moving(7))  # remembered, not certified
+    assert spin_until(rig.ex, lambda: "kept for reset" in rig.dk.tracker.stats.last_message)
+    assert len(rig.poses) == 2 and rig.stops[-1] is True
 
 
 def test_reset_service_relocalises(ros, tmp_path) -> None:
     """Start-up and ~/reset by solve_all on the default robot, whose joint
     cones leave one assembly mode."""
-    rig = Rig(*ros, {"max_sample_gap_s": 1.0, "time_budget_s": 1.0})
+    rig = Rig(*ros, {"max_uncertified_s": 1.0, "time_budget_s": 1.0})
     s0 = rig.send_pose(TRUTH)  # start-up: solve_all on the first valid sample
     assert rig.wait_pose(1) and rig.wait_stop(False)
     assert_truth_in_bounds(TRUTH, rig.bounds[-1])
@@ -265,7 +277,7 @@ def test_reset_refuses_and_answers_the_reason(ros, tmp_path) -> None:
     resumes."""
     f = tmp_path / "wide.yaml"
     f.write_text(yaml.safe_dump(to_dict(dataclasses.replace(ROBOT, base_joint_max_angle=0.9))))
-    rig = Rig(*ros, {"robot_file": str(f), "max_sample_gap_s": 1.0, "diagnostics_period_s": 0.05})
+    rig = Rig(*ros, {"robot_file": str(f), "max_uncertified_s": 1.0, "diagnostics_period_s": 0.05})
     rig.send_pose(TRUTH)
     assert spin_until(rig.ex, lambda: rig.dk.tracker.stats.relocalisation_failures == 1, 30.0)
     st = rig.last_status()
@@ -286,7 +298,7 @@ def test_reset_refuses_and_answers_the_reason(ros, tmp_path) -> None:
 
 
 def test_reset_on_a_stale_measurement_is_refused(ros) -> None:
-    rig = Rig(*ros, {**BASE, "max_sample_gap_s": 0.05, "legs_queue_depth": 5})
+    rig = Rig(*ros, {**BASE, "max_uncertified_s": 0.05, "legs_queue_depth": 5})
     rig.send(inverse_kinematics(ROBOT, TRUTH)[:5], names=NAMES[:5])  # rejected: no localisation attempt
     stamp = rig.now() - 500_000_000  # a valid sample, but 0.5 s old
     rig.send(inverse_kinematics(ROBOT, TRUTH), stamp=stamp)
@@ -305,15 +317,19 @@ def test_reset_without_any_measurement(ros) -> None:
     assert not r.success and r.message == "no measurement received yet"
 
 
-def test_stale_input_latches_the_stop(ros) -> None:
-    rig = Rig(*ros, {**BASE, "max_sample_gap_s": 0.05})
+def test_stale_input_publishes_the_stop_and_recovers(ros) -> None:
+    rig = Rig(*ros, {**BASE, "max_uncertified_s": 0.05})
     rig.send_pose(TRUTH)
     assert rig.wait_pose(1) and rig.wait_stop(False)
     t0 = time.monotonic()
     assert rig.wait_stop(True, timeout=5.0)  # nothing more is sent
     assert time.monotonic() - t0 >= 0.03
-    assert rig.dk.tracker.stop_reason.value == "stale_input"
-    assert "stale" in kv(rig.last_status())["last_message"]
+    assert rig.dk.tracker.stop_reason.value == "stale_input" and not rig.dk.tracker.latched
+    assert "stale" in kv(rig.last_status())["stop_message"]
+    rig.send_pose(moving(1))
+    assert rig.wait_stop(False) and rig.wait_pose(2), rig.dk.tracker.stats.last_message
+    d = kv(rig.last_status())
+    assert d["soft_stops"] == "1" and d["recoveries"] == "1" and "came back by" in d["last_episode"]
 
 
 def test_late_subscriber_receives_the_latched_stop(ros) -> None:
@@ -536,27 +552,20 @@ def test_an_exception_in_a_callback_stops_the_node() -> None:
 
 def test_a_future_stamp_does_not_disable_the_node(ros) -> None:
     """One sample stamped an hour (or 2038) ahead: rejected as invalid
-    input, with the reason in /diagnostics until reset; the reset resumes on
-    a current sample and the next real sample is certified, not refused as
+    input and dropped; the next real sample is certified, not refused as
     time going backwards."""
     rig = Rig(*ros, BASE)
     rig.send_pose(TRUTH)
     assert rig.wait_pose(1) and rig.wait_stop(False)
-    for future in (rig.now() + 3600 * 10**9, (2**31 - 1) * 10**9):
+    for k, future in enumerate((rig.now() + 3600 * 10**9, (2**31 - 1) * 10**9)):
         rig.send(inverse_kinematics(ROBOT, moving(1)), stamp=future)
-        assert rig.wait_stop(True)
-        st = rig.last_status()
-        assert "ahead of the clock" in st.message and kv(st)["stop_stamp_ns"] == str(future), st.message
-        rig.send_pose(moving(1))  # a valid sample later on: the cause stays in /diagnostics
-        assert spin_until(rig.ex, lambda: "sample kept for reset" in rig.dk.tracker.stats.last_message)
-        assert "ahead of the clock" in rig.last_status().message
+        assert spin_until(rig.ex, lambda: "ahead of the clock" in rig.dk.tracker.stats.last_message)
         n = len(rig.poses)
-        r = rig.reset()
-        assert r.success, r.message
-        rig.send_pose(moving(2))
-        assert spin_until(rig.ex, lambda: len(rig.poses) >= n + 2), rig.dk.tracker.stats.last_message
-        assert rig.wait_stop(False)  # the release arrived too (topics arrive in no common order)
-        assert all(ad.stamp_to_ns(p.header.stamp) < rig.now() + 10**9 for p in rig.poses)  # nothing stamped in the future
+        rig.send_pose(moving(2 + k))
+        assert spin_until(rig.ex, lambda: len(rig.poses) >= n + 1), rig.dk.tracker.stats.last_message
+        assert rig.stops[-1] is False
+    assert kv(rig.last_status())["rejected_by_reason"] == "invalid_input=2"
+    assert all(ad.stamp_to_ns(p.header.stamp) < rig.now() + 10**9 for p in rig.poses)  # nothing stamped in the future
 
 
 def test_parameter_services_answer_every_declared_parameter(ros) -> None:
@@ -614,3 +623,237 @@ def test_the_node_tracks_with_a_calibrated_robot_file(ros, tmp_path) -> None:
         assert rig.wait_pose(k + 1), rig.dk.tracker.stats.last_message
         assert_truth_in_bounds(moving(k), rig.bounds[-1])
     assert rig.wait_stop(False)
+
+
+# -- dependability: freezes, gaps, a slow start, real-time settings ------------------------------
+
+HOME_PARAM = [0.0, 0.0, 0.512414, 0.0, 0.0, 0.0, 1.0]
+"""sim_legs' start (the default robot's home)."""
+
+
+class Watcher:
+    """The test side of a run with separate dk_node and sim_legs processes:
+    stop, pose_with_bounds (serialized), ground_truth (serialized),
+    /diagnostics of the node, all in namespace ``ns``."""
+
+    def __init__(self, ctx, ex, ns: str):
+        self.ex = ex
+        self.node = Node("watch", namespace=ns, context=ctx)
+        ex.add_node(self.node)
+        self.stops: list[tuple[float, bool]] = []
+        self.bounds: dict[int, bytes] = {}
+        self.truth: dict[int, bytes] = {}
+        self.diag: dict[str, str] = {}
+        self.node.create_subscription(Bool, "stop", lambda m: self.stops.append((time.monotonic(), m.data)), STOP_QOS)
+        self.node.create_subscription(PoseWithCovarianceStamped, "pose_with_bounds", self._on_bounds, 1000, raw=True)
+        self.node.create_subscription(PoseStamped, "ground_truth", self._on_truth, qos_profile_sensor_data, raw=True)
+        self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 10)
+        self.prefix = None
+
+    @staticmethod
+    def _stamp(raw: bytes) -> int:
+        import struct
+
+        sec, nsec = struct.unpack_from("<iI", raw, 4)
+        return sec * 10**9 + nsec
+
+    def _on_bounds(self, raw: bytes) -> None:
+        self.bounds[self._stamp(raw)] = raw
+
+    def _on_truth(self, raw: bytes) -> None:
+        self.truth[self._stamp(raw)] = raw
+
+    def _on_diag(self, msg) -> None:
+        for st in msg.status:
+            if self.prefix and st.name.startswith(self.prefix):
+                self.diag = {**kv(st), "_message": st.message}
+
+    def spin_for(self, seconds: float) -> None:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.ex.spin_once(timeout_sec=0.005)
+
+    def truth_inside(self) -> int:
+        """Poses checked against the truth at the same stamp (each must hold it)."""
+        from rclpy.serialization import deserialize_message
+
+        n = 0
+        for stamp, raw in self.bounds.items():
+            t = self.truth.get(stamp)
+            if t is None:
+                continue
+            truth = deserialize_message(t, PoseStamped).pose
+            msg = deserialize_message(raw, PoseWithCovarianceStamped)
+            assert_truth_in_bounds(make_pose([truth.position.x, truth.position.y, truth.position.z],
+                                             [truth.orientation.x, truth.orientation.y, truth.orientation.z, truth.orientation.w]), msg)
+            n += 1
+        return n
+
+
+def _ros_process(module: str, ns: str, *ros_args: str) -> subprocess.Popen:
+    env = {**os.environ, "ROS_DOMAIN_ID": str(DOMAIN), "RCUTILS_LOGGING_BUFFERED_STREAM": "0", "PYTHONUNBUFFERED": "1"}
+    return subprocess.Popen(
+        [sys.executable, "-m", module, "--ros-args", "-r", f"__ns:={ns}", *ros_args],
+        cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+    )
+
+
+def _stop(*procs: subprocess.Popen) -> list[str]:
+    outs = []
+    for p in procs:
+        if p.poll() is None:
+            p.send_signal(signal.SIGINT)
+        try:
+            out, _ = p.communicate(timeout=20)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            out, _ = p.communicate()
+        outs.append(out)
+    return outs
+
+
+def test_freezes_of_the_node_publish_no_stop(ros) -> None:
+    """The node's process frozen (SIGSTOP, 20 ms, SIGCONT) ten times while it
+    tracks sim_legs at 500 Hz: no stop=true is published, poses resume
+    after each freeze, and the truth is inside every published bound.
+
+    The grace time is the default 20 ms: a freeze and the 2 ms since the
+    last sample exceed it, so only the node's own stall detection (the
+    silence of its loop is not an input gap) keeps the stop down. Velocity
+    limits just above the trajectory's keep the post-freeze ball where the
+    fast path decides, on either path."""
+    ctx, ex = ros
+    ns = f"/freeze{os.getpid()}"
+    w = Watcher(ctx, ex, ns)
+    w.prefix = "gough_dk: "
+    node = _ros_process("gough_dk_ros.ros.node", ns, "-p", f"initial_pose:={HOME_PARAM}", "-p", "max_linear_velocity:=0.05",
+                        "-p", "max_angular_velocity:=0.2", "-p", "time_budget_s:=0.05",
+                        "-p", "diagnostics_period_s:=0.1")
+    sim = None
+    try:
+        assert spin_until(ex, lambda: bool(w.stops), 30.0), "dk_node did not come up"
+        sim = _ros_process("gough_dk_ros.ros.sim_legs", ns, "-p", "rate_hz:=500.0", "-p", "duration_s:=30.0",
+                           "-p", "wait_for_subscribers:=1", "-p", "rt_priority:=20")
+        assert spin_until(ex, lambda: w.stops[-1][1] is False, 30.0), "never localised"
+        w.spin_for(0.5)
+        first_freeze = time.monotonic()
+        for _ in range(10):
+            n = len(w.bounds)
+            os.kill(node.pid, signal.SIGSTOP)
+            t = time.perf_counter()
+            while time.perf_counter() - t < 0.020:
+                pass
+            os.kill(node.pid, signal.SIGCONT)
+            w.spin_for(0.3)
+            assert len(w.bounds) > n + 50, "poses did not resume after a freeze"
+        assert spin_until(ex, lambda: int(w.diag.get("stalls", 0)) >= 10, 5.0), {k: w.diag.get(k) for k in ("stalls", "stall_total_ms", "loop_longest_gap_ms", "excused_stall_ms", "stops", "rides", "missed_by_reason", "sample_interval_max_ms")}  # the node saw each freeze
+        assert w.stops[-1][1] is False and not any(v for t, v in w.stops if t >= first_freeze), (
+            [(round(t - first_freeze, 3), v) for t, v in w.stops if v], {k: w.diag.get(k) for k in (
+                "stops_by_reason", "last_episode", "missed_by_reason", "excused_stall_ms", "stall_total_ms", "stalls")})
+        stops_before = int(w.diag["stops"])
+        w.spin_for(0.3)
+        assert int(w.diag["stops"]) == stops_before and w.diag["stop"] == "False", w.diag
+        assert w.truth_inside() > 1000
+    finally:
+        outs = _stop(*(p for p in (sim, node) if p is not None))
+    assert "Traceback" not in "".join(outs)
+
+
+def test_a_200_ms_input_gap_stops_then_recovers_with_a_proof(ros) -> None:
+    """sim_legs drops every sample for 0.2 s: the node publishes the stop
+    (soft), and is back with certified poses within 50 ms of the samples
+    resuming; the truth is inside every bound, before and after."""
+    ctx, ex = ros
+    ns = f"/gap{os.getpid()}"
+    w = Watcher(ctx, ex, ns)
+    w.prefix = "gough_dk: "
+    node = _ros_process("gough_dk_ros.ros.node", ns, "-p", f"initial_pose:={HOME_PARAM}", "-p", "time_budget_s:=0.05",
+                        "-p", "diagnostics_period_s:=0.1")
+    sim = None
+    try:
+        assert spin_until(ex, lambda: bool(w.stops), 30.0), "dk_node did not come up"
+        sim = _ros_process("gough_dk_ros.ros.sim_legs", ns, "-p", "rate_hz:=200.0", "-p", "duration_s:=30.0",
+                           "-p", "wait_for_subscribers:=1", "-p", "dropout_start_s:=1.0", "-p", "dropout_duration_s:=0.2")
+        assert spin_until(ex, lambda: bool(w.truth) and w.stops[-1][1] is False, 30.0), "never localised"
+        t0 = min(w.truth)
+        assert spin_until(ex, lambda: max(w.truth) - t0 > 1_800_000_000, 30.0)  # 0.6 s after the gap
+        changes = [v for i, (_, v) in enumerate(w.stops) if i == 0 or v != w.stops[i - 1][1]]
+        assert changes == [True, False, True, False], w.stops
+        stamps = sorted(w.truth)
+        resumed = next(b for a, b in zip(stamps, stamps[1:]) if b - a > 150_000_000)  # first sample after the gap
+        first_pose = min(s for s in w.bounds if s >= resumed)
+        assert first_pose - resumed <= 50_000_000, (first_pose - resumed) * 1e-9
+        assert w.truth_inside() > 200
+        assert spin_until(ex, lambda: int(w.diag.get("recoveries", 0)) >= 1, 5.0), w.diag
+        d = w.diag
+        assert "stale_input" in d["stops_by_reason"] and "stale_input (soft): came back by" in d["last_episode"], d
+    finally:
+        outs = _stop(*(p for p in (sim, node) if p is not None))
+    assert "Traceback" not in "".join(outs)
+
+
+def test_a_slow_start_recovers_by_itself(ros) -> None:
+    """The field report: the second sample 0.27 s after the first. The node
+    localises on the first, goes stale, and comes back on the second by
+    itself (it used to stay stopped until ~/reset)."""
+    rig = Rig(*ros, {**BASE, "max_uncertified_s": 0.02})
+    rig.send_pose(TRUTH)
+    assert rig.wait_pose(1) and rig.wait_stop(False)
+    assert rig.wait_stop(True, timeout=5.0)
+    spin_until(rig.ex, lambda: False, 0.27)
+    for k in range(1, 6):
+        rig.send_pose(moving(k))
+        assert rig.wait_pose(k + 1), rig.dk.tracker.stats.last_message
+        assert_truth_in_bounds(moving(k), rig.bounds[-1])
+    assert rig.wait_stop(False)
+    assert rig.dk.tracker.stats.recoveries >= 1  # this test's own pacing may add stale stretches of its own
+    assert not rig.dk.tracker.latched
+
+
+def test_the_marker_is_published_at_its_own_rate(ros) -> None:
+    rig = Rig(*ros, {**BASE, "marker_period_s": 0.0})
+    for k in range(5):
+        rig.send_pose(moving(k))
+        assert rig.wait_pose(k + 1)
+    assert spin_until(rig.ex, lambda: len(rig.markers) >= 5)
+    rig2 = Rig(*ros, {**BASE, "marker_period_s": 60.0})
+    for k in range(5):
+        rig2.send_pose(moving(k))
+        assert rig2.wait_pose(k + 1)
+    spin_until(rig2.ex, lambda: False, 0.2)
+    assert len(rig2.markers) == 1
+
+
+def test_real_time_settings_are_applied_and_reported() -> None:
+    """SCHED_FIFO 10, CPU 0 and locked memory: a log line each and the
+    settings in /diagnostics (these machines run as root); a CPU that does
+    not exist is a warning, and the node runs on."""
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=DOMAIN)
+    ex = SingleThreadedExecutor(context=ctx)
+    ns = f"/rt{os.getpid()}"
+    w = Watcher(ctx, ex, ns)
+    w.prefix = "gough_dk: "
+    procs = []
+    try:
+        procs.append(_ros_process("gough_dk_ros.ros.node", ns, "-p", "rt_priority:=10", "-p", "cpu_affinity:=[0]",
+                                  "-p", "lock_memory:=true", "-p", "diagnostics_period_s:=0.1"))
+        assert spin_until(ex, lambda: "rt_scheduler" in w.diag, 30.0), "no diagnostics"
+        d = w.diag
+        if os.geteuid() == 0:
+            assert d["rt_scheduler"] == "SCHED_FIFO 10" and d["cpu_affinity"] == "[0]" and d["memory_locked"] == "True", d
+        assert d["gc"].startswith("frozen after start-up") and int(d["gc_frozen_objects"]) > 1000
+        procs.append(_ros_process("gough_dk_ros.ros.node", ns + "b", "-p", "cpu_affinity:=[4095]"))
+        warned = _wait_line(procs[1], "not applied")
+        out = _stop(*procs)
+        assert "SCHED_FIFO priority 10" in out[0] and "memory locked" in out[0] and "CPU affinity [0]" in out[0], out[0]
+        assert "Traceback" not in "".join(out), out
+        assert "cpu_affinity [4095] not applied" in warned + out[1], out[1]
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                p.kill()
+        ex.shutdown()
+        for n in ex.get_nodes():
+            n.destroy_node()
+        rclpy.shutdown(context=ctx)

@@ -233,14 +233,16 @@ def test_bad_fault_settings_are_refused():
 # Faults: what the tracker makes of each one
 # --------------------------------------------------------------------------- #
 def run_tracker(s: LegSimulator, duration_s: float, config: TrackerConfig):
+    """The node's order of calls on the generator's samples, until a stop
+    latches (a soft stop is run through: it recovers by itself)."""
     tracker = Tracker(DKSolver(ROBOT), config)
     outcomes = []
     for x in s.samples(duration_s):
         stale = tracker.check_stale(x.stamp_ns)
         if stale is not None:
             outcomes.append((x, stale))
-        outcomes.append((x, tracker.step(Measurement(x.lengths, ROBOT.sensor_error, x.stamp_ns), HOME_POSE)))
-        if tracker.stopped and tracker.start_attempted and outcomes[-1][1].stop_reason is not StopReason.NOT_LOCALISED:
+        outcomes.append((x, tracker.step(Measurement(x.lengths, ROBOT.sensor_error, x.stamp_ns), HOME_POSE, now_ns=x.stamp_ns)))
+        if tracker.latched:
             break
     return tracker, outcomes
 
@@ -251,27 +253,38 @@ machine's load (the singularity case keeps the real-time default)."""
 
 
 @pytest.mark.parametrize(
-    "faults, reason",
+    "faults, reason, hard",
     [
-        (FaultConfig(), None),
-        (FaultConfig(bias_start_s=0.1), StopReason.NO_SOLUTION),
-        (FaultConfig(jump_start_s=0.1), StopReason.NO_SOLUTION),
-        (FaultConfig(nan_start_s=0.1), StopReason.INVALID_INPUT),
-        (FaultConfig(dropout_start_s=0.1), StopReason.STALE_INPUT),
+        (FaultConfig(), None, False),
+        (FaultConfig(bias_start_s=0.1), StopReason.NO_SOLUTION, True),
+        (FaultConfig(jump_start_s=0.1), StopReason.NO_SOLUTION, True),
+        (FaultConfig(nan_start_s=0.1), None, False),  # one NaN sample: dropped, ridden out
+        (FaultConfig(nan_start_s=0.1, nan_samples=20), StopReason.INVALID_INPUT, False),
+        (FaultConfig(dropout_start_s=0.1), StopReason.STALE_INPUT, False),
     ],
-    ids=["no fault", "bias", "jump", "nan", "dropout"],
+    ids=["no fault", "bias", "jump", "nan", "nan for 0.1 s", "dropout"],
 )
-def test_each_fault_latches_the_stop_with_its_reason(faults, reason):
+def test_each_fault_gives_its_stop(faults, reason, hard):
+    """Hard faults latch; soft causes publish the stop after the grace time
+    and come back by themselves, with the truth inside every pose."""
     tracker, outcomes = run_tracker(sim(faults, rate_hz=200.0), 0.7, REAL_TIME_FREE)
-    first_stop = next((o for _, o in outcomes if o.stop and tracker.start_attempted and o.stop_reason is not StopReason.NOT_LOCALISED), None)
+    first_stop = next((o for _, o in outcomes if o.stop and o.stop_reason is not StopReason.NOT_LOCALISED), None)
+    for x, o in outcomes:
+        if o.pose is not None:
+            b = o.result.position_bounds
+            assert (b[:, 0] <= x.truth.position).all() and (x.truth.position <= b[:, 1]).all()
     if reason is None:
         assert first_stop is None and not tracker.stopped
-        assert all(o.pose is not None for _, o in outcomes)
+        assert all(o.pose is not None for x, o in outcomes if Fault.NAN not in x.faults)
         return
-    assert first_stop is not None and first_stop.stop_reason is reason
+    assert first_stop is not None and first_stop.stop_reason is reason and first_stop.latched is hard
     x = next(x for x, o in outcomes if o is first_stop)
     assert x.t_s >= 0.1 - 1e-9 and x.t_s <= 0.1 + 0.5 + 1e-9
     assert all(o.pose is not None for x, o in outcomes if x.t_s < 0.1)  # running until the fault
+    if not hard:  # back by itself, with a proof
+        assert not tracker.stopped and outcomes[-1][1].pose is not None
+        (e,) = tracker.stats.episodes
+        assert e.cause is reason and e.recovered_by in ("certify", "solve_all") and e.end_ns is not None
 
 
 def test_singularity_sweep_stops_before_or_at_the_singular_orientation():

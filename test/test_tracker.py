@@ -327,7 +327,7 @@ def test_a_missed_deadline_is_soft_and_publishes_nothing_alone(solver, robot) ->
     assert "budget" in o.message and tr.stats.missed_by_reason == {"deadline": 1}
     assert tr.check_stale(t + 9_000_000) is None  # 49 ms: still within the grace time
     o = tr.check_stale(t + 11_000_000)  # 51 ms without a certified sample: the stop
-    assert o.stop and not o.latched and o.stop_reason is StopReason.DEADLINE and "max_uncertified_s" in o.message
+    assert o.stop and not o.latched and o.stop_reason is StopReason.DEADLINE and "grace time" in o.message
     o = tr.process(meas(robot, TRUTH, t + 20_000_000))  # recovery ignores time_budget_s (relocalise_budget_s)
     assert not o.stop and o.pose is not None and "recovered by" in o.message, o.message
     (e,) = tr.stats.episodes

@@ -292,7 +292,8 @@ def realtime_request(get: Callable[[str], Any]) -> RealtimeRequest:
     """The :class:`RealtimeRequest` of ``rt_priority``, ``cpu_affinity`` and
     ``lock_memory``; ParameterError naming the parameter."""
     cpus = get("cpu_affinity")
-    if cpus is None or isinstance(cpus, (str, bytes, bool, int, float)) or not all(
+    cpus = [] if cpus is None else cpus  # an empty list in a parameter file arrives unset
+    if isinstance(cpus, (str, bytes, bool, int, float)) or not all(
         isinstance(c, int) and not isinstance(c, bool) for c in list(cpus)
     ):
         raise ParameterError(f"cpu_affinity: expected a list of CPU numbers, got {cpus!r}")
@@ -358,6 +359,9 @@ class DKNode(Node):
         self.loop = LoopMonitor(STALE_CHECK_PERIOD_S)
         self._stop_published: bool | None = None
         self._latched_logged = False  # a latched stop was logged
+        self._t_ns = 0  # the clock when the present callback began (_enter)
+        self._last_tick = time.monotonic()  # the last grace-time check's tick
+        self._deferred = False  # that check was put off (a late tick)
         self._marker_ns = 0  # stamp of the last marker published
         self._last_sample_mono = time.monotonic()
 
@@ -414,12 +418,17 @@ class DKNode(Node):
         # ROS time is the system time unless simulated time is active
         return clock.now().nanoseconds if clock.ros_time_is_active else time.time_ns()
 
-    def _enter(self) -> None:
-        """Start of a callback: a stall of the process since the last one
-        (:class:`LoopMonitor`) is not held against the tracker's grace time."""
+    def _enter(self) -> float:
+        """Start of a callback: the clock is read once (``self._t_ns``, the
+        receive time of what the callback handles: a freeze in the middle
+        of the callback does not age it), and a stall of the process since
+        the last callback (:class:`LoopMonitor`) is not held against the
+        tracker's grace time. Returns the stall (s)."""
+        self._t_ns = self._now_ns()
         stall = self.loop.enter()
         if stall:
-            self.tracker.excuse_stall(stall)
+            self.tracker.excuse_stall(stall, self._t_ns)
+        return stall
 
     def _publish_stop(self, stop: bool) -> None:
         self.pub_stop.publish(ad.stop_msg(stop))
@@ -453,10 +462,10 @@ class DKNode(Node):
 
     def _step(self, m: Measurement) -> None:
         self._last_sample_mono = time.monotonic()
-        self._publish(self.tracker.step(m, self.initial_pose, now_ns=self._now_ns()))
+        self._publish(self.tracker.step(m, self.initial_pose, now_ns=self._t_ns))
 
     def _reject(self, exc: ad.AdapterError, reason: StopReason = StopReason.INVALID_INPUT) -> None:
-        self._publish(self.tracker.reject(exc.stamp_ns, str(exc), reason, now_ns=self._now_ns()))
+        self._publish(self.tracker.reject(exc.stamp_ns, str(exc), reason, now_ns=self._t_ns))
 
     # -- inputs -------------------------------------------------------------------
     def _on_legs(self, raw: bytes) -> None:
@@ -485,7 +494,7 @@ class DKNode(Node):
         self._enter()
         try:
             try:
-                value, stamp = ad.float64_reading(msg, self._now_ns())
+                value, stamp = ad.float64_reading(msg, self._t_ns)
             except ad.AdapterError as exc:
                 return self._reject(exc)
             self._on_reading(leg, value, stamp)
@@ -512,7 +521,16 @@ class DKNode(Node):
     def _on_stale_timer(self) -> None:
         self._enter()
         try:
-            o = self.tracker.check_stale(self._now_ns())
+            now = time.monotonic()
+            late = now - self._last_tick - STALE_CHECK_PERIOD_S
+            self._last_tick = now
+            if late > TICK_SLACK_S and not self._deferred:
+                # this tick is late: the process did not run on time, and samples may be waiting behind
+                # it; judge at the next tick (never two in a row)
+                self._deferred = True
+                return
+            self._deferred = False
+            o = self.tracker.check_stale(self._t_ns)
             if o is not None:
                 self._publish(o)
         finally:
@@ -556,7 +574,7 @@ class DKNode(Node):
         self._enter()
         try:
             # with the clock: resumes only on a current sample (stale input otherwise)
-            o = self.tracker.localise(None, self.initial_pose, self._now_ns())
+            o = self.tracker.localise(None, self.initial_pose, self._t_ns)
             self._publish(o)
             response.success, response.message = (not o.stop), o.message
             self.get_logger().info(f"~/reset: {'resumed' if response.success else 'refused'}: {o.message}")
@@ -593,6 +611,11 @@ class DKNode(Node):
         self.publish_pose_with_bounds = bool(get("publish_pose_with_bounds"))
         self.publish_marker = bool(get("publish_marker"))
 
+
+TICK_SLACK_S = 0.002
+"""A grace-time check more than this late (s) is put off to the next tick:
+the process was not running on time (frozen, starved), so samples may be
+waiting behind the tick."""
 
 IDLE_COLLECT_S = 1.0
 """No sample for this long [s]: the diagnostics timer runs a full garbage
