@@ -138,6 +138,8 @@ class PoseWriter:
     entries stay 0) into the writer's own buffer and returns the bytes."""
 
     def __init__(self, frame_id: str):
+        if "\x00" in frame_id:
+            raise ValueError(f"frame_id {frame_id!r} holds a NUL character")
         fid = frame_id.encode("utf-8") + b"\x00"
         head = CDR_LE_HEADER + b"\x00" * 8 + _U32.pack(len(fid)) + fid
         self._pose_at = _align(len(head), 8)

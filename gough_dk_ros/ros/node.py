@@ -347,6 +347,8 @@ class DKNode(Node):
         for name in ("frame_id", "child_frame_id"):
             if not get(name):
                 raise ParameterError(f"{name}: must not be empty (RViz and TF consumers need a frame)")
+            if "\x00" in get(name):
+                raise ParameterError(f"{name}: must not hold a NUL character")
         self.errors = parse_sensor_error(get("sensor_error"), self.robot)
         self.initial_pose = parse_initial_pose(get("initial_pose"))
         self.publish_pose_with_bounds = bool(get("publish_pose_with_bounds"))
