@@ -34,6 +34,7 @@ gough_dk:
     above_base: true
     joint_limits: true
     diagnostics_period_s: 0.5      # s
+    publish_pose: true             # PoseStamped of each certified sample
     publish_pose_with_bounds: true # the certified bounds, as covariance
     publish_marker: true           # RViz cube of the position bounds
     marker_period_s: 0.1           # s between two markers; 0 = every certified sample

@@ -193,8 +193,11 @@ class Measurement:
 
     def __post_init__(self) -> None:
         for name in ("lengths", "errors"):
+            v = getattr(self, name)
+            if isinstance(v, np.ndarray) and v.dtype == np.float64 and not v.flags.writeable:
+                continue  # already a read-only float array (the node's half-widths): shared, not copied
             try:
-                arr = np.array(getattr(self, name), dtype=float)
+                arr = np.array(v, dtype=float)
             except (TypeError, ValueError):
                 continue  # left as is; process() rejects it
             arr.setflags(write=False)
@@ -529,6 +532,9 @@ class Tracker:
             raise TypeError(f"solver must be a DKSolver, got {type(solver).__name__}")
         self.solver = solver
         self.config = config
+        # each leg's stroke in reading terms, shrunk by the quick test's margin (_inside_stroke)
+        self._strokes = [(max(lo, 0.0) - off + 1e-9, hi - off - 1e-9) for (lo, hi), off in
+                         zip(solver.robot.leg_range.tolist(), solver.robot.leg_offsets.tolist())]
         self.stopped: bool = True
         self.stop_reason: StopReason = StopReason.NOT_LOCALISED
         self.latched: bool = False
@@ -602,6 +608,7 @@ class Tracker:
         if not isinstance(m, Measurement):
             raise TypeError(f"expected a Measurement, got {type(m).__name__}")
         r, e = m.lengths, m.errors
+        lists = []
         for name, a in (("lengths", r), ("errors", e)):
             if not (isinstance(a, np.ndarray) and a.dtype.kind == "f"):
                 raise _Rejected(StopReason.INVALID_INPUT, f"{name} are not numbers")
@@ -611,7 +618,8 @@ class Tracker:
             if not all(map(math.isfinite, values)):
                 i = next(i for i, v in enumerate(values) if not math.isfinite(v))
                 raise _Rejected(StopReason.INVALID_INPUT, f"{name}: leg {i} is {values[i]!r} (NaN or infinite)")
-        el = e.tolist()
+            lists.append(values)
+        rl, el = lists
         if min(el) < 0:
             i = next(i for i, v in enumerate(el) if v < 0)
             raise _Rejected(StopReason.INVALID_INPUT, f"errors: leg {i} half-width {el[i]!r} m is negative")
@@ -637,18 +645,31 @@ class Tracker:
                     StopReason.TIME_BACKWARDS,
                     f"stamp {stamp} ns is {(last - stamp) * 1e-9:.6g} s before the last valid sample's {last} ns",
                 )
-        offsets = self.solver.robot.leg_offsets
-        nonpositive = [i for i, (v, o) in enumerate(zip(r.tolist(), offsets.tolist())) if not v + o > 0]
-        if nonpositive:
-            i = nonpositive[0]
-            raise _Rejected(
-                StopReason.OUT_OF_RANGE,
-                f"leg {i}: reading {float(r[i])!r} m gives a non-positive length with offset {float(offsets[i])!r} m",
-            )
-        # the core's own range test (one place computes it)
-        if leg_out_of_range(self.solver.robot, r, e) >= 0:
-            raise _Rejected(StopReason.OUT_OF_RANGE, self.solver.out_of_range(r, e))
+        if not self._inside_stroke(rl, el):  # then the exact test below, which may still pass
+            offsets = self.solver.robot.leg_offsets.tolist()
+            nonpositive = [i for i, (v, o) in enumerate(zip(rl, offsets)) if not v + o > 0]
+            if nonpositive:
+                i = nonpositive[0]
+                raise _Rejected(
+                    StopReason.OUT_OF_RANGE,
+                    f"leg {i}: reading {rl[i]!r} m gives a non-positive length with offset {offsets[i]!r} m",
+                )
+            # the core's own range test (one place computes it)
+            if leg_out_of_range(self.solver.robot, r, e) >= 0:
+                raise _Rejected(StopReason.OUT_OF_RANGE, self.solver.out_of_range(r, e))
         return r, e, stamp
+
+    def _inside_stroke(self, readings: list[float], errors: list[float]) -> bool:
+        """A quick float test that every leg is well inside its stroke
+        (``lo + m < reading + offset - error`` and ``reading + offset + error
+        < hi - m``, with a margin ``m`` of 1e-9 m, a million times the
+        rounding of these sums): then :func:`leg_out_of_range`, rounded
+        outward, cannot find a leg outside. False only means "test
+        exactly"."""
+        for v, er, (lo, hi) in zip(readings, errors, self._strokes):
+            if not (lo < v - er and v + er < hi):
+                return False
+        return True
 
     # -- state changes ----------------------------------------------------------
     def _open_episode(self, reason: StopReason, message: str, stamp: int, hard: bool) -> None:

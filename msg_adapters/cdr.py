@@ -55,7 +55,8 @@ class JointStateReader:
 
     def __init__(self, leg_names: Sequence[str]):
         self.leg_names = tuple(leg_names)
-        self._names_key: bytes | None = None
+        self._names_key: bytes | None = None  # the names section of the last message read, its count
+        self._n_names = -1
         self._order: list[int] | None = None
 
     def read(self, raw: bytes) -> tuple[int, list[float]]:
@@ -76,23 +77,26 @@ class JointStateReader:
             p = _skip_string(raw, 12, n)  # header.frame_id
             names_at = p
             count, p = _count(raw, p, n)
-            names: list[str] = []
             for _ in range(count):
-                s, p = _string(raw, p, n)
-                names.append(s)
+                p = _skip_string(raw, p, n)
             names_key = raw[names_at:p]
             count_pos, p = _count(raw, p, n)
             p = _align(p, 8)
             if p + 8 * count_pos > n:
                 raise AdapterError(f"serialized JointState: {count_pos} positions but {n - p} bytes left", stamp)
             positions = list(struct.unpack_from(f"<{count_pos}d", raw, p))
+            if names_key == self._names_key and count_pos == self._n_names:  # the names of the last message
+                order = self._order
+            else:
+                q = _count(raw, names_at, n)[1]
+                names: list[str] = []
+                for _ in range(count):
+                    s, q = _string(raw, q, n)
+                    names.append(s)
+                order = legs_in_robot_order(names, count_pos, self.leg_names, stamp)
+                self._names_key, self._n_names, self._order = names_key, count, order
         except struct.error:
             raise AdapterError("serialized JointState: truncated", stamp) from None
-        if names_key == self._names_key and len(positions) == len(names):
-            order = self._order
-        else:
-            order = legs_in_robot_order(names, len(positions), self.leg_names, stamp)
-            self._names_key, self._order = names_key, order
         return stamp, positions if order is None else [positions[i] for i in order]
 
 
@@ -110,6 +114,7 @@ def _count(raw, p: int, n: int) -> tuple[int, int]:
 
 
 def _skip_string(raw, p: int, n: int) -> int:
+    """The end of the string at ``p`` (checked: a length, the bytes, a NUL)."""
     p = _align(p, 4)
     (length,) = _U32.unpack_from(raw, p)
     end = p + 4 + length
@@ -119,13 +124,9 @@ def _skip_string(raw, p: int, n: int) -> int:
 
 
 def _string(raw, p: int, n: int) -> tuple[str, int]:
-    p = _align(p, 4)
-    (length,) = _U32.unpack_from(raw, p)
-    end = p + 4 + length
-    if length == 0 or end > n or raw[end - 1] != 0:
-        raise AdapterError("serialized JointState: a malformed string")
+    end = _skip_string(raw, p, n)
     try:
-        return bytes(raw[p + 4 : end - 1]).decode("utf-8"), end
+        return bytes(raw[_align(p, 4) + 4 : end - 1]).decode("utf-8"), end
     except UnicodeDecodeError:
         raise AdapterError("serialized JointState: a joint name that is not UTF-8") from None
 

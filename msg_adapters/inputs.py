@@ -182,4 +182,6 @@ def errors_from_multiarray(msg) -> np.ndarray:
         raise AdapterError(f"leg_errors: half-widths must be finite, got {e.tolist()}")
     if (e < 0).any():
         raise AdapterError(f"leg_errors: half-widths must be >= 0, got {e.tolist()}")
+    e = e.copy()
+    e.setflags(write=False)  # read-only: each Measurement shares it
     return e

@@ -18,9 +18,24 @@ prints:
   listener's receipt of the matching ``pose_with_bounds``: DDS twice plus
   the node's work, p50 / p99 / max; and the node's own solve time p50 / p99;
 - CPU use of the node process over the run (psutil, or /proc), 100 % = one
-  core;
+  core, and the CPU time of its sample callbacks (its /diagnostics);
+- stops by cause and kind (soft: time alone, recovers by itself; hard:
+  latched), recoveries and how, the time without a certified pose, the
+  node's stalls (its loop silent beyond its timer period) and its garbage
+  collections;
 - with ``--truth`` (on by default): whether the ground truth was always
   inside the published bounds (covariance diagonal = squared half-widths).
+
+Hard conditions, to show that a timing hiccup is a pause, not a fault:
+
+- ``--stress N``: N busy processes (a Python spin loop each) on the same
+  cores, for the whole run;
+- ``--freeze-ms 2,5,10,20,30``: once the node tracks, freeze its process
+  (SIGSTOP, busy-wait, SIGCONT) ``--freezes-each`` times (default 10) for
+  each length, 0.3 s apart; the stops published during the freezes are
+  counted apart;
+- ``--rt``: ``rt_priority`` 50 and ``lock_memory`` for the node and the
+  simulator (SCHED_FIFO: these machines run as root).
 
 ``--demo`` is what ``scripts/demo`` runs: 6 s with a live status line. The
 processes run on their own ``ROS_DOMAIN_ID`` (random unless set) with
@@ -29,6 +44,8 @@ test files' own domains). The listener runs at a lower CPU priority
 (``nice``), so that the node under test and its input get the CPU first.
 
     .venv/bin/python scripts/bench_ros.py [--seconds 60] [--rate 1000] [--json FILE]
+    .venv/bin/python scripts/bench_ros.py --stress 2 --rt
+    .venv/bin/python scripts/bench_ros.py --freeze-ms 2,5,10,20,30
     .venv/bin/python scripts/bench_ros.py --demo
 """
 
@@ -68,9 +85,37 @@ def parse_args(argv=None) -> argparse.Namespace:
     ap.add_argument("--params-file", help="extra parameter file for dk_node (--ros-args --params-file)")
     ap.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID, else random)")
     ap.add_argument("--json", metavar="FILE", help="also write the results as JSON")
+    ap.add_argument("--stress", type=int, default=0, metavar="N", help="N busy processes on the same cores (default 0)")
+    ap.add_argument("--freeze-ms", default="", metavar="LIST",
+                    help="freeze the node for these lengths, e.g. 2,5,10,20,30 (ms), --freezes-each times each")
+    ap.add_argument("--freezes-each", type=int, default=10, help="freezes of each length (default 10)")
+    ap.add_argument("--rt", action="store_true", help="SCHED_FIFO 50 and locked memory for the node and sim_legs")
     args = ap.parse_args(argv)
+    try:
+        args.freezes = [float(v) * 1e-3 for v in args.freeze_ms.split(",") if v.strip()]
+    except ValueError:
+        ap.error(f"--freeze-ms: expected milliseconds separated by commas, got {args.freeze_ms!r}")
+    if any(not (0 < f < 10) for f in args.freezes) or args.freezes_each < 1 or args.stress < 0:
+        ap.error("--freeze-ms: lengths in (0, 10000) ms; --freezes-each >= 1; --stress >= 0")
     args.seconds = args.seconds if args.seconds is not None else (6.0 if args.demo else 60.0)
+    need = 3.0 + len(args.freezes) * args.freezes_each * FREEZE_SPACING_S
+    if args.freezes and args.seconds < need:
+        args.seconds = need  # the freezes need the stream running
     return args
+
+
+FREEZE_SPACING_S = 0.3
+"""Time between two freezes of the node (the first comes 2 s into tracking)."""
+
+
+def freeze(pid: int, seconds: float) -> None:
+    """SIGSTOP, a busy wait of ``seconds``, SIGCONT: a loaded machine or a
+    page fault, as the node sees it."""
+    os.kill(pid, signal.SIGSTOP)
+    t = time.perf_counter()
+    while time.perf_counter() - t < seconds:
+        pass
+    os.kill(pid, signal.SIGCONT)
 
 
 def _pct(values, q) -> float:
@@ -175,6 +220,15 @@ class Listener:
             self.stop_events.append((time.monotonic(), bool(msg.data)))
         self.stop = bool(msg.data)
 
+    def stops_between(self, t0: float, t1: float) -> int:
+        """Times the stop went false -> true between monotonic ``t0`` and ``t1``."""
+        n, prev = 0, None
+        for when, value in self.stop_events:
+            if t0 <= when <= t1:
+                n += prev is False and value
+            prev = value
+        return n
+
     def stops_before(self, t: float) -> int:
         """Times the stop latched (false -> true) before monotonic time ``t``."""
         n, prev = 0, None
@@ -272,7 +326,9 @@ def run(args: argparse.Namespace) -> dict:
     lis = Listener(ctx, args.truth)
     ex.add_node(lis.node)
     pose_param = "initial_pose:=[" + ",".join(repr(v) for v in HOME) + "]"
-    node_args = ["-p", pose_param] + (["--params-file", args.params_file] if args.params_file else [])
+    rt_args = ["-p", "rt_priority:=50", "-p", "lock_memory:=true"] if args.rt else []
+    node_args = ["-p", pose_param, *rt_args] + (["--params-file", args.params_file] if args.params_file else [])
+    stress = [subprocess.Popen([sys.executable, "-c", "while True: pass"], start_new_session=True) for _ in range(args.stress)]
     node = _spawn("gough_dk_ros.ros.node", node_args, logs / "dk_node.log", env)
     sim = None
     stop_at_sim_end, stops_during, message_at_sim_end = None, 0, None
@@ -285,15 +341,26 @@ def run(args: argparse.Namespace) -> dict:
                 raise RuntimeError(f"dk_node did not come up; its log:\n{(logs / 'dk_node.log').read_text()}")
         # sim_legs starts once the node (legs) and this listener (ground_truth) hear it
         sim_args = ["-p", f"rate_hz:={args.rate!r}", "-p", f"duration_s:={args.seconds!r}", "-p", f"trajectory:={args.trajectory}",
-                    "-p", "wait_for_subscribers:=1"]
+                    "-p", "wait_for_subscribers:=1", *rt_args]
         sim = _spawn("gough_dk_ros.ros.sim_legs", sim_args, logs / "sim_legs.log", env)
         cpu = CpuMeter(node.pid)
         cpu0, wall0 = cpu.seconds(), time.monotonic()
         last_line = 0.0
         tty = sys.stdout.isatty()
+        plan = [f for f in args.freezes for _ in range(args.freezes_each)]
+        next_freeze, freeze_window = None, None
         while sim.poll() is None:
-            ex.spin_once(timeout_sec=0.05)
+            ex.spin_once(timeout_sec=0.005 if plan else 0.05)
             now = time.monotonic()
+            if plan and lis.stop is False and next_freeze is None:
+                next_freeze = now + 2.0  # tracking: the freezes start 2 s later
+            if plan and next_freeze is not None and now >= next_freeze:
+                if freeze_window is None:
+                    freeze_window = [now, None]
+                freeze(node.pid, plan.pop(0))
+                next_freeze = time.monotonic() + FREEZE_SPACING_S
+                if not plan:
+                    freeze_window[1] = time.monotonic() + FREEZE_SPACING_S
             if args.demo and now - last_line >= (0.25 if tty else 1.0):
                 last_line = now
                 lat = lis.latency_s[-2000:]
@@ -312,11 +379,16 @@ def run(args: argparse.Namespace) -> dict:
         while time.monotonic() < end:
             ex.spin_once(timeout_sec=0.05)
         stops_during = lis.stops_before(stream_end + 0.01)
+        if freeze_window is not None:
+            out["freeze_stops"] = lis.stops_between(*freeze_window)
+            out["freezes"] = {f"{1e3 * f:g} ms": args.freezes_each for f in args.freezes}
         stop_at_sim_end = next((v for t, v in reversed(lis.stop_events) if t <= stream_end + 0.01), lis.stop)
         message_at_sim_end = next((m for t, m in reversed(lis.diag_messages) if t <= stream_end + 0.01), None)
         if args.demo and tty:
             print()
     finally:
+        for p in stress:
+            p.kill()
         node_rc = _stop_process(node)
         if sim is not None:
             _stop_process(sim)
@@ -357,6 +429,23 @@ def run(args: argparse.Namespace) -> dict:
 
         solve_p50_ms=_diag_float(d, "solve_time_p50_ms"),
         solve_p99_ms=_diag_float(d, "solve_time_p99_ms"),
+        sample_cpu_p50_us=_diag_float(d, "sample_cpu_p50_us"),
+        sample_cpu_p99_us=_diag_float(d, "sample_cpu_p99_us"),
+        soft_stops=_diag_int(d, "soft_stops"),
+        hard_stops=_diag_int(d, "hard_stops"),
+        recoveries_by=d.get("recoveries_by"),
+        rides=_diag_int(d, "rides"),
+        missed_by_reason=d.get("missed_by_reason"),
+        stopped_total_s=_diag_float(d, "stopped_total_s"),
+        longest_uncertified_ms=_diag_float(d, "longest_uncertified_ms"),
+        stalls=_diag_int(d, "stalls"),
+        loop_longest_gap_ms=_diag_float(d, "loop_longest_gap_ms"),
+        loop_longest_callback_ms=_diag_float(d, "loop_longest_callback_ms"),
+        gc_collections=_diag_int(d, "gc_collections"),
+        gc_longest_ms=_diag_float(d, "gc_longest_ms"),
+        rt_scheduler=d.get("rt_scheduler"),
+        stress=args.stress,
+        rt=args.rt,
         node_cpu_pct=None if cpu0 is None or cpu1 is None else 100.0 * (cpu1 - cpu0) / (wall1 - wall0),
         truth_compared=compared,
         truth_inside=inside,
@@ -376,32 +465,42 @@ def _fmt(v, unit="", scale=1.0, digits=2) -> str:
 
 def table(r: dict) -> str:
     rows = [
-        ("sim_legs rate", _fmt(r["rate_hz"], " Hz", digits=0)),
-        ("duration", _fmt(r["seconds"], " s", digits=1)),
-        ("samples published (sim_legs)", _fmt(r["published"]) + (f" (+{r['sim_skipped']} ticks missed by sim_legs)" if r.get("sim_skipped") else "")),
-        ("sim_legs late (p50 / p99 / max)", f"{_fmt(r['sim_late_p50_ms'], ' ms', digits=3)} / {_fmt(r['sim_late_p99_ms'], ' ms', digits=3)} / {_fmt(r['sim_late_max_ms'], ' ms', digits=3)}"),
-        ("samples processed (dk_node)", _fmt(r["node_samples"]) + f" ({_fmt(r['processed_pct'], ' %', digits=2)} of published)"),
-        ("skipped by the node (newest-sample policy)", _fmt(r["dropped"])),
-        ("certified (unique)", _fmt(r["certified_pct"], " %", digits=1)),
-        ("poses received (listener)", _fmt(r["poses_received"])),
-        ("stops while sim_legs ran", _fmt(r["stops"]) + (f" (node totals: {r['stops_by_reason']})" if r.get("stops") else "")),
-        ("stop latched when sim_legs ended", _fmt(r["stop_at_end"])),
-        ("latency publish -> pose received p50", _fmt(r["latency_p50_s"], " ms", 1e3, 3)),
-        ("latency publish -> pose received p99", _fmt(r["latency_p99_s"], " ms", 1e3, 3)),
-        ("latency publish -> pose received max", _fmt(r["latency_max_s"], " ms", 1e3, 3)),
-        (f"  (the first {WARM_UP_POSES} poses, DDS still matching: max", _fmt(r["warm_up_latency_max_s"], " ms)", 1e3, 3)),
+        ("sim_legs rate", _fmt(r.get("rate_hz"), " Hz", digits=0)),
+        ("duration", _fmt(r.get("seconds"), " s", digits=1)),
+        ("samples published (sim_legs)", _fmt(r.get("published")) + (f" (+{r.get('sim_skipped')} ticks missed by sim_legs)" if r.get("sim_skipped") else "")),
+        ("sim_legs late (p50 / p99 / max)", f"{_fmt(r.get('sim_late_p50_ms'), ' ms', digits=3)} / {_fmt(r.get('sim_late_p99_ms'), ' ms', digits=3)} / {_fmt(r.get('sim_late_max_ms'), ' ms', digits=3)}"),
+        ("samples processed (dk_node)", _fmt(r.get("node_samples")) + f" ({_fmt(r.get('processed_pct'), ' %', digits=2)} of published)"),
+        ("skipped by the node (newest-sample policy)", _fmt(r.get("dropped"))),
+        ("certified (unique)", _fmt(r.get("certified_pct"), " %", digits=1)),
+        ("poses received (listener)", _fmt(r.get("poses_received"))),
+        ("conditions", f"--stress {r.get('stress')}" + (", --rt" if r.get("rt") else "") + (f", freezes {r.get('freezes')}" if r.get("freezes") else "")),
+        ("stops while sim_legs ran", _fmt(r.get("stops")) + (f" (node totals: {r.get('stops_by_reason')})" if r.get("stops") else "")),
+        ("  of which during the freezes", _fmt(r.get("freeze_stops")) if r.get("freezes") else "no freezes"),
+        ("  soft / hard (node totals)", f"{_fmt(r.get('soft_stops'))} / {_fmt(r.get('hard_stops'))}"),
+        ("recoveries (node totals)", _fmt(r.get("recoveries_by"))),
+        ("uncertified stretches ridden out (no stop)", _fmt(r.get("rides")) + f" (soft causes seen: {_fmt(r.get('missed_by_reason'))})"),
+        ("time without a certified pose", f"{_fmt(r.get('stopped_total_s'), ' s', digits=3)} in stops; longest gap between certified samples {_fmt(r.get('longest_uncertified_ms'), ' ms', digits=1)}"),
+        ("stop latched when sim_legs ended", _fmt(r.get("stop_at_end"))),
+        ("latency publish -> pose received p50", _fmt(r.get("latency_p50_s"), " ms", 1e3, 3)),
+        ("latency publish -> pose received p99", _fmt(r.get("latency_p99_s"), " ms", 1e3, 3)),
+        ("latency publish -> pose received max", _fmt(r.get("latency_max_s"), " ms", 1e3, 3)),
+        (f"  (the first {WARM_UP_POSES} poses, DDS still matching: max", _fmt(r.get("warm_up_latency_max_s"), " ms)", 1e3, 3)),
 
-        ("node solve time p50 / p99", f"{_fmt(r['solve_p50_ms'], ' ms', digits=3)} / {_fmt(r['solve_p99_ms'], ' ms', digits=3)}"),
-        ("node CPU (100 % = one core)", _fmt(r["node_cpu_pct"], " %", digits=1)),
+        ("node solve time p50 / p99", f"{_fmt(r.get('solve_p50_ms'), ' ms', digits=3)} / {_fmt(r.get('solve_p99_ms'), ' ms', digits=3)}"),
+        ("node CPU (100 % = one core)", _fmt(r.get("node_cpu_pct"), " %", digits=1)),
+        ("node CPU per sample callback p50 / p99", f"{_fmt(r.get('sample_cpu_p50_us'), ' us', digits=0)} / {_fmt(r.get('sample_cpu_p99_us'), ' us', digits=0)}"),
+        ("node stalls; longest loop gap; longest callback", f"{_fmt(r.get('stalls'))}; {_fmt(r.get('loop_longest_gap_ms'), ' ms', digits=1)}; {_fmt(r.get('loop_longest_callback_ms'), ' ms', digits=1)}"),
+        ("node garbage collections (between samples); longest", f"{_fmt(r.get('gc_collections'))}; {_fmt(r.get('gc_longest_ms'), ' ms', digits=3)}"),
+        ("node scheduler", _fmt(r.get("rt_scheduler"))),
     ]
-    if r["truth_compared"]:
-        rows.append(("truth always inside the bounds", "yes" if r["truth_inside"] else "NO"))
-        rows.append(("poses checked against truth", _fmt(r["truth_compared"])))
-        rows.append(("largest position error", _fmt(r["max_position_error_m"], " um", 1e6, 2)))
+    if r.get("truth_compared"):
+        rows.append(("truth always inside the bounds", "yes" if r.get("truth_inside") else "NO"))
+        rows.append(("poses checked against truth", _fmt(r.get("truth_compared"))))
+        rows.append(("largest position error", _fmt(r.get("max_position_error_m"), " um", 1e6, 2)))
     w = max(len(k) for k, _ in rows)
     lines = [f"{k:<{w}}  {v}" for k, v in rows]
     if r.get("stop_at_end"):
-        lines.append(f"(node: {r['last_message']})")
+        lines.append(f"(node: {r.get('last_message')})")
     return "\n".join(lines) + "\n\n" + LEGEND
 
 
@@ -419,7 +518,15 @@ LEGEND = """What the figures mean:
   matching pose_with_bounds: DDS into the node, the node's work, DDS out; over the poses after the
   first 500 (while DDS completes the match of a reliable topic, the first ones wait for it). The
   node's solve time is the certify call alone.
-- node CPU: CPU seconds of the dk_node process per second of the run (100 % = one core)."""
+- node CPU: CPU seconds of the dk_node process per second of the run (100 % = one core); per sample
+  callback: the CPU time of the node's own work on one sample (reading the bytes, the tracker,
+  publishing), from its /diagnostics, without the middleware's receive threads.
+- stops: soft ones come from time alone (deadlines, gaps, dropped samples) and recover by themselves
+  with a proof; hard ones latch until ~/reset. A stretch without a certified sample that ends within
+  max_uncertified_s publishes no stop ("ridden out").
+- stalls: times the node's loop was silent for longer than its 10 ms timer allows (frozen or starved);
+  such time is not held against the grace time. Garbage collections run between samples only (the
+  automatic collector is off in the loop)."""
 
 
 def main(argv=None) -> int:

@@ -518,6 +518,11 @@ def test_optional_outputs_can_be_switched_off(ros) -> None:
         assert spin_until(rig.ex, lambda: len(rig.poses) >= k + 1), rig.dk.tracker.stats.last_message
     spin_until(rig.ex, lambda: False, 0.3)
     assert len(rig.poses) == 5 and rig.bounds == [] and rig.markers == []
+    rig2 = Rig(*ros, {**BASE, "publish_pose": False})
+    for k in range(3):
+        rig2.send_pose(moving(k))
+        assert spin_until(rig2.ex, lambda: len(rig2.bounds) >= k + 1), rig2.dk.tracker.stats.last_message
+    assert rig2.poses == []
 
 
 def test_main_uses_the_events_executor() -> None:

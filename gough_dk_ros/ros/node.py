@@ -204,7 +204,8 @@ PARAMETERS: dict[str, _Decl] = {
     "above_base": _Decl(True, "Relocalisation keeps only poses with the platform above the base."),
     "joint_limits": _Decl(True, "Relocalisation keeps only poses within the base joint limits (if the robot has them)."),
     "diagnostics_period_s": _Decl(0.5, "Period of /diagnostics and of the periodic stop republish [s].", True, (0.01, 60.0)),
-    "publish_pose_with_bounds": _Decl(True, "Publish pose_with_bounds (the certified bounds as covariance) on each unique verdict."),
+    "publish_pose": _Decl(True, "Publish pose (PoseStamped) on each certified sample (about 30 us of CPU each)."),
+    "publish_pose_with_bounds": _Decl(True, "Publish pose_with_bounds (the certified bounds as covariance) on each certified sample."),
     "publish_marker": _Decl(True, "Publish enclosure_marker (an RViz cube of the position bounds)."),
     "marker_period_s": _Decl(
         0.1, "Least time [s] between two enclosure_marker messages (a display needs no more than 10 Hz); "
@@ -264,12 +265,15 @@ def parse_sensor_error(value, robot: Robot) -> np.ndarray:
     """``sensor_error``: empty -> the robot's; 1 value -> every leg; 6 values."""
     v = parse_numbers(value, "sensor_error")
     if not v:
-        return np.array(robot.sensor_error, dtype=float)
+        e = np.array(robot.sensor_error, dtype=float)
+        e.setflags(write=False)  # each Measurement shares it
+        return e
     if len(v) not in (1, 6):
         raise ParameterError(f"sensor_error: expected 6 half-widths (or 1, or empty), got {len(v)}")
     e = np.broadcast_to(np.asarray(v, dtype=float), (6,)).copy()
     if not (np.isfinite(e).all() and (e >= 0).all()):
         raise ParameterError(f"sensor_error: half-widths must be finite and >= 0, got {v}")
+    e.setflags(write=False)  # each Measurement shares it
     return e
 
 
@@ -351,6 +355,7 @@ class DKNode(Node):
                 raise ParameterError(f"{name}: must not hold a NUL character")
         self.errors = parse_sensor_error(get("sensor_error"), self.robot)
         self.initial_pose = parse_initial_pose(get("initial_pose"))
+        self.publish_pose = bool(get("publish_pose"))
         self.publish_pose_with_bounds = bool(get("publish_pose_with_bounds"))
         self.publish_marker = bool(get("publish_marker"))
         self.marker_period_ns = round(get("marker_period_s") * 1e9)
@@ -441,7 +446,8 @@ class DKNode(Node):
         serialized bytes); the marker at most every ``marker_period_s``;
         the stop on change."""
         if o.pose is not None:
-            self.pub_pose.publish(self._writer.pose_stamped(o.result, o.stamp_ns))
+            if self.publish_pose:
+                self.pub_pose.publish(self._writer.pose_stamped(o.result, o.stamp_ns))
             if self.publish_pose_with_bounds:
                 self.pub_bounds.publish(self._writer.pose_with_bounds(o.result, o.stamp_ns))
             if self.publish_marker and o.stamp_ns - self._marker_ns >= self.marker_period_ns:
@@ -610,6 +616,7 @@ class DKNode(Node):
             self.initial_pose = parse_initial_pose(get("initial_pose"))
         if "sensor_error" in names:
             self.errors = parse_sensor_error(get("sensor_error"), self.robot)
+        self.publish_pose = bool(get("publish_pose"))
         self.publish_pose_with_bounds = bool(get("publish_pose_with_bounds"))
         self.publish_marker = bool(get("publish_marker"))
 
