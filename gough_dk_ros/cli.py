@@ -17,7 +17,7 @@ lengths and non-finite numbers (Python's ``json`` accepts ``NaN`` and
 ``Infinity``) are all rejected, naming the field. The schemas are in
 :data:`COMMANDS` and in ``gough-dk --help``.
 
-Like a ROS node's ``main`` (STYLE, ros2/examples), :func:`main` owns the
+Like a ROS node's ``main``, :func:`main` owns the
 process: it parses arguments, loads the robot, builds one
 :class:`~gough_dk_ros.solver.DKSolver` and runs the loop; the per-line work
 is one library call between two adapters (:func:`handle_line`).

@@ -4,7 +4,7 @@
 Every operation returns an enclosure of the exact real result, rounded
 outward through :mod:`gough_dk_ros.rounding` (the proofs are there).
 
-Edge cases (IEEE 1788-2015 set semantics, STYLE lesson 5):
+Edge cases (IEEE 1788-2015 set semantics):
 
 =========================  ==================================================
 case                       behaviour
@@ -21,7 +21,6 @@ NaN input                  raises :class:`~gough_dk_ros.errors.InputError` at
 ``x / y``, ``0 in y``      raises :class:`ZeroDivisionError`, never NaN
 ``sqrt`` of ``lo < 0``     raises :class:`DomainError`: an enclosure that had
                            to clip its argument cannot enter a proof
-                           (STYLE lesson 6)
 ``sqr``                    dependency-aware: ``[-1, 2]**2 = [0, 4]``, never
                            below 0
 =========================  ==================================================

@@ -1,5 +1,5 @@
 """Result types: statuses are Enums, certificates are data, results are
-frozen dataclasses (STYLE lessons 1–3)."""
+frozen dataclasses."""
 
 from __future__ import annotations
 

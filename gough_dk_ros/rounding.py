@@ -1,7 +1,7 @@
 """Outward rounding: the one home of directed rounding in gough_dk_ros.
 
 Every bound computed anywhere in the package goes through the functions of
-this module (STYLE lesson 4). The FPU stays in its default mode,
+this module. The FPU stays in its default mode,
 round-to-nearest-even, because ROS executors may run callbacks on several
 threads; we never change it.
 

@@ -1,4 +1,4 @@
-"""Tests of gough_dk_ros.interval against an exact oracle (STYLE lesson 9).
+"""Tests of gough_dk_ros.interval against an exact oracle (exact arithmetic with fractions.Fraction, and hypothesis).
 
 Every enclosure claim is checked with :class:`fractions.Fraction`: a double is
 converted exactly, the real result is computed exactly, and the test asserts

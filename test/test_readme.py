@@ -1,4 +1,4 @@
-"""The README's Python examples run as written (STYLE lesson 11)."""
+"""The README's Python examples run as written (examples are tests)."""
 
 from __future__ import annotations
 

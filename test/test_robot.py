@@ -1114,7 +1114,7 @@ def test_platform_points_required_without_distances() -> None:
 
 
 def test_readme_yaml_example_is_grandon_321() -> None:
-    """The README's robot-file snippet (STYLE lesson 11) reads as the packaged example."""
+    """The README's robot-file snippet reads as the packaged example."""
     readme = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
     (block,) = re.findall(r"```yaml\n(.*?)```", readme, flags=re.S)
     d = yaml.safe_load(block)

@@ -1,4 +1,4 @@
-"""Tests of gough_dk_ros.rounding against an exact oracle (STYLE lesson 9).
+"""Tests of gough_dk_ros.rounding against an exact oracle (exact arithmetic with fractions.Fraction, and hypothesis).
 
 Each lemma of the module docstring is checked directly: the exact real
 result, computed with :class:`fractions.Fraction`, must lie between the

@@ -1,4 +1,4 @@
-"""The benchmark scripts run (STYLE lesson 11: scripts run in CI). They
+"""The benchmark scripts run (the scripts run in CI). They
 print tables, they are not timed here; reproduce_papers.py also checks its
 own containment and soundness counts and exits 1 on a violation."""
 
@@ -43,7 +43,7 @@ def test_reproduce_papers_quick_runs(tmp_path) -> None:
 
 def test_the_package_stands_alone() -> None:
     """Nothing in the repository refers to notes outside it."""
-    out = subprocess.run(["git", "grep", "-lE", r"ROS_NOTES|\.\./shared", "--", ".", ":!test/test_scripts.py"],
+    out = subprocess.run(["git", "grep", "-lE", r"ROS_NOTES|\.\./shared|STYLE lesson|\(STYLE[,)]", "--", ".", ":!test/test_scripts.py"],
                          cwd=ROOT, capture_output=True, text=True)
     assert out.stdout.strip() == "", out.stdout
 

@@ -1,4 +1,4 @@
-"""Known geometric truths for certify and solve_all (STYLE lesson 9, layer 2).
+"""Known geometric truths for certify and solve_all (the second layer of tests, after the exact-arithmetic oracles).
 
 - IK -> certify round trips on random planar robots: the true pose lies in
   the certified bounds, for lengths anywhere in the error box;

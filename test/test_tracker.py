@@ -107,7 +107,7 @@ def test_tracker_module_does_not_import_rclpy() -> None:
 
 
 def test_config_defaults_are_pinned() -> None:
-    """The documented defaults (STYLE lesson 8)."""
+    """The documented defaults, pinned so that the docs and the code cannot drift."""
     c = TrackerConfig()
     assert (c.max_linear_velocity, c.max_angular_velocity) == (0.5, 1.0)
     assert (c.linear_margin, c.angular_margin) == (1e-3, 2e-3)

@@ -1,37 +1,48 @@
 """``gough_dk``: the ROS 2 node (executable ``dk_node``).
 
-A thin shell (STYLE lesson 10, ros2/examples): ``__init__`` declares the
-parameters and wires publishers, subscriptions, timers and the service;
-every callback is *adapter -> tracker -> adapters -> publish*. The per-sample
-logic is :class:`gough_dk_ros.tracker.Tracker` (shared with the offline
-replay) and every message conversion is in :mod:`msg_adapters`.
+A thin shell: ``__init__`` declares the parameters and wires publishers,
+subscriptions, timers and the service; every callback is *adapter ->
+tracker -> adapters -> publish*. The per-sample logic is
+:class:`gough_dk_ros.tracker.Tracker` (shared with the offline replay),
+every message conversion is in :mod:`msg_adapters`, and the real-time
+settings, the garbage collector and the loop's stall monitor are in
+:mod:`gough_dk_ros.realtime`.
 
 Topics (relative names, remap as usual)
 ---------------------------------------
-- sub ``legs`` (``sensor_msgs/JointState``, sensor-data QoS) in
+- sub ``legs`` (``sensor_msgs/JointState``, sensor-data QoS, taken as
+  serialized bytes and read by :class:`msg_adapters.JointStateReader`) in
   ``input_mode: joint_state``; or the six ``per_leg_topics``
   (``sensor_msgs/JointState`` or ``std_msgs/Float64``, sensor-data QoS),
   synchronised by stamp within ``sync_tolerance_s``.
 - sub ``leg_errors`` (``std_msgs/Float64MultiArray``, 6 half-widths, m;
   RELIABLE, VOLATILE, depth 10): replaces the half-widths applied from the
-  next sample on. An invalid message latches the stop.
-- pub ``pose`` (``geometry_msgs/PoseStamped``): only on a unique verdict,
+  next sample on. An invalid message latches the stop (the accuracy is
+  unknown).
+- pub ``pose`` (``geometry_msgs/PoseStamped``, written as serialized bytes
+  by :class:`msg_adapters.PoseWriter`): only on a certified current pose,
   stamped with the measurement time, in ``frame_id``.
 - pub ``pose_with_bounds`` (``geometry_msgs/PoseWithCovarianceStamped``):
   the same pose; the covariance diagonal holds the squared certified
   half-widths (bounds, not probabilities: :func:`msg_adapters.bounds_covariance`).
 - pub ``stop`` (``std_msgs/Bool``, RELIABLE + TRANSIENT_LOCAL, depth 1):
-  latched; published on every change and every ``diagnostics_period_s``.
+  true while no certified pose is current (beyond the grace time): a hard
+  stop until ``~/reset``, a soft one until the tracker recovers by itself
+  (:mod:`gough_dk_ros.tracker`); published on every change and every
+  ``diagnostics_period_s``.
 - pub ``/diagnostics`` (``diagnostic_msgs/DiagnosticArray``) every
   ``diagnostics_period_s``: status ``"gough_dk: tracker"``.
 - pub ``enclosure_marker`` (``visualization_msgs/Marker``): a CUBE of the
-  position bounds; deleted when the stop latches.
+  position bounds, at most every ``marker_period_s``; deleted when the
+  stop is published.
 - service ``~/reset`` (``std_srvs/Trigger``): relocalise on the last valid
   sample (``solve_all`` with the filters, or around ``initial_pose`` when
   set); resumes only on a unique relocalisation, and answers the reason.
 
 Start-up follows the reset rule on the first valid sample. A 10 ms timer
-latches the stop on stale input (:meth:`Tracker.check_stale`).
+publishes the stop when the grace time runs out with no sample
+(:meth:`Tracker.check_stale`); it is also the loop's heartbeat, by which the
+node tells a stall of its own process from a gap in its input.
 
 ``child_frame_id`` names the platform frame: it is the marker namespace and
 the diagnostics' ``hardware_id`` suffix (no TF is broadcast; the wheels have
