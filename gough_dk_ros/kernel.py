@@ -57,7 +57,8 @@ class CompiledFastPath:
         normalised: the kernel checks them as certify does and normalises
         the quaternion. None when they fail those checks (certify's own
         checks then say why)."""
-        inp = np.concatenate((readings, errors, center.position, center.orientation, (linear_radius, angular_radius)))
+        inp = np.array([*readings.tolist(), *errors.tolist(), *center.position.tolist(), *center.orientation.tolist(),
+                        linear_radius, angular_radius])  # a list is quicker than np.concatenate of small arrays
         out = np.empty(_N_OUT)
         d = _kernel.certify_fast_path(self.constants, inp, out)
         if d == _INVALID:

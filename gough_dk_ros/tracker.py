@@ -109,7 +109,7 @@ import numbers
 import time
 import types
 from dataclasses import dataclass
-from typing import Mapping
+from typing import Mapping, NamedTuple
 
 import numpy as np
 
@@ -278,9 +278,8 @@ class Episode:
                 "duration_s": self.duration_s}
 
 
-@dataclass(frozen=True, eq=False)
-class SampleOutcome:
-    """What one call did.
+class SampleOutcome(NamedTuple):
+    """What one call did (a named tuple: one is made per sample).
 
     Attributes
     ----------
@@ -624,7 +623,7 @@ class Tracker:
             i = next(i for i, v in enumerate(el) if v < 0)
             raise _Rejected(StopReason.INVALID_INPUT, f"errors: leg {i} half-width {el[i]!r} m is negative")
         stamp = m.stamp_ns
-        if isinstance(stamp, (bool, np.bool_)) or not isinstance(stamp, numbers.Integral):
+        if type(stamp) is not int and (isinstance(stamp, (bool, np.bool_)) or not isinstance(stamp, numbers.Integral)):
             raise _Rejected(StopReason.INVALID_INPUT, f"stamp must be integer nanoseconds, got {stamp!r}")
         stamp = int(stamp)
         if stamp <= 0:

@@ -34,8 +34,12 @@ Hard conditions, to show that a timing hiccup is a pause, not a fault:
   (SIGSTOP, busy-wait, SIGCONT) ``--freezes-each`` times (default 10) for
   each length, 0.3 s apart; the stops published during the freezes are
   counted apart;
-- ``--rt``: ``rt_priority`` 50 and ``lock_memory`` for the node and the
-  simulator (SCHED_FIFO: these machines run as root).
+- ``--gap-ms 200``: no sample at all for that long, 5 s into the run (the
+  simulator's dropout fault); the table gives how long after the samples
+  resume the first certified pose arrives;
+- ``--rt``: SCHED_FIFO and ``lock_memory`` for the node (priority 60), the
+  simulator (50) and this listener (40, so that its own waits behind the
+  busy processes do not count as latency); these machines run as root.
 
 ``--demo`` is what ``scripts/demo`` runs: 6 s with a live status line. The
 processes run on their own ``ROS_DOMAIN_ID`` (random unless set) with
@@ -52,6 +56,7 @@ test files' own domains). The listener runs at a lower CPU priority
 from __future__ import annotations
 
 import argparse
+import atexit
 import json
 import math
 import os
@@ -69,6 +74,7 @@ import numpy as np
 from msg_adapters.stamps import stamp_to_ns
 
 from gough_dk_ros.kinematics import rotation_angle
+from gough_dk_ros.realtime import RealtimeRequest, apply_realtime
 
 HOME = [0.0, 0.0, 0.512414, 0.0, 0.0, 0.0, 1.0]
 """Home pose of the default robot, where sim_legs starts: the node's
@@ -89,20 +95,24 @@ def parse_args(argv=None) -> argparse.Namespace:
     ap.add_argument("--freeze-ms", default="", metavar="LIST",
                     help="freeze the node for these lengths, e.g. 2,5,10,20,30 (ms), --freezes-each times each")
     ap.add_argument("--freezes-each", type=int, default=10, help="freezes of each length (default 10)")
-    ap.add_argument("--rt", action="store_true", help="SCHED_FIFO 50 and locked memory for the node and sim_legs")
+    ap.add_argument("--gap-ms", type=float, default=0.0, metavar="MS", help="an input gap of MS ms, 5 s into the run")
+    ap.add_argument("--rt", action="store_true", help="SCHED_FIFO and locked memory for the node, sim_legs and the listener")
     args = ap.parse_args(argv)
     try:
         args.freezes = [float(v) * 1e-3 for v in args.freeze_ms.split(",") if v.strip()]
     except ValueError:
         ap.error(f"--freeze-ms: expected milliseconds separated by commas, got {args.freeze_ms!r}")
-    if any(not (0 < f < 10) for f in args.freezes) or args.freezes_each < 1 or args.stress < 0:
-        ap.error("--freeze-ms: lengths in (0, 10000) ms; --freezes-each >= 1; --stress >= 0")
+    if any(not (0 < f < 10) for f in args.freezes) or args.freezes_each < 1 or args.stress < 0 or not 0 <= args.gap_ms < 1e5:
+        ap.error("--freeze-ms: lengths in (0, 10000) ms; --freezes-each >= 1; --stress >= 0; --gap-ms in [0, 1e5)")
     args.seconds = args.seconds if args.seconds is not None else (6.0 if args.demo else 60.0)
     need = 3.0 + len(args.freezes) * args.freezes_each * FREEZE_SPACING_S
     if args.freezes and args.seconds < need:
         args.seconds = need  # the freezes need the stream running
     return args
 
+
+GAP_AT_S = 5.0
+"""When the ``--gap-ms`` input gap begins (s into the simulated path)."""
 
 FREEZE_SPACING_S = 0.3
 """Time between two freezes of the node (the first comes 2 s into tracking)."""
@@ -246,6 +256,17 @@ class Listener:
                 self.diag["_message"] = st.message
                 self.diag_messages.append((time.monotonic(), st.message))
 
+    def back_after_gap_ms(self, gap_s: float) -> float | None:
+        """Time (ms, on the stamps) from the first sample after the input gap
+        (the first ground_truth stamp more than ``gap_s / 2`` after the one
+        before) to the first pose published after it."""
+        truth = sorted(self._stamp(r) for r in self.raw_truth)
+        resumed = next((b for a, b in zip(truth, truth[1:]) if b - a > gap_s * 0.5e9), None)
+        if resumed is None:
+            return None
+        poses = [s for s in (self._stamp(r) for r in self.raw_poses) if s >= resumed]
+        return (min(poses) - resumed) * 1e-6 if poses else None
+
     def truth_check(self) -> tuple[int, bool | None, float | None]:
         """(poses compared, truth always inside, largest position error m)."""
         n, inside, worst = 0, None, None
@@ -283,6 +304,15 @@ def _diag_float(diag: dict, key: str) -> float | None:
         return None
 
 
+NODE_RT_PRIORITY = 60
+"""SCHED_FIFO priority of the node under ``--rt``: above the simulator (50),
+whose publisher busy-waits the last 0.15 ms before each tick, as a safety
+node sits above the drivers' bookkeeping."""
+
+LISTENER_RT_PRIORITY = 40
+"""SCHED_FIFO priority of this process, the listener, under ``--rt``: below
+the node and the simulator (50), above the ``--stress`` processes."""
+
 LISTENER_NICE = 5
 """This process, the listener, runs at a lower CPU priority (``nice``): on
 a machine with fewer free cores than busy processes, the node under test
@@ -319,16 +349,22 @@ def run(args: argparse.Namespace) -> dict:
     os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
     env = dict(os.environ)
     logs = Path(tempfile.mkdtemp(prefix="gough_dk_bench_"))
-    os.nice(LISTENER_NICE)  # this process is the listener: harness, not under test
+    # before this process turns real-time (--rt): they must not inherit it
+    stress = [subprocess.Popen([sys.executable, "-c", "while True: pass"], start_new_session=True) for _ in range(args.stress)]
+    atexit.register(lambda: [p.kill() for p in stress])  # whatever happens below
+    if not args.rt:
+        os.nice(LISTENER_NICE)  # this process is the listener: harness, not under test
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=domain)
     ex = make_executor(context=ctx)
     lis = Listener(ctx, args.truth)
     ex.add_node(lis.node)
+    if args.rt:  # under --rt the listener is real-time too (below the node), or its own waits would be the latency
+        apply_realtime(RealtimeRequest(LISTENER_RT_PRIORITY), lambda _: None, print)
     pose_param = "initial_pose:=[" + ",".join(repr(v) for v in HOME) + "]"
-    rt_args = ["-p", "rt_priority:=50", "-p", "lock_memory:=true"] if args.rt else []
-    node_args = ["-p", pose_param, *rt_args] + (["--params-file", args.params_file] if args.params_file else [])
-    stress = [subprocess.Popen([sys.executable, "-c", "while True: pass"], start_new_session=True) for _ in range(args.stress)]
+    rt_args = ["-p", "rt_priority:=50", "-p", "lock_memory:=true"] if args.rt else []  # the simulator's
+    node_rt = ["-p", f"rt_priority:={NODE_RT_PRIORITY}", "-p", "lock_memory:=true"] if args.rt else []
+    node_args = ["-p", pose_param, *node_rt] + (["--params-file", args.params_file] if args.params_file else [])
     node = _spawn("gough_dk_ros.ros.node", node_args, logs / "dk_node.log", env)
     sim = None
     stop_at_sim_end, stops_during, message_at_sim_end = None, 0, None
@@ -342,6 +378,8 @@ def run(args: argparse.Namespace) -> dict:
         # sim_legs starts once the node (legs) and this listener (ground_truth) hear it
         sim_args = ["-p", f"rate_hz:={args.rate!r}", "-p", f"duration_s:={args.seconds!r}", "-p", f"trajectory:={args.trajectory}",
                     "-p", "wait_for_subscribers:=1", *rt_args]
+        if args.gap_ms:
+            sim_args += ["-p", f"dropout_start_s:={GAP_AT_S!r}", "-p", f"dropout_duration_s:={args.gap_ms * 1e-3!r}"]
         sim = _spawn("gough_dk_ros.ros.sim_legs", sim_args, logs / "sim_legs.log", env)
         cpu = CpuMeter(node.pid)
         cpu0, wall0 = cpu.seconds(), time.monotonic()
@@ -448,6 +486,8 @@ def run(args: argparse.Namespace) -> dict:
         rt=args.rt,
         node_cpu_pct=None if cpu0 is None or cpu1 is None else 100.0 * (cpu1 - cpu0) / (wall1 - wall0),
         truth_compared=compared,
+        gap_ms=args.gap_ms or None,
+        back_after_gap_ms=lis.back_after_gap_ms(args.gap_ms * 1e-3) if args.gap_ms else None,
         truth_inside=inside,
         max_position_error_m=worst,
         node_exit=node_rc,
@@ -473,7 +513,8 @@ def table(r: dict) -> str:
         ("skipped by the node (newest-sample policy)", _fmt(r.get("dropped"))),
         ("certified (unique)", _fmt(r.get("certified_pct"), " %", digits=1)),
         ("poses received (listener)", _fmt(r.get("poses_received"))),
-        ("conditions", f"--stress {r.get('stress')}" + (", --rt" if r.get("rt") else "") + (f", freezes {r.get('freezes')}" if r.get("freezes") else "")),
+        ("conditions", f"--stress {r.get('stress')}" + (", --rt" if r.get("rt") else "")
+         + (f", freezes {r.get('freezes')}" if r.get("freezes") else "") + (f", an input gap of {r.get('gap_ms'):g} ms" if r.get("gap_ms") else "")),
         ("stops while sim_legs ran", _fmt(r.get("stops")) + (f" (node totals: {r.get('stops_by_reason')})" if r.get("stops") else "")),
         ("  of which during the freezes", _fmt(r.get("freeze_stops")) if r.get("freezes") else "no freezes"),
         ("  soft / hard (node totals)", f"{_fmt(r.get('soft_stops'))} / {_fmt(r.get('hard_stops'))}"),
@@ -481,6 +522,8 @@ def table(r: dict) -> str:
         ("uncertified stretches ridden out (no stop)", _fmt(r.get("rides")) + f" (soft causes seen: {_fmt(r.get('missed_by_reason'))})"),
         ("time without a certified pose", f"{_fmt(r.get('stopped_total_s'), ' s', digits=3)} in stops; longest gap between certified samples {_fmt(r.get('longest_uncertified_ms'), ' ms', digits=1)}"),
         ("stop latched when sim_legs ended", _fmt(r.get("stop_at_end"))),
+        *([("certified poses again after the gap", _fmt(r.get("back_after_gap_ms"), " ms after the samples resumed", digits=1))]
+          if r.get("gap_ms") else []),
         ("latency publish -> pose received p50", _fmt(r.get("latency_p50_s"), " ms", 1e3, 3)),
         ("latency publish -> pose received p99", _fmt(r.get("latency_p99_s"), " ms", 1e3, 3)),
         ("latency publish -> pose received max", _fmt(r.get("latency_max_s"), " ms", 1e3, 3)),
@@ -521,7 +564,8 @@ LEGEND = """What the figures mean:
 - node CPU: CPU seconds of the dk_node process per second of the run (100 % = one core); per sample
   callback: the CPU time of the node's own work on one sample (reading the bytes, the tracker,
   publishing), from its /diagnostics, without the middleware's receive threads.
-- stops: soft ones come from time alone (deadlines, gaps, dropped samples) and recover by themselves
+- stops: times the listener saw stop go true while sim_legs ran; the node's totals also count the stale
+  stop after sim_legs' last sample. Soft ones come from time alone (deadlines, gaps, dropped samples) and recover by themselves
   with a proof; hard ones latch until ~/reset. A stretch without a certified sample that ends within
   max_uncertified_s publishes no stop ("ridden out").
 - stalls: times the node's loop was silent for longer than its 10 ms timer allows (frozen or starved);

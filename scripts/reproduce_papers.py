@@ -14,7 +14,9 @@ tracking, soundness); (7) plots like the paper's figures 2-3; (8) the tables
 of ``scripts/bench_core.py``; (9) Daney, Papegay and Neumaier's certified
 calibration, §V (``scripts/reproduce_calibration.py``); (10) Merlet's
 certified workspace checks, §5.1.4 (``scripts/reproduce_workspace.py``);
-and "Where we stand".
+(11) the node at 1 kHz under freezes, gaps and load
+(``scripts/reproduce_node.py``: ``bench_ros.py`` and ``bench_rt.py``; the
+ROS runs are skipped with ``--quick``); and "Where we stand".
 
     .venv/bin/python scripts/reproduce_papers.py [--quick] [--out FILE] [--img-dir DIR]
 
@@ -53,6 +55,7 @@ ROOT = os.path.dirname(HERE)
 if HERE not in sys.path:
     sys.path.insert(0, HERE)  # bench_core (its trajectory and IBEX numbers), reproduce_calibration (section 9)
 import reproduce_calibration  # noqa: E402
+import reproduce_node  # noqa: E402
 import reproduce_workspace  # noqa: E402
 from mdoc import Doc  # noqa: E402
 
@@ -771,6 +774,8 @@ def measure(cfg: dict, rng, skip_bench_core: bool, failures: list[str]) -> dict:
     m["calibration"] = reproduce_calibration.measure(cfg["quick"], rng)
     log("certified workspace checks (Merlet §5.1.4) ...")
     m["workspace"] = reproduce_workspace.measure(cfg["quick"])
+    log("the node at 1 kHz: freezes, gaps, load ...")
+    m["node"] = reproduce_node.measure(cfg["quick"], failures)
     m["bench_text"], m["bench_json"] = "", None
     if not skip_bench_core:
         log("scripts/bench_core.py " + " ".join(cfg["bench_core"]) + " ...")
@@ -828,9 +833,11 @@ def write_doc(m: dict, images: list, cfg: dict, args, failures: list[str]) -> Do
         "Like the paper's Fig. 3: the least-squares solutions' offset l beside the certified x1",
         os.path.join(img_rel, CALIBRATION_PLOT)))
     reproduce_workspace.doc_section(doc, m["workspace"], failures)
+    reproduce_node.doc_section(doc, m["node"], failures)
     doc("## Where we stand")
     stand = where_we_stand(runs, inner, ours, m["step"], m["gough"], m["bench_json"], empty, m["fine"])
-    doc("\n".join(f"- {s}" for s in stand + [reproduce_calibration.stand(m["calibration"]), reproduce_workspace.stand(m["workspace"])]))
+    doc("\n".join(f"- {s}" for s in stand + [reproduce_calibration.stand(m["calibration"]), reproduce_workspace.stand(m["workspace"]),
+                                            reproduce_node.stand(m["node"])]))
     return doc
 
 

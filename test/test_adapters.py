@@ -232,6 +232,7 @@ def test_sync_tolerance_validation() -> None:
             ad.LegSynchroniser(bad)
 
 
+@pytest.mark.numerics
 def test_skew_widening_contains_the_lengths_at_the_set_stamp(robot) -> None:
     """Legs read at different instants of a platform moving at its velocity
     limits: the widened half-widths contain the lengths at the set's stamp,

@@ -302,6 +302,7 @@ def run_cli(*argv):
     return code, json.loads(out.getvalue())
 
 
+@pytest.mark.numerics
 def test_calibrate_then_certify_with_the_output_file(tmp_path) -> None:
     """The README's recipe: the example's truth is inside the calibrated
     intervals, and poses of the true robot are certified unique with the

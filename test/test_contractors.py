@@ -23,6 +23,8 @@ from gough_dk_ros.robot import PLANAR_66_POSE, canonical_triangle, grandon_321, 
 from gough_dk_ros.robot import Robot
 from gough_dk_ros.solver import DKSolver
 
+pytestmark = pytest.mark.numerics  # the second pass runs it on the numpy path too
+
 
 def _exact_values(coef, anchors, x) -> np.ndarray:
     """sum_c (sum_k coef_ek x_kc - a_ec)^2 for each row, in Fractions, then

@@ -10,6 +10,8 @@ import pytest
 from gough_dk_ros import native
 from gough_dk_ros.hulls import _hull_groups, hull_groups
 
+pytestmark = pytest.mark.numerics  # the second pass runs it on the numpy path too
+
 built = pytest.mark.skipif(native._kernel is None, reason="the compiled kernel is not built")
 
 

@@ -48,6 +48,8 @@ from gough_dk_ros.robot import (
 from gough_dk_ros.solver import DKSolver
 from gough_dk_ros.trilateration import solve_321
 
+pytestmark = pytest.mark.numerics  # the second pass runs it on the numpy path too
+
 built = pytest.mark.skipif(kernel._kernel is None, reason="the compiled kernel is not built")
 
 TOL = 2.0**-40
@@ -502,6 +504,7 @@ import sys, warnings
 sys.modules["gough_dk_ros._kernel"] = None  # as if it had not been built
 from gough_dk_ros import default_robot, inverse_kinematics, make_pose, kernel
 from gough_dk_ros.solver import DKSolver
+
 with warnings.catch_warnings(record=True) as w:
     warnings.simplefilter("always")
     a, b = DKSolver(), DKSolver()

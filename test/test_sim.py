@@ -252,6 +252,7 @@ REAL_TIME_FREE = TrackerConfig(time_budget_s=1.0)
 machine's load (the singularity case keeps the real-time default)."""
 
 
+@pytest.mark.numerics
 @pytest.mark.parametrize(
     "faults, reason, hard",
     [
@@ -287,6 +288,7 @@ def test_each_fault_gives_its_stop(faults, reason, hard):
         assert e.cause is reason and e.recovered_by in ("certify", "solve_all") and e.end_ns is not None
 
 
+@pytest.mark.numerics
 def test_singularity_sweep_stops_before_or_at_the_singular_orientation():
     f = FaultConfig(singularity_start_s=0.0, singularity_duration_s=4.0)
     tracker, outcomes = run_tracker(sim(f, rate_hz=100.0), 4.0, TrackerConfig())

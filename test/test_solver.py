@@ -26,6 +26,8 @@ from gough_dk_ros.interval import Interval
 from gough_dk_ros.search import SearchSettings, Unproved, _carve
 from gough_dk_ros.solver import DKSolver
 
+pytestmark = pytest.mark.numerics  # the second pass runs it on the numpy path too
+
 
 def rpy(roll: float, pitch: float, yaw: float) -> np.ndarray:
     return Rotation.from_euler("xyz", [roll, pitch, yaw]).as_quat()

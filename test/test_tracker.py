@@ -39,6 +39,8 @@ from gough_dk_ros.tracker import (
     leg_speed_bounds,
 )
 
+pytestmark = pytest.mark.numerics  # the second pass runs it on the numpy path too
+
 T0 = 1_700_000_000_000_000_000  # a realistic ROS stamp, ns
 PERIOD = 2_000_000  # 500 Hz
 

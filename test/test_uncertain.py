@@ -21,6 +21,8 @@ from gough_dk_ros.search import SearchSettings
 from gough_dk_ros.solver import DKSolver
 from gough_dk_ros.trilateration import solve_321
 
+pytestmark = pytest.mark.numerics  # the second pass runs it on the numpy path too
+
 MM = 1e-3
 
 

@@ -151,7 +151,7 @@ class FaultConfig:
     dropout_probability: each sample is dropped with this probability
         (default 0).
     dropout_start_s, dropout_duration_s: no sample at all during this
-        interval (default 0.5 s: longer than any sane ``max_sample_gap_s``).
+        interval (default 0.5 s: longer than any sane grace time, ``max_uncertified_s``).
     nan_leg, nan_start_s, nan_samples: from ``nan_start_s`` on, the next
         ``nan_samples`` samples (default 1) read NaN on leg ``nan_leg``.
     jump_start_s, jump_m: at ``jump_start_s`` the platform jumps by
