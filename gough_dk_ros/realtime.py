@@ -291,6 +291,7 @@ class LoopMonitor:
         self.longest_gap_s = 0.0
         self.longest_sample_interval_s = 0.0
         self.longest_callback_s = 0.0
+        self.last_callback_s = 0.0  # the wall time of the callback that ended last
 
     def enter(self) -> float:
         now = self._clock()
@@ -313,6 +314,7 @@ class LoopMonitor:
         now = self._clock()
         cpu = time.thread_time_ns() - self._cpu0
         d = now - self._start
+        self.last_callback_s = d
         if d > self.longest_callback_s:
             self.longest_callback_s = d
         off = d - cpu * 1e-9 - self.slack_s

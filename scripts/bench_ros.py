@@ -183,6 +183,8 @@ class Listener:
         self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 10)
         # always subscribed: its last arrival marks the end of the input stream
         self.keep_truth = truth
+        self.gap_watch = False  # keep each pose's receipt time (--gap-ms)
+        self.received_ns: dict[int, int] = {}
         self.last_input: float | None = None
         self.node.create_subscription(PoseStamped, "ground_truth", self._on_truth, qos_profile_sensor_data, raw=True)
 
@@ -192,8 +194,11 @@ class Listener:
         return sec * 1_000_000_000 + nsec
 
     def _on_pose(self, raw: bytes) -> None:
-        self.latency_s.append((time.time_ns() - self._stamp(raw)) * 1e-9)
+        now, stamp = time.time_ns(), self._stamp(raw)
+        self.latency_s.append((now - stamp) * 1e-9)
         self.raw_poses.append(raw)
+        if self.gap_watch and stamp not in self.received_ns:
+            self.received_ns[stamp] = now
 
     def _on_truth(self, raw: bytes) -> None:
         self.last_input = time.monotonic()
@@ -257,15 +262,16 @@ class Listener:
                 self.diag_messages.append((time.monotonic(), st.message))
 
     def back_after_gap_ms(self, gap_s: float) -> float | None:
-        """Time (ms, on the stamps) from the first sample after the input gap
-        (the first ground_truth stamp more than ``gap_s / 2`` after the one
-        before) to the first pose published after it."""
+        """Time (ms) from the publication of the first sample after the
+        input gap (the first ground_truth stamp more than ``gap_s / 2`` after
+        the one before: the simulator stamps a sample when it publishes it)
+        to the receipt of the first pose certified after it."""
         truth = sorted(self._stamp(r) for r in self.raw_truth)
         resumed = next((b for a, b in zip(truth, truth[1:]) if b - a > gap_s * 0.5e9), None)
         if resumed is None:
             return None
-        poses = [s for s in (self._stamp(r) for r in self.raw_poses) if s >= resumed]
-        return (min(poses) - resumed) * 1e-6 if poses else None
+        after = [t for s, t in self.received_ns.items() if s >= resumed]
+        return (min(after) - resumed) * 1e-6 if after else None
 
     def truth_check(self) -> tuple[int, bool | None, float | None]:
         """(poses compared, truth always inside, largest position error m)."""
@@ -358,6 +364,7 @@ def run(args: argparse.Namespace) -> dict:
     rclpy.init(context=ctx, domain_id=domain)
     ex = make_executor(context=ctx)
     lis = Listener(ctx, args.truth)
+    lis.gap_watch = bool(args.gap_ms)
     ex.add_node(lis.node)
     if args.rt:  # under --rt the listener is real-time too (below the node), or its own waits would be the latency
         apply_realtime(RealtimeRequest(LISTENER_RT_PRIORITY), lambda _: None, print)

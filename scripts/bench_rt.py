@@ -5,8 +5,9 @@ On a 1 kHz trajectory of the default robot (every sample decided by the
 fast path), in one process and one run:
 
 1. ``Tracker.step`` per sample against ``DKSolver.certify`` alone on the same
-   samples with the same balls: the tracker's overhead (validation, the
-   ball, the verdict, the counters) is the difference, CPU and wall.
+   samples with the same balls, interleaved sample by sample: the tracker's
+   overhead (validation, the ball, the verdict, the counters) is the
+   difference, CPU and wall.
 2. The garbage collector, three ways, over the same samples:
    - ``default``: Python's automatic collector;
    - ``frozen``: ``gc.freeze()`` after start-up, automatic collector still on;
@@ -102,32 +103,36 @@ def pct(v, q) -> float:
 
 
 def overhead(robot, items) -> list[tuple]:
-    """Tracker.step against certify on the same samples and balls."""
-    solver = DKSolver(robot)
-    cfg = TrackerConfig(max_future_s=1e9)
-    tr = Tracker(solver, cfg)
+    """Tracker.step against certify on the same samples and balls,
+    interleaved sample by sample (both see the same state of the machine):
+    each certify call the tracker makes is recorded, and repeated alone
+    right after the step."""
+    calls = []
+
+    class Recording(DKSolver):
+        def certify(self, *a, **kw):
+            calls.append((a, kw))
+            return super().certify(*a, **kw)
+
+    solver = Recording(robot)
+    plain = DKSolver(robot)
+    tr = Tracker(solver, TrackerConfig(max_future_s=1e9))
     assert not tr.step(items[0], initial_pose=next(trajectory(1)), now_ns=items[0].stamp_ns).stop
-    balls = []
-    t_step = Timer()
-    t_step.run(lambda m: tr.step(m, now_ns=m.stamp_ns), items[1:])
+    t_step, t_cert = Timer(), Timer()
+    for m in items[1:]:
+        calls.clear()
+        t_step.run(lambda x: tr.step(x, now_ns=x.stamp_ns), (m,))
+        ((a, kw),) = calls
+        t_cert.run(lambda c: plain.certify(*c[0], **c[1]), ((a, kw),))
     st = tr.stats
     assert st.unique == len(items) - 1 and not st.stopped, st.last_message
-    # certify alone, the same balls: centre = the previous certified pose, radii from the stamps
-    tr2 = Tracker(solver, cfg)
-    tr2.step(items[0], initial_pose=next(trajectory(1)), now_ns=items[0].stamp_ns)
-    for m in items[1:]:
-        lin, ang = tr2._ball(m.stamp_ns)
-        balls.append((m, tr2.last_pose, lin, ang))
-        tr2.step(m, now_ns=m.stamp_ns)
-    t_cert = Timer()
-    t_cert.run(lambda b: solver.certify(b[0].lengths, b[0].errors, center=b[1], linear_radius=b[2],
-                                        angular_radius=b[3], budget_s=cfg.time_budget_s), balls)
     rows = []
     for name, t in (("certify alone", t_cert), ("Tracker.step", t_step)):
         rows.append((name, pct(t.cpu, 50), pct(t.cpu, 99), pct(t.wall, 50), pct(t.wall, 99)))
-    d50 = rows[1][1] - rows[0][1]
-    d99 = rows[1][2] - rows[0][2]
-    rows.append(("Tracker.step - certify", d50, d99, rows[1][3] - rows[0][3], rows[1][4] - rows[0][4]))
+    diff_cpu = np.subtract(t_step.cpu, t_cert.cpu)
+    diff_wall = np.subtract(t_step.wall, t_cert.wall)
+    rows.append(("Tracker.step - certify (per sample)", pct(diff_cpu, 50), pct(diff_cpu, 99), pct(diff_wall, 50),
+                 pct(diff_wall, 99)))
     return rows
 
 

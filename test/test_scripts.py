@@ -25,7 +25,7 @@ def test_bench_rt_runs() -> None:
     r = subprocess.run([sys.executable, str(ROOT / "scripts/bench_rt.py"), "--samples", "600"],
                        capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr[-2000:]
-    assert "Tracker.step - certify" in r.stdout and "| policy | " in r.stdout
+    assert "Tracker.step - certify (per sample)" in r.stdout and "| policy | " in r.stdout
 
 
 def test_reproduce_papers_quick_runs(tmp_path) -> None:
@@ -65,6 +65,6 @@ def test_bench_ros_summary_explains_its_figures() -> None:
     r.update(stress=2, rt=True, freezes={"20 ms": 10}, freeze_stops=0, soft_stops=1, hard_stops=0, rides=3,
              recoveries_by="certify=1", stalls=12, sample_cpu_p50_us=150.0, gc_collections=4, gc_longest_ms=0.2)
     text = bench_ros.table(r)
-    for needle in ("--stress 2, --rt", "during the freezes", "soft ones come from time alone", "ridden out",
+    for needle in ("--stress 2, --rt", "during the freezes", "Soft ones come from time alone", "ridden out",
                    "stalls", "Garbage collections run between samples"):
         assert needle in text, needle

@@ -538,14 +538,15 @@ class DKNode(Node):
 
     # -- timers and service -----------------------------------------------------------
     def _on_stale_timer(self) -> None:
+        busy = self.loop.last_callback_s  # the callback before this one
         self._enter()
         try:
             now = time.monotonic()
             late = now - self._last_tick - STALE_CHECK_PERIOD_S
             self._last_tick = now
-            if late > TICK_SLACK_S and not self._deferred:
-                # this tick is late: the process did not run on time, and samples may be waiting behind
-                # it; judge at the next tick (never two in a row)
+            if (late > TICK_SLACK_S or busy > TICK_SLACK_S) and not self._deferred:
+                # this tick is late, or comes right after a long callback (a relocalisation, a
+                # search): samples may be waiting behind it; judge at the next tick (never two in a row)
                 self._deferred = True
                 return
             self._deferred = False
@@ -633,9 +634,10 @@ class DKNode(Node):
 
 
 TICK_SLACK_S = 0.002
-"""A grace-time check more than this late (s) is put off to the next tick:
-the process was not running on time (frozen, starved), so samples may be
-waiting behind the tick."""
+"""A grace-time check more than this late (s), or right after a callback
+longer than this, is put off to the next tick: the process was not running
+on time (frozen, starved) or was busy, so samples may be waiting behind the
+tick."""
 
 IDLE_COLLECT_S = 1.0
 """No sample for this long [s]: the diagnostics timer runs a full garbage
