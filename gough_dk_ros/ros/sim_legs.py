@@ -44,6 +44,7 @@ from __future__ import annotations
 import csv
 import enum
 import functools
+import gc
 import math
 import os
 import sys
@@ -742,6 +743,10 @@ def _define_node_class() -> type:
             log = self.get_logger()
             # before the publisher thread, which inherits it; mlockall would pause it otherwise
             self.realtime_status = apply_realtime(self.realtime, log.info, log.warning)
+            # what the node's setup made (message types, serialisers, the middleware's objects) out of
+            # every later collection's scan: the first young collection would otherwise pause the
+            # publisher for tens of ms
+            gc.freeze()
             self._halt = threading.Event()
             self._thread = threading.Thread(target=self._run, name="sim_legs publisher", daemon=True)
             self._thread.start()
@@ -896,10 +901,12 @@ def main(args: Sequence[str] | None = None) -> int:
     node = None
     collector = CollectorPolicy()
     try:
+        # before the node, whose publisher thread starts with it: the full collection that start()
+        # does first would hold the interpreter for tens of ms, a gap in the samples
+        collector.start()  # then no automatic collection pauses the publisher (gough_dk_ros.realtime)
         node = __getattr__("SimLegsNode")()
         executor = SingleThreadedExecutor()
         executor.add_node(node)
-        collector.start()  # no automatic collection pauses the publisher (gough_dk_ros.realtime)
         spin_until_finished(executor, node, collect=collector.collect_young)
     except GoughDKError as exc:
         print(f"sim_legs: {exc}", file=sys.stderr)
