@@ -76,6 +76,18 @@ class RealtimeRequest:
     cpus: tuple[int, ...] = ()
     lock_memory: bool = False
 
+    @classmethod
+    def of(cls, priority, cpus, lock_memory) -> "RealtimeRequest":
+        """From parameter values as ROS gives them: ``cpus`` a list of CPU
+        numbers, or None (an empty list in a parameter file arrives unset).
+        ValueError naming the parameter otherwise."""
+        cpus = [] if cpus is None else cpus
+        if isinstance(cpus, (str, bytes, bool, int, float)) or not all(
+            isinstance(c, int) and not isinstance(c, bool) for c in list(cpus)
+        ):
+            raise ValueError(f"cpu_affinity: expected a list of CPU numbers, got {cpus!r}")
+        return cls(priority, tuple(cpus), lock_memory)
+
     def __post_init__(self) -> None:
         if isinstance(self.priority, bool) or not isinstance(self.priority, int) or not 0 <= self.priority <= MAX_RT_PRIORITY:
             raise ValueError(f"rt_priority: expected an integer in [0, {MAX_RT_PRIORITY}], got {self.priority!r}")

@@ -32,6 +32,14 @@ def test_bad_requests_name_the_parameter(kwargs, match) -> None:
         RealtimeRequest(**kwargs)
 
 
+def test_requests_from_parameter_values() -> None:
+    assert RealtimeRequest.of(10, None, False) == RealtimeRequest(10, (), False)
+    assert RealtimeRequest.of(0, [0, 1], True).cpus == (0, 1)
+    for bad in ("0", 1, [True], [0.5]):
+        with pytest.raises(ValueError, match="cpu_affinity"):
+            RealtimeRequest.of(0, bad, False)
+
+
 def test_nothing_requested_changes_nothing() -> None:
     logs, warns = [], []
     before = os.sched_getscheduler(0)

@@ -43,8 +43,8 @@ def test_reproduce_papers_quick_runs(tmp_path) -> None:
 
 def test_the_package_stands_alone() -> None:
     """Nothing in the repository refers to notes outside it."""
-    out = subprocess.run(["git", "grep", "-lE", r"ROS_NOTES|\.\./shared|STYLE lesson|\(STYLE[,)]", "--", ".", ":!test/test_scripts.py"],
-                         cwd=ROOT, capture_output=True, text=True)
+    notes = "|".join(["ROS_" + "NOTES", r"\.\./" + "shared", "STYLE" + " lesson", r"\(" + "STYLE[,)]"])  # not spelled out here either
+    out = subprocess.run(["git", "grep", "-lE", notes, "--", "."], cwd=ROOT, capture_output=True, text=True)
     assert out.stdout.strip() == "", out.stdout
 
 

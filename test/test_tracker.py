@@ -93,6 +93,23 @@ def running(solver, config=TrackerConfig(), pose=TRUTH, stamp=T0) -> Tracker:
     raise AssertionError("acquisition did not end within 50 samples")
 
 
+class Stubbed(DKSolver):
+    """A solver whose certify verdicts are replaced while ``answer`` is set
+    (a function of the real result); ``once`` clears it after one."""
+
+    answer = None
+    once = False
+
+    def certify(self, *a, **kw):
+        res = super().certify(*a, **kw)
+        if self.answer is None:
+            return res
+        answer = self.answer
+        if self.once:
+            self.answer = None
+        return answer(res)
+
+
 def assert_truth_inside(pose, result: CertifyResult) -> None:
     sol = result.solutions[0]
     b = sol.position_bounds
@@ -341,19 +358,10 @@ def test_undecided_for_a_structural_reason_is_hard(robot) -> None:
     """An undecided verdict that more time would not change (stubbed core:
     a real one needs a singular configuration) latches."""
 
-    class Stuck(DKSolver):
-        armed = False
-
-        def certify(self, *a, **kw):
-            res = super().certify(*a, **kw)
-            if not self.armed:
-                return res
-            return CertifyResult(Verdict.UNDECIDED, (), "3 boxes unresolved at the minimum width (near a singularity)",
-                                 (), 0.0, 3, False)
-
-    s = Stuck(robot)
+    s = Stubbed(robot)
     tr = running(s)
-    s.armed = True
+    s.answer = lambda res: CertifyResult(Verdict.UNDECIDED, (), "3 boxes unresolved at the minimum width (near a singularity)",
+                                         (), 0.0, 3, False)
     o = tr.process(meas(robot, TRUTH, tr.last_stamp_ns + PERIOD))
     assert o.stop and o.latched and o.stop_reason is StopReason.UNDECIDED and "singularity" in o.message
 
@@ -362,18 +370,10 @@ def test_multiple_latches_multiple(robot) -> None:
     """Mapping of a "multiple" verdict (stubbed core: a real one needs a
     singular configuration)."""
 
-    class Two(DKSolver):
-        armed = False
-
-        def certify(self, *a, **kw):
-            res = super().certify(*a, **kw)
-            if not self.armed:
-                return res
-            return CertifyResult(Verdict.MULTIPLE, res.solutions * 2, "2 disjoint certified solutions in the ball", (), 0.0, 0, True)
-
-    s = Two(robot)
+    s = Stubbed(robot)
     tr = running(s)
-    s.armed = True
+    s.answer = lambda res: CertifyResult(Verdict.MULTIPLE, res.solutions * 2, "2 disjoint certified solutions in the ball",
+                                         (), 0.0, 0, True)
     o = tr.process(meas(robot, TRUTH, tr.last_stamp_ns + PERIOD))
     assert o.stop and o.latched and o.stop_reason is StopReason.MULTIPLE and o.pose is None
     assert "multiple" in o.message
@@ -387,7 +387,7 @@ def test_stale_input_is_soft_and_recovers(solver, robot) -> None:
     assert o is not None and o.stop and not o.latched and o.stop_reason is StopReason.STALE_INPUT and not o.accepted
     assert "stale" in o.message
     assert tr.check_stale(last + 2_000_000_000) is None  # already stopped: nothing changed
-    assert tr.stats.stops_by_reason == {"stale_input": 1} and tr.stats.soft_stops == 1
+    assert tr.stats.stops_by_reason == {"stale_input": 1} and tr.stats.soft_stops == 1 and tr.recovering
     # 1.5 s later the ball is 0.75 m: beyond recovery_radius_m, so solve_all relocalises
     t = last + 1_500_000_000
     o = tr.process(meas(robot, TRUTH, t), now_ns=t + 100_000)
@@ -465,21 +465,12 @@ def test_a_single_missed_deadline_is_ridden_out(solver, robot) -> None:
     """One certify that runs out of time, then tracking as usual: no stop
     is ever published, and the stretch is counted as a ride."""
 
-    class Once(DKSolver):
-        armed = False
-
-        def certify(self, *a, **kw):
-            res = super().certify(*a, **kw)
-            if not self.armed:
-                return res
-            self.armed = False
-            return CertifyResult(Verdict.UNDECIDED, (), "time budget of 0.004 s exhausted (0 boxes)", (), 0.004, 0,
-                                 False, True)
-
-    s = Once(robot)
+    s = Stubbed(robot)
     tr = running(s)
     t = tr.last_stamp_ns
-    s.armed = True
+    s.once = True
+    s.answer = lambda res: CertifyResult(Verdict.UNDECIDED, (), "time budget of 0.004 s exhausted (0 boxes)", (), 0.004, 0,
+                                         False, True)
     outs = [tr.step(meas(robot, TRUTH, t + k * PERIOD), now_ns=t + k * PERIOD) for k in range(1, 6)]
     assert not any(o.stop for o in outs)
     assert outs[0].pose is None and all(o.pose is not None for o in outs[1:])

@@ -306,14 +306,8 @@ def load_robot_param(path: str) -> Robot:
 def realtime_request(get: Callable[[str], Any]) -> RealtimeRequest:
     """The :class:`RealtimeRequest` of ``rt_priority``, ``cpu_affinity`` and
     ``lock_memory``; ParameterError naming the parameter."""
-    cpus = get("cpu_affinity")
-    cpus = [] if cpus is None else cpus  # an empty list in a parameter file arrives unset
-    if isinstance(cpus, (str, bytes, bool, int, float)) or not all(
-        isinstance(c, int) and not isinstance(c, bool) for c in list(cpus)
-    ):
-        raise ParameterError(f"cpu_affinity: expected a list of CPU numbers, got {cpus!r}")
     try:
-        return RealtimeRequest(get("rt_priority"), tuple(cpus), get("lock_memory"))
+        return RealtimeRequest.of(get("rt_priority"), get("cpu_affinity"), get("lock_memory"))
     except ValueError as exc:
         raise ParameterError(str(exc)) from None
 

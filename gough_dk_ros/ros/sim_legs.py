@@ -712,13 +712,8 @@ def _define_node_class() -> type:
                     singularity_yaw_rad=p["singularity_yaw_rad"],
                 ),
             )
-            cpus = p["cpu_affinity"]
-            if isinstance(cpus, (str, bytes, bool, int, float)) or not all(
-                isinstance(c, int) and not isinstance(c, bool) for c in cpus
-            ):
-                raise InputError(f"cpu_affinity: expected a list of CPU numbers, got {cpus!r}")
             try:
-                self.realtime = RealtimeRequest(p["rt_priority"], tuple(cpus), p["lock_memory"])
+                self.realtime = RealtimeRequest.of(p["rt_priority"], p["cpu_affinity"], p["lock_memory"])
             except ValueError as exc:
                 raise InputError(str(exc)) from None
             self.leg_names = tuple(p["leg_names"])
