@@ -46,7 +46,8 @@ setup(
     ext_modules=[
         Extension(
             f"{PACKAGE}._kernel",
-            sources=[f"{PACKAGE}/csrc/module.c", f"{PACKAGE}/csrc/fastpath.c", f"{PACKAGE}/csrc/contract.c", f"{PACKAGE}/csrc/hulls.c"],
+            sources=[f"{PACKAGE}/csrc/module.c", f"{PACKAGE}/csrc/fastpath.c", f"{PACKAGE}/csrc/contract.c", f"{PACKAGE}/csrc/hulls.c",
+                     f"{PACKAGE}/csrc/search.c"],
             depends=sorted(glob(f"{PACKAGE}/csrc/*.h")),
             extra_compile_args=KERNEL_FLAGS,
             optional=True,

@@ -255,17 +255,25 @@ def shared_contract(form: Formulation, rhs: Interval, lo: np.ndarray, hi: np.nda
     return _shared_numpy(form, rows, lo, hi)
 
 
-def _shared_compiled(ext, form: Formulation, rows, lo, hi):
-    """:func:`_shared_numpy` in the extension (``csrc/contract.c``), on copies."""
-    k, pe, pf, r = rows
+def shared_table(form: Formulation, rows) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The shared-point equations' indices (P, 3) and the legs' anchor boxes
+    (6, 3) as the extension takes them, once per formulation; ``rows`` from
+    ``form.shared_rows``."""
     table = form.__dict__.get("_shared_table")
     if table is None:
+        k, pe, pf, _ = rows
         a = form.anchor_iv[:6]
         table = form.__dict__.setdefault("_shared_table", (
             np.ascontiguousarray(np.column_stack([k, pe, pf]), dtype=float),
             np.ascontiguousarray(a.lo, dtype=float), np.ascontiguousarray(a.hi, dtype=float),
         ))
-    idx, alo, ahi = table
+    return table
+
+
+def _shared_compiled(ext, form: Formulation, rows, lo, hi):
+    """:func:`_shared_numpy` in the extension (``csrc/contract.c``), on copies."""
+    r = rows[3]
+    idx, alo, ahi = shared_table(form, rows)
     lo = np.array(lo, dtype=float, order="C")
     hi = np.array(hi, dtype=float, order="C")
     ext.shared_contract(idx, np.ascontiguousarray(r.lo, dtype=float), np.ascontiguousarray(r.hi, dtype=float), alo, ahi, lo, hi)

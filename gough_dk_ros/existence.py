@@ -166,6 +166,65 @@ def krawczyk(
     return Interval._raw(lo, hi)
 
 
+def gauss_seidel(form: Formulation, rhs: Interval, lo: np.ndarray, hi: np.ndarray):
+    """Interval Newton by Gauss-Seidel on the preconditioned system (Hansen
+    and Sengupta 1981; Neumaier 1990, §4.3), one sweep on boxes (N, 9).
+
+    With ``m`` the box's midpoint, ``C`` the float inverse of ``J(m)``,
+    ``A = C J(X)`` and ``b = -C (g(m) - rhs)``, every solution ``x`` in the
+    box satisfies ``A' (x - m) = b'`` for some ``A'`` in ``A``, ``b'`` in
+    ``b`` (the mean value theorem per equation, ``J(X)`` over the box and
+    the anchor boxes, and ``C J'`` in ``C J(X)`` for a point ``C``). So,
+    row by row and with the rows already narrowed,
+    ``x_i - m_i in (b_i - sum_{j != i} A_ij (x_j - m_j)) / A_ii`` where
+    ``0`` is not in ``A_ii`` (a row whose ``A_ii`` holds 0 is skipped).
+    Outward rounding throughout (Lemmas 1–3). Returns contracted
+    ``(lo, hi)``: an empty box (``lo > hi``) holds no solution; nothing is
+    claimed about existence. Compiled twin: ``csrc/search.c``,
+    ``gauss_seidel``.
+    """
+    lo, hi = np.array(lo, dtype=float), np.array(hi, dtype=float)
+    box = Interval._raw(lo, hi)
+    m = box.mid()
+    jac = form.jacobian(m)
+    ok = np.isfinite(jac).all(axis=(1, 2))
+    ok &= np.abs(np.linalg.det(np.where(ok[:, None, None], jac, np.eye(9)))) > 1e-300
+    c = np.zeros_like(jac)
+    for i in np.flatnonzero(ok):
+        try:
+            c[i] = np.linalg.inv(jac[i])
+        except np.linalg.LinAlgError:
+            ok[i] = False
+    ok &= np.isfinite(c).all(axis=(1, 2))
+    if not ok.any():
+        return lo, hi
+    rows = np.flatnonzero(ok)
+    c = c[rows]
+    mm = m[rows]
+    cf = matvec(c, form.g_enclosure(Interval._raw(mm, mm, True)) - rhs)  # C F(m)
+    a = c @ form.jacobian_enclosure(box[rows])  # C J(X), (n, 9, 9)
+    dlo, dhi = rd.down(lo[rows] - mm), rd.up(hi[rows] - mm)
+    dead = np.zeros(len(rows), bool)
+    for i in range(9):
+        alo, ahi = a.lo[:, i, i], a.hi[:, i, i]
+        live = ~((alo <= 0.0) & (ahi >= 0.0))
+        if not live.any():
+            continue
+        t = Interval._raw(a.lo[:, i, :], a.hi[:, i, :]) * Interval._raw(dlo, dhi)  # A_ij (x_j - m_j)
+        terms_lo = np.concatenate([-cf.hi[:, i:i + 1], -np.delete(t.hi, i, axis=1)], axis=1)  # negations: exact
+        terms_hi = np.concatenate([-cf.lo[:, i:i + 1], -np.delete(t.lo, i, axis=1)], axis=1)
+        slo, shi = rd.sum_bounds(terms_lo, terms_hi, axis=-1)  # Lemma 2
+        y = Interval._raw(slo[live], shi[live]) / Interval._raw(alo[live], ahi[live])
+        dlo[live, i] = np.maximum(dlo[live, i], y.lo)
+        dhi[live, i] = np.minimum(dhi[live, i], y.hi)
+        dead |= dlo[:, i] > dhi[:, i]
+    nlo = np.maximum(lo[rows], rd.down(mm + dlo))
+    nhi = np.minimum(hi[rows], rd.up(mm + dhi))
+    nlo[dead], nhi[dead] = np.inf, -np.inf
+    lo[rows], hi[rows] = nlo, nhi
+    return lo, hi
+
+
 def quadratic_krawczyk(form: Formulation, rhs: Interval, box: Interval, mid: np.ndarray, c: np.ndarray) -> Interval:
     """Batched enclosure of the solutions in boxes (N, 9) by the exact
     second-order expansion of the system, for points ``mid`` (N, 9) inside

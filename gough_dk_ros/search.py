@@ -38,7 +38,7 @@ import numpy as np
 from . import native
 from . import rounding as rd
 from .bisection import bisect
-from .contractors import LinearFilter, box_empty, contract, shave
+from .contractors import LinearFilter, _hc4_system, box_empty, contract, shave, shared_table
 from .existence import analyse, krawczyk, newton, tighten
 from .formulation import Formulation
 from .interval import Interval
@@ -112,6 +112,7 @@ class SearchSettings:
     newton_width: float = 0.1
     newton_ratio: float = 8.0
     consistency: str = "2B"
+    gauss_seidel_width: float = 0.0
 
     def __post_init__(self):
         check_consistency(self.consistency)
@@ -152,10 +153,11 @@ class SearchOutcome:
     timed_out: bool = False
     ambiguous: int = 0  # certified boxes that could not be told apart from a known solution
     unproved: list[Unproved] = field(default_factory=list)
+    unlisted: int = 0  # unresolved boxes counted but not listed (the compiled search keeps a bounded list)
 
     @property
     def n_unresolved(self) -> int:
-        return sum(len(b.lo) for b in self.unresolved)
+        return sum(len(b.lo) for b in self.unresolved) + self.unlisted
 
     @property
     def complete(self) -> bool:
@@ -634,7 +636,90 @@ def branch_and_prune(
     the search). ``deadline`` is a ``time.perf_counter()`` value; when it
     passes, the remaining boxes are unresolved and ``timed_out`` is set.
     """
+    ext = native.extension()
+    if ext is not None and settings.consistency == "2B":
+        return _branch_and_prune_compiled(ext, form, rhs, domain, found, filt, settings, deadline)
     ends = PointEnds(form, rhs, found, filt, settings, deadline)
     with np.errstate(all="ignore"):  # inf bounds are handled explicitly
         ends.out.boxes = prune(form, rhs, domain, ends, settings, deadline)
     return ends.out
+
+
+# The compiled point search (csrc/search.h): its buffers, and its known rows.
+_STACK_BOXES = 1 << 18  # the open batches (pages are touched only as the stack grows)
+_STACK_BATCHES = 1 << 14
+_KNOWN_ROWS = 256  # found solutions and unprovable cubes (a Gough platform has at most 40 real solutions)
+_LISTED_UNRESOLVED = 4096  # unresolved boxes listed (all are counted)
+_KNOWN_WIDTH = 67  # SEARCH_KNOWN: kind, existence (18), n_regions, 2 regions (36), x (9), 2 proofs
+_PROOF_CODE = {Proof.KANTOROVICH: 1.0, Proof.KRAWCZYK: 2.0, Proof.INFLATION: 3.0}
+_CODE_PROOF = {v: k for k, v in _PROOF_CODE.items()}
+
+
+def _known_row(row: np.ndarray, f: "Found | Unproved") -> None:
+    row[:] = 0.0
+    if isinstance(f, Found):
+        row[1:10], row[10:19] = f.existence.lo, f.existence.hi
+        row[65], row[66] = _PROOF_CODE[f.existence_proof], _PROOF_CODE[f.uniqueness_proof]
+    else:
+        row[0] = 1.0
+    regions = f.regions[:2]  # every Found of the searches has at most two
+    row[19] = len(regions)
+    for r, reg in enumerate(regions):
+        row[20 + 18 * r: 29 + 18 * r], row[29 + 18 * r: 38 + 18 * r] = reg.lo, reg.hi
+    row[56:65] = f.x
+
+
+def _known_of(row: np.ndarray) -> "Found | Unproved":
+    regions = [Interval._raw(row[20 + 18 * r: 29 + 18 * r].copy(), row[29 + 18 * r: 38 + 18 * r].copy())
+               for r in range(int(row[19]))]
+    x = row[56:65].copy()
+    if row[0] != 0.0:
+        return Unproved(regions, x)
+    return Found(Interval._raw(row[1:10].copy(), row[10:19].copy()), regions, _CODE_PROOF[row[65]], _CODE_PROOF[row[66]], x)
+
+
+def _branch_and_prune_compiled(ext, form, rhs, domain, found, filt, s: SearchSettings, deadline) -> SearchOutcome:
+    """:func:`branch_and_prune` in one call of the extension
+    (``csrc/search.c``, ``point_search``): the same steps as
+    :func:`prune` with :class:`PointEnds`, box by box, depth first. The
+    verdicts and the solutions are the same as the numpy loop's, and so,
+    but for float noise in the probes' points, are the boxes. 2B only (3B
+    runs the numpy loop)."""
+    f = lambda a: np.ascontiguousarray(a, dtype=float)  # noqa: E731
+    coef, alo, ahi, unit = _hc4_system(form)
+    r_all = form.hc4_rhs(rhs)
+    rows = form.shared_rows(rhs) if form.shared_pairs else None
+    if rows is not None:
+        idx, s_alo, s_ahi = shared_table(form, rows)
+        s_rlo, s_rhi = f(rows[3].lo), f(rows[3].hi)
+    else:
+        idx, s_alo, s_ahi, s_rlo, s_rhi = np.zeros((0, 3)), np.zeros((6, 3)), np.zeros((6, 3)), np.zeros(0), np.zeros(0)
+    fa, fb = (f(filt.a), f(filt.b_prune)) if filt is not None and filt.size else (np.zeros((0, 9)), np.zeros(0))
+    pre = list(found or [])
+    known = np.zeros((max(_KNOWN_ROWS, 2 * len(pre)), _KNOWN_WIDTH))
+    for i, g in enumerate(pre):
+        _known_row(known[i], g)
+    leg_rad = float(np.max(rd.sqrt_up(rhs.hi[:6]) - np.sqrt(np.maximum(rhs.lo[:6], 0.0)))) / 2
+    left = deadline - time.perf_counter() if deadline != np.inf else 1e300
+    settings = np.array([s.hc4_passes, s.hc4_tol, s.krawczyk_width, s.newton_width, s.newton_ratio,
+                         max(s.min_width, s.min_width_error_ratio * leg_rad), s.smear_rounds, s.max_boxes,
+                         float(form.uncertain_geometry), max(left, 0.0), float(unit), len(pre), s.batch,
+                         s.gauss_seidel_width])
+    stack = np.empty((_STACK_BOXES, 20))
+    work = np.empty((19 * s.batch, 20))  # a batch and the carving's slabs (at most 18 a box)
+    children = np.empty((2 * len(work), 20))
+    unresolved = np.empty((_LISTED_UNRESOLVED, 18))
+    result = np.zeros(6)
+    ext.point_search(native.constants(form), coef, alo, ahi, f(r_all.lo), f(r_all.hi), idx, s_rlo, s_rhi, s_alo, s_ahi,
+                     fa, fb, f(rhs.lo), f(rhs.hi), f(rhs.mid()), f(domain.lo), f(domain.hi), settings, stack,
+                     np.empty(_STACK_BATCHES), work, children, known, unresolved, result)
+    boxes, n_unres, timed_out, ambiguous, n_known = (int(v) for v in result[:5])
+    out = SearchOutcome([], boxes=boxes, timed_out=bool(timed_out), ambiguous=ambiguous)
+    for i in range(n_known):
+        k = _known_of(known[i])
+        (out.found if isinstance(k, Found) else out.unproved).append(k)
+    listed = min(n_unres, _LISTED_UNRESOLVED)
+    if listed:
+        out.unresolved.append(Interval._raw(unresolved[:listed, :9].copy(), unresolved[:listed, 9:].copy()))
+    out.unlisted = n_unres - listed
+    return out

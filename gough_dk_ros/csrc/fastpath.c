@@ -14,6 +14,7 @@
 
 #include "clock.h"
 #include "interval.h"
+#include "parts.h" /* Analysis, and the exports at the end of this file */
 
 #define N 9 /* unknowns and equations (Merlet §4.2.1, eq. 3-5) */
 #define PI_DOUBLE 0x1.921fb54442d18p+1 /* math.pi: the double nearest pi */
@@ -528,13 +529,6 @@ static int intersect(double alo[N], double ahi[N], const double blo[N], const do
     return ok;
 }
 
-typedef struct {
-    int existence;               /* an existence box was proved */
-    double elo[N], ehi[N];       /* ... and here it is */
-    int existence_proof, uniqueness_proof;
-    double uniqueness_radius;
-} Analysis;
-
 /* [existence.analyse] Kantorovich, inflation, then Krawczyk with epsilon
  * inflation when Kantorovich failed, then krawczyk_steps Krawczyk steps on
  * the existence box (existence.tighten for the steps after the first).
@@ -1008,4 +1002,46 @@ void choose_variable(const KernelConstants *k, const double *lo, const double *h
         int use_widest = d % rounds == rounds - 1 || w[best] <= 1e-3 * w[widest];
         choice[b] = use_widest ? widest : best;
     }
+}
+
+/* -------------------------------------------------------------------------
+ * Exports for search.c (parts.h): the functions above, by name
+ * ---------------------------------------------------------------------- */
+
+int fp_analyse(const KernelConstants *k, const double rlo[N], const double rhi[N], const double x[N], int krawczyk_steps,
+               Analysis *a)
+{
+    return analyse(k, rlo, rhi, x, krawczyk_steps, a);
+}
+
+int fp_c_times_f(const KernelConstants *k, const double rlo[N], const double rhi[N], const double x[N], const double c[N * N],
+                 double plo[27], double phi[27], double cflo[N], double cfhi[N])
+{
+    return c_times_f(k, rlo, rhi, x, c, plo, phi, cflo, cfhi);
+}
+
+int fp_krawczyk(const KernelConstants *k, const double blo[N], const double bhi[N], const double mid[N], const double c[N * N],
+                const double cflo[N], const double cfhi[N], double klo[N], double khi[N])
+{
+    return krawczyk(k, blo, bhi, mid, c, cflo, cfhi, klo, khi);
+}
+
+void fp_offsets(const KernelConstants *k, const double x[N], double p[27]) { offsets(k, x, p); }
+void fp_jacobian(const KernelConstants *k, const double p[27], double j[N * N]) { jacobian(k, p, j); }
+int fp_inv9(const double a[N * N], double c[N * N]) { return inv9(a, c); }
+
+void fp_offsets_enclosure(const KernelConstants *k, const double blo[N], const double bhi[N], double plo[27], double phi[27])
+{
+    offsets_enclosure(k, blo, bhi, plo, phi);
+}
+
+void fp_jacobian_enclosure(const KernelConstants *k, const double plo[27], const double phi[27], double jlo[N * N],
+                           double jhi[N * N])
+{
+    jacobian_enclosure(k, plo, phi, jlo, jhi);
+}
+
+int fp_matmul_point(const double *a, const double *ylo, const double *yhi, int m, int n, int p, double *lo, double *hi)
+{
+    return matmul_point(a, ylo, yhi, m, n, p, lo, hi);
 }

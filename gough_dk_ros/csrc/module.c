@@ -12,6 +12,7 @@
 #include "fastpath.h"
 #include "hulls.h"
 #include "rounding.h"
+#include "search.h"
 
 static int get_doubles(PyObject *obj, Py_buffer *view, Py_ssize_t count, int writable, const char *what)
 {
@@ -191,6 +192,79 @@ static PyObject *py_shared_contract(PyObject *self, PyObject *const *args, Py_ss
     shared_contract(&s, b[5].buf, b[6].buf, (long)(cells / 9));
     Py_END_ALLOW_THREADS
     release_buffers(b, 7);
+    Py_RETURN_NONE;
+}
+
+/* point_search(constants, hc4_coef, hc4_alo, hc4_ahi, hc4_rlo, hc4_rhi,
+ * shared_rows, shared_rlo, shared_rhi, shared_alo, shared_ahi, filter_a,
+ * filter_b, rhs_lo, rhs_hi, target, domain_lo, domain_hi, settings, stack,
+ * batch_sizes, work, children, known, unresolved, result):
+ * search.branch_and_prune on the compiled path (search.h). An empty
+ * shared_rlo means no shared-point equations, an empty filter_b no linear
+ * filters. settings: hc4_passes, hc4_tol, krawczyk_width, newton_width,
+ * newton_ratio, leaf_width, smear_rounds, max_boxes, uncertain, seconds,
+ * hc4_unit, n_known, batch. result (6,) gets boxes, unresolved, timed_out,
+ * ambiguous, n_known, overflow. */
+static PyObject *py_point_search(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    enum { NB = 26 };
+    static const BufferSpec spec[NB] = {
+        {0, "constants", COUNT(KernelConstants), 0, 0}, {1, "hc4_coef", 0, 0, 0}, {2, "hc4_alo", 0, 0, 0},
+        {3, "hc4_ahi", 0, 0, 0}, {4, "hc4_rlo", 0, 0, 0}, {5, "hc4_rhi", 0, 0, 0}, {6, "shared_rows", 0, 0, 0},
+        {7, "shared_rlo", 0, 0, 0}, {8, "shared_rhi", 0, 0, 0}, {9, "shared_alo", 18, 0, 0}, {10, "shared_ahi", 18, 0, 0},
+        {11, "filter_a", 0, 0, 0}, {12, "filter_b", 0, 0, 0}, {13, "rhs_lo", 9, 0, 0}, {14, "rhs_hi", 9, 0, 0},
+        {15, "target", 9, 0, 0}, {16, "domain_lo", 9, 0, 0}, {17, "domain_hi", 9, 0, 0}, {18, "settings", 14, 0, 0},
+        {19, "stack", SEARCH_BOX, 1, 0}, {20, "batch_sizes", 1, 1, 0}, {21, "work", SEARCH_BOX, 1, 0},
+        {22, "children", SEARCH_BOX, 1, 0}, {23, "known", SEARCH_KNOWN, 1, 0}, {24, "unresolved", 18, 1, 0},
+        {25, "result", 6, 1, 0},
+    };
+    Py_buffer b[NB];
+    if (nargs != NB) {
+        PyErr_SetString(PyExc_TypeError, "point_search: expected 26 buffers (see csrc/module.c)");
+        return NULL;
+    }
+    if (!get_buffers(args, spec, NB, b))
+        return NULL;
+    const double *set = b[18].buf;
+    Py_ssize_t m = DOUBLES(b[4]), shared = DOUBLES(b[7]), filters = DOUBLES(b[12]);
+    long known_cap = (long)(DOUBLES(b[23]) / SEARCH_KNOWN), n_known = (long)set[11], batch = (long)set[12];
+    long work_cap = (long)(DOUBLES(b[21]) / SEARCH_BOX), children_cap = (long)(DOUBLES(b[22]) / SEARCH_BOX);
+    int ok = b[5].len == b[4].len && b[1].len == 3 * b[4].len && b[2].len == b[1].len && b[3].len == b[1].len && m <= 1000;
+    ok = ok && b[6].len == 3 * b[7].len && b[8].len == b[7].len && b[11].len == 9 * b[12].len;
+    for (Py_ssize_t i = 0; ok && i < 3 * shared; i++) { /* endpoint and point indices in range */
+        double v = ((const double *)b[6].buf)[i];
+        ok = v >= 0 && v < (i % 3 == 0 ? 3 : 9) && v == (double)(int)v;
+    }
+    ok = ok && set[0] >= 0 && set[0] <= 1000000 && set[6] >= 1 && set[6] <= 1000 && set[7] >= 0 && n_known >= 0 &&
+         n_known <= known_cap && batch >= 1 && work_cap >= 19 * batch && children_cap >= 2 * work_cap;
+    if (!ok)
+        return refuse(b, NB, "point_search: inconsistent sizes or settings");
+    Hc4System h = {(int)m, set[10] != 0.0, b[1].buf, b[2].buf, b[3].buf, b[4].buf, b[5].buf};
+    SharedSystem sh = {(int)shared, b[6].buf, b[7].buf, b[8].buf, b[9].buf, b[10].buf};
+    SearchProblem p = {
+        .k = b[0].buf, .hc4 = &h, .shared = shared > 0 ? &sh : NULL, .n_filters = (int)filters,
+        .filter_a = b[11].buf, .filter_b = b[12].buf, .rlo = b[13].buf, .rhi = b[14].buf, .target = b[15].buf,
+        .domain_lo = b[16].buf, .domain_hi = b[17].buf, .hc4_passes = (int)set[0], .hc4_tol = set[1],
+        .krawczyk_width = set[2], .newton_width = set[3], .newton_ratio = set[4], .leaf_width = set[5],
+        .smear_rounds = (int)set[6], .max_boxes = (long)set[7], .uncertain = set[8] != 0.0, .seconds = set[9],
+        .batch = batch, .gs_width = set[13], .stack = b[19].buf, .stack_capacity = (long)(DOUBLES(b[19]) / SEARCH_BOX),
+        .batch_sizes = b[20].buf, .batch_capacity = (long)DOUBLES(b[20]), .work = b[21].buf, .work_capacity = work_cap,
+        .children = b[22].buf, .children_capacity = children_cap, .known = b[23].buf,
+        .known_capacity = (int)known_cap, .n_known = (int)n_known, .unresolved = b[24].buf,
+        .unresolved_capacity = (long)(DOUBLES(b[24]) / 18),
+    };
+    SearchResult r;
+    Py_BEGIN_ALLOW_THREADS
+    point_search(&p, &r);
+    Py_END_ALLOW_THREADS
+    double *out = b[25].buf;
+    out[0] = (double)r.boxes;
+    out[1] = (double)r.unresolved;
+    out[2] = r.timed_out;
+    out[3] = r.ambiguous;
+    out[4] = r.n_known;
+    out[5] = r.overflow;
+    release_buffers(b, NB);
     Py_RETURN_NONE;
 }
 
@@ -428,6 +502,8 @@ static PyMethodDef methods[] = {
      "hc4(coef, anchor_lo, anchor_hi, rhs_lo, rhs_hi, lo, hi, unit, passes, tol, seconds): contract in place"},
     {"shared_contract", (PyCFunction)(void (*)(void))py_shared_contract, METH_FASTCALL,
      "shared_contract(rows, rhs_lo, rhs_hi, anchor_lo, anchor_hi, lo, hi): contract in place"},
+    {"point_search", (PyCFunction)(void (*)(void))py_point_search, METH_FASTCALL,
+     "search.branch_and_prune, compiled: one call for a whole point search (csrc/search.h)"},
     {"krawczyk_batch", (PyCFunction)(void (*)(void))py_krawczyk_batch, METH_FASTCALL,
      "krawczyk_batch(constants, rhs_lo, rhs_hi, lo, hi, klo, khi, unique, seconds)"},
     {"newton_probe", (PyCFunction)(void (*)(void))py_newton_probe, METH_FASTCALL,
