@@ -10,8 +10,10 @@ point search each round takes a batch of boxes and applies, vectorised:
    (Merlet §3.3): a box inside one is dropped, a box that sticks out of one
    along a single axis is cut to the part outside, and a box that holds the
    solution's point is carved into the slabs outside the region;
-2. HC4 (2B) contraction and the linear filters; an empty box holds no
-   solution;
+2. contraction: on boxes no wider than ``gauss_seidel_width`` interval
+   Newton (Gauss-Seidel on the preconditioned system, Hansen), then HC4
+   (2B) with the linear filters, then interval Newton again while it
+   shrinks the box; an empty box holds no solution;
 3. batched Newton probes on boxes narrower than ``newton_width``, whose
    converged points go to the existence tests;
 4. the Krawczyk operator on boxes narrower than ``krawczyk_width``:
@@ -21,15 +23,20 @@ point search each round takes a batch of boxes and applies, vectorised:
 5. bisection of the rest (:mod:`gough_dk_ros.bisection`); a box narrower
    than ``min_width`` is left unresolved, and so the search is incomplete.
 
-HC4, Krawczyk, the probes and the bisection choice run compiled when the
-extension is built (:mod:`~gough_dk_ros.native`); the functions here are
-their numpy references.
+When the extension is built (:mod:`~gough_dk_ros.native`), a 2B point
+search is one call of ``csrc/search.c`` (``point_search``), which runs the
+same phases on the same boxes in the same order; :func:`prune` with
+:class:`PointEnds` is its numpy reference, and runs for 3B, for the regions
+and with ``GOUGH_DK_KERNEL=0``. The two agree on the verdicts, the
+solutions and (but for float noise in a probe) the box counts
+(``test/test_kernel.py``).
 
 A box without a certificate is never reported as a solution.
 """
 
 from __future__ import annotations
 
+import threading
 import time
 from dataclasses import dataclass, field
 
@@ -39,7 +46,7 @@ from . import native
 from . import rounding as rd
 from .bisection import bisect
 from .contractors import LinearFilter, _hc4_system, box_empty, contract, shave, shared_table
-from .existence import analyse, krawczyk, newton, tighten
+from .existence import analyse, gauss_seidel, krawczyk, newton, tighten
 from .formulation import Formulation
 from .interval import Interval
 from .results import Certificate, Proof
@@ -69,12 +76,21 @@ class SearchSettings:
         binds first.
     batch: 2048 boxes a round: large enough that numpy's per-call overhead is
         amortised, small enough to stay in cache.
-    hc4_passes, hc4_tol: at most 8 passes for point problems
+    hc4_passes, hc4_tol: at most 4 passes for point problems
         (:func:`branch_and_prune`), a box stopping once no width shrank by
-        3 % in a pass. Compiled, a pass costs about 6 µs a box, and the
-        planar 6-6 ``solve_all`` takes 2,055 boxes against 4,837 with 2
-        passes, in less time (with numpy a pass cost 50 µs and 2 paid
-        best). :func:`solution_regions` keeps 2 (``_REGION_HC4_PASSES``).
+        3 % in a pass. Interval Newton does the rest near a solution: with
+        it, 4 passes cost the least over certify ±11 to ±50 mm and the
+        planar 6-6 ``solve_all`` (instruction counts, docs/BENCHMARKS.md);
+        8 save boxes but not time. :func:`solution_regions` keeps 2
+        (``_REGION_HC4_PASSES``).
+    gauss_seidel_width: 0.3 m. After 2B, a box no wider than this runs
+        interval Newton (:func:`~gough_dk_ros.existence.gauss_seidel`),
+        once before 2B and then while each step shrinks it to at most 0.7
+        of its width (at most 6 steps). A ±11 mm certify ball of the default
+        robot then takes 1 box instead of 11, and the planar 6-6
+        ``solve_all`` 1,537 boxes instead of 2,721, in less time. On
+        wider boxes ``J(X)`` is too wide for it to contract: it only costs
+        time. 0 turns it off.
     krawczyk_width: 0.02 m; above it ``C J(X)`` is too far from the identity
         for Krawczyk to prove anything, so it would only cost time.
     min_width, min_width_error_ratio: 1e-9 m and 0.1. A box narrower than
@@ -103,7 +119,7 @@ class SearchSettings:
 
     max_boxes: int = 2_000_000
     batch: int = 2048
-    hc4_passes: int = 8
+    hc4_passes: int = 4
     hc4_tol: float = 0.03
     krawczyk_width: float = 0.02
     min_width: float = 1e-9
@@ -112,7 +128,7 @@ class SearchSettings:
     newton_width: float = 0.1
     newton_ratio: float = 8.0
     consistency: str = "2B"
-    gauss_seidel_width: float = 0.0
+    gauss_seidel_width: float = 0.3
 
     def __post_init__(self):
         check_consistency(self.consistency)
@@ -247,8 +263,9 @@ def _carve(found: list, lo: np.ndarray, hi: np.ndarray, *extra: np.ndarray):
     the region's range on the axes before ``i``. Such a box can never be
     excluded, and bisection would otherwise split it about nine times before
     :func:`_cut` removes it; the part inside the region holds no other
-    solution (Merlet §3.3). Returns ``(lo, hi, *extra)``, the rows of
-    ``extra`` (per-box data) repeated for the slabs."""
+    solution (Merlet §3.3). Returns ``(n, lo, hi, *extra)``: the ``n``
+    boxes not carved, then the slabs, with the rows of ``extra`` (per-box
+    data) repeated for the slabs."""
     hit = np.zeros(len(lo), bool)
     slabs, rows = [], []
     for f in found:
@@ -271,12 +288,12 @@ def _carve(found: list, lo: np.ndarray, hi: np.ndarray, *extra: np.ndarray):
                 blo[i], bhi[i] = max(blo[i], reg.lo[i]), min(bhi[i], reg.hi[i])
             rows += [b] * (len(slabs) - len(rows))
     if not hit.any():
-        return (lo, hi, *extra)
+        return (len(lo), lo, hi, *extra)
     keep = np.flatnonzero(~hit)
     rows = np.array(rows, int)
     new_lo = np.array([s[0] for s in slabs]).reshape(-1, 9)
     new_hi = np.array([s[1] for s in slabs]).reshape(-1, 9)
-    return (np.concatenate([lo[keep], new_lo]), np.concatenate([hi[keep], new_hi]),
+    return (len(keep), np.concatenate([lo[keep], new_lo]), np.concatenate([hi[keep], new_hi]),
             *(np.concatenate([e[keep], e[rows]]) for e in extra))
 
 
@@ -483,6 +500,9 @@ class Ends:
         raise NotImplementedError
 
 
+_GS_STEPS = 6  # Gauss-Seidel steps on a box after 2B (csrc/search.c GS_ITERS), while each
+_GS_PROGRESS = 0.7  # shrinks it to at most this share of its width (GS_PROGRESS)
+
 _ROUND_S_PER_BOX = 2e-5
 """Prior estimate of one branch-and-prune round's cost per box (s); the
 search then measures it. With the time left and this estimate the batch is
@@ -580,14 +600,77 @@ class PointEnds(Ends):
         return self.out.found + self.out.unproved
 
     def filter(self, b: Boxes) -> Boxes:
+        """The cuts by the known regions, :meth:`contract`, the cuts again
+        (a box may have shrunk into a region), the small boxes around a
+        known point that Krawczyk proves (:meth:`_proved_known`), then the
+        carving, whose slabs are contracted in their turn. Contracting
+        before carving lets interval Newton shrink a box onto its solution
+        instead of carving it into slabs."""
+        if self._known():
+            b = b.take(_cut(self._known(), b.lo, b.hi))
+        b = self.contract(b)
+        if self._known() and len(b):
+            b = b.take(_cut(self._known(), b.lo, b.hi))
+            b = b.take(~self._proved_known(b))
+            n_kept, lo, hi, depth, tried = _carve(self._known(), b.lo, b.hi, b.depth, b.tried)
+            b = Boxes(lo, hi, depth, tried)
+            if n_kept < len(b):
+                slabs = self.contract(b.take(slice(n_kept, None)))
+                b = b.take(slice(n_kept))
+                b = Boxes(*(np.concatenate([x, y]) for x, y in zip((b.lo, b.hi, b.depth, b.tried),
+                                                                      (slabs.lo, slabs.hi, slabs.depth, slabs.tried))))
+        return b
+
+    def contract(self, b: Boxes) -> Boxes:
+        """2B, with interval Newton (:func:`~gough_dk_ros.existence.gauss_seidel`)
+        on the boxes no wider than ``gauss_seidel_width``: once before 2B,
+        then again while each step shrinks a box to at most
+        ``_GS_PROGRESS`` of its width (at most ``_GS_STEPS``). The empty
+        boxes are dropped."""
         s = self.s
-        known = self._known()
-        if known:
-            b = b.take(_cut(known, b.lo, b.hi))
-            b = Boxes(*_carve(known, b.lo, b.hi, b.depth, b.tried))
+        gs = s.gauss_seidel_width
+        b = self._newton(b, b.width() <= gs)
         lo, hi = _filter(self.form, self.rhs, b.lo, b.hi, self.filt, s.consistency, s.hc4_passes, in_loop=True,
                          deadline=self.deadline, tol=s.hc4_tol)
-        return Boxes(lo, hi, b.depth, b.tried)
+        b = Boxes(lo, hi, b.depth, b.tried)
+        b = b.take(~box_empty(b.lo, b.hi))
+        w = b.width()
+        on = w <= gs
+        for _ in range(_GS_STEPS):
+            if not on.any():
+                break
+            b = self._newton(b, on, keep=True)
+            w2 = b.width()
+            on &= ~box_empty(b.lo, b.hi) & (w2 <= _GS_PROGRESS * w)
+            w = np.where(on, w2, w)
+        return b.take(~box_empty(b.lo, b.hi))
+
+    def _newton(self, b: Boxes, rows: np.ndarray, keep: bool = False) -> Boxes:
+        """One Gauss-Seidel step on the boxes ``rows``; the empty ones are
+        dropped (or, with ``keep``, left empty)."""
+        if rows.any():
+            b.lo[rows], b.hi[rows] = gauss_seidel(self.form, self.rhs, b.lo[rows], b.hi[rows])
+        return b if keep else b.take(~box_empty(b.lo, b.hi))
+
+    def _proved_known(self, b: Boxes) -> np.ndarray:
+        """The mask of the boxes no wider than ``krawczyk_width`` that hold
+        a found solution's point and in which Krawczyk proves exactly one
+        solution: that one is the known solution (it is registered, and
+        found known), so nothing else is in the box."""
+        done = np.zeros(len(b), bool)
+        xs = [f.x for f in self.out.found]
+        if not xs or not len(b):
+            return done
+        holds = np.zeros(len(b), bool)
+        for x in xs:
+            holds |= ((b.lo <= x) & (x <= b.hi)).all(axis=1)
+        idx = np.flatnonzero(holds & (b.width() <= self.s.krawczyk_width))
+        if len(idx):
+            _, _, unique, k = _krawczyk_batch(self.form, self.rhs, b.lo[idx], b.hi[idx], self.deadline)
+            if unique.any():
+                self.proved(b.lo[idx[unique]], b.hi[idx[unique]], Interval._raw(k.lo[unique], k.hi[unique]))
+                done[idx[unique]] = True
+        return done
 
     def probe(self, b: Boxes) -> Boxes:
         s, out = self.s, self.out
@@ -678,23 +761,54 @@ def _known_of(row: np.ndarray) -> "Found | Unproved":
     return Found(Interval._raw(row[1:10].copy(), row[10:19].copy()), regions, _CODE_PROOF[row[65]], _CODE_PROOF[row[66]], x)
 
 
+class _Buffers(threading.local):
+    """The compiled search's work buffers, per thread and batch size, made
+    once (a search at controller rate would otherwise spend a third of its
+    time allocating them)."""
+
+    def get(self, batch: int) -> tuple:
+        got = self.__dict__.get(batch)
+        if got is None:
+            work = np.empty((19 * batch, 20))  # a batch and the carving's slabs (at most 18 a box)
+            got = self.__dict__.setdefault(batch, (
+                np.empty((_STACK_BOXES, 20)), np.empty(_STACK_BATCHES), work, np.empty((2 * len(work), 20)),
+                np.empty((_LISTED_UNRESOLVED, 18)), np.zeros(6)))
+        return got
+
+
+_BUFFERS = _Buffers()
+_EMPTY = (np.zeros((0, 3)), np.zeros(0), np.zeros(0), np.zeros((6, 3)), np.zeros((6, 3)))  # no shared-point pairs
+_NO_FILTERS = (np.zeros((0, 9)), np.zeros(0))
+
+
+def _compiled_tables(form) -> tuple:
+    """What the compiled search reads of a formulation, once per formulation:
+    the kernel constants, the HC4 system and the shared-point table (whose
+    right-hand sides come with each search)."""
+    t = form.__dict__.get("_search_tables")
+    if t is None:
+        coef, alo, ahi, unit = _hc4_system(form)
+        t = form.__dict__.setdefault("_search_tables", (native.constants(form), coef, alo, ahi, float(unit)))
+    return t
+
+
 def _branch_and_prune_compiled(ext, form, rhs, domain, found, filt, s: SearchSettings, deadline) -> SearchOutcome:
     """:func:`branch_and_prune` in one call of the extension
     (``csrc/search.c``, ``point_search``): the same steps as
-    :func:`prune` with :class:`PointEnds`, box by box, depth first. The
-    verdicts and the solutions are the same as the numpy loop's, and so,
-    but for float noise in the probes' points, are the boxes. 2B only (3B
-    runs the numpy loop)."""
+    :func:`prune` with :class:`PointEnds`, box by box, in the same order.
+    The verdicts, the solutions and the box counts are the numpy loop's
+    (but for float noise in the probes' points). 2B only (3B runs the
+    numpy loop)."""
     f = lambda a: np.ascontiguousarray(a, dtype=float)  # noqa: E731
-    coef, alo, ahi, unit = _hc4_system(form)
+    consts, coef, alo, ahi, unit = _compiled_tables(form)
     r_all = form.hc4_rhs(rhs)
-    rows = form.shared_rows(rhs) if form.shared_pairs else None
-    if rows is not None:
+    if form.shared_pairs:
+        rows = form.shared_rows(rhs)
         idx, s_alo, s_ahi = shared_table(form, rows)
         s_rlo, s_rhi = f(rows[3].lo), f(rows[3].hi)
     else:
-        idx, s_alo, s_ahi, s_rlo, s_rhi = np.zeros((0, 3)), np.zeros((6, 3)), np.zeros((6, 3)), np.zeros(0), np.zeros(0)
-    fa, fb = (f(filt.a), f(filt.b_prune)) if filt is not None and filt.size else (np.zeros((0, 9)), np.zeros(0))
+        idx, s_rlo, s_rhi, s_alo, s_ahi = _EMPTY
+    fa, fb = (f(filt.a), f(filt.b_prune)) if filt is not None and filt.size else _NO_FILTERS
     pre = list(found or [])
     known = np.zeros((max(_KNOWN_ROWS, 2 * len(pre)), _KNOWN_WIDTH))
     for i, g in enumerate(pre):
@@ -703,16 +817,12 @@ def _branch_and_prune_compiled(ext, form, rhs, domain, found, filt, s: SearchSet
     left = deadline - time.perf_counter() if deadline != np.inf else 1e300
     settings = np.array([s.hc4_passes, s.hc4_tol, s.krawczyk_width, s.newton_width, s.newton_ratio,
                          max(s.min_width, s.min_width_error_ratio * leg_rad), s.smear_rounds, s.max_boxes,
-                         float(form.uncertain_geometry), max(left, 0.0), float(unit), len(pre), s.batch,
+                         float(form.uncertain_geometry), max(left, 0.0), unit, len(pre), s.batch,
                          s.gauss_seidel_width])
-    stack = np.empty((_STACK_BOXES, 20))
-    work = np.empty((19 * s.batch, 20))  # a batch and the carving's slabs (at most 18 a box)
-    children = np.empty((2 * len(work), 20))
-    unresolved = np.empty((_LISTED_UNRESOLVED, 18))
-    result = np.zeros(6)
-    ext.point_search(native.constants(form), coef, alo, ahi, f(r_all.lo), f(r_all.hi), idx, s_rlo, s_rhi, s_alo, s_ahi,
+    stack, batch_sizes, work, children, unresolved, result = _BUFFERS.get(int(s.batch))
+    ext.point_search(consts, coef, alo, ahi, f(r_all.lo), f(r_all.hi), idx, s_rlo, s_rhi, s_alo, s_ahi,
                      fa, fb, f(rhs.lo), f(rhs.hi), f(rhs.mid()), f(domain.lo), f(domain.hi), settings, stack,
-                     np.empty(_STACK_BATCHES), work, children, known, unresolved, result)
+                     batch_sizes, work, children, known, unresolved, result)
     boxes, n_unres, timed_out, ambiguous, n_known = (int(v) for v in result[:5])
     out = SearchOutcome([], boxes=boxes, timed_out=bool(timed_out), ambiguous=ambiguous)
     for i in range(n_known):

@@ -18,6 +18,7 @@ once with the kernel and once with ``GOUGH_DK_KERNEL=0``.
 from __future__ import annotations
 
 import collections
+import copy
 import dataclasses
 import math
 from fractions import Fraction
@@ -26,6 +27,7 @@ import re
 import shutil
 import subprocess
 import sys
+import time
 import warnings
 
 import numpy as np
@@ -37,8 +39,11 @@ from scipy.spatial.transform import Rotation
 from gough_dk_ros import InputError, Pose, Verdict, default_robot, inverse_kinematics, kernel, make_pose, native
 from gough_dk_ros.bisection import _choose_compiled, _choose_numpy
 from gough_dk_ros.contractors import _hc4, _hc4_compiled, _shared_compiled, _shared_numpy
-from gough_dk_ros.search import _krawczyk_compiled, _krawczyk_numpy, _probe_compiled, _probe_numpy, found_from_analysis
-from gough_dk_ros.existence import analyse, newton
+from gough_dk_ros.search import (
+    SearchSettings, _krawczyk_compiled, _krawczyk_numpy, _probe_compiled, _probe_numpy, branch_and_prune,
+    found_from_analysis,
+)
+from gough_dk_ros.existence import analyse, gauss_seidel, newton
 from gough_dk_ros.fastpath import Decision, _solution_numpy, certify_fast_path, solution_of
 from gough_dk_ros.interval import Interval
 from gough_dk_ros.robot import (
@@ -495,6 +500,177 @@ def test_compiled_bisection_choice_matches_the_numpy_reference() -> None:
     assert boxes >= 8000 and len(chosen) == 9, chosen
 
 
+@built
+def test_compiled_gauss_seidel_matches_the_numpy_reference() -> None:
+    """existence.gauss_seidel and its twin: on exact solutions (Fractions)
+    neither loses the solution; elsewhere the same boxes emptied and the
+    same bounds but for the float noise of the preconditioner (the two
+    invert J(m) in another order), on thousands of boxes of every robot."""
+    rng = np.random.default_rng(53)
+    ext = native._kernel
+    boxes = emptied = narrowed = 0
+    for robot, home in _robots(rng):
+        form = DKSolver(robot, compiled=False).form
+        consts = native.constants(form)
+        for _ in range(30):
+            truth, reads, errs, *_ = _draw(rng, robot, home)
+            x = form.pose_to_x(truth)
+            exact = rng.random() < 0.5
+            if exact:
+                r = _exact_rhs(form, x)
+                r = Interval._raw(r.lo[:9], r.hi[:9])
+            else:
+                try:
+                    r = form.rhs(reads, errs)
+                except InputError:
+                    continue
+            lo, hi = _beside(rng, x, -1.0, (0.0, 0.5, 1.0, 3.0) if not exact else (0.0, 0.5))
+            with np.errstate(all="ignore"):
+                want = gauss_seidel(form, r, lo, hi)
+            got = np.array(lo), np.array(hi)
+            ext.gauss_seidel(consts, r.lo, r.hi, *got)
+            gone, gone_ref = (got[0] > got[1]).any(axis=1), (want[0] > want[1]).any(axis=1)
+            assert np.array_equal(gone, gone_ref), robot.name
+            live = ~gone
+            assert _agree(got[0][live], want[0][live], 1e-9) and _agree(got[1][live], want[1][live], 1e-9), robot.name
+            if exact:
+                assert ((got[0] <= x) & (x <= got[1])).all(), robot.name
+                assert ((want[0] <= x) & (x <= want[1])).all(), robot.name
+            boxes += len(lo)
+            emptied += int(gone.sum())
+            narrowed += int(((got[1] - got[0]) < 0.99 * (hi - lo)).any(axis=1)[live].sum())
+    assert boxes > 8000 and 0 < emptied < boxes and narrowed > boxes // 10, (boxes, emptied, narrowed)
+
+
+def _search_case(rng, robot, home, form):
+    """A certify search certify would run: a ball of 10–50 mm and
+    0.01–0.05 rad around a centre near the truth (the gaps' balls and
+    larger), the fast path's pre-certified solution included; or None
+    when the fast path decides it."""
+    truth, reads, errs, center, *_ = _draw(rng, robot, home)
+    lin, ang = rng.uniform(0.01, 0.05), rng.uniform(0.01, 0.05)
+    try:
+        with np.errstate(all="ignore"):
+            fp = certify_fast_path(form, reads, errs, center, lin, ang, 1)
+    except InputError:
+        return None
+    if fp.decision is not Decision.SEARCH:
+        return None
+    return fp.rhs, fp.box, [] if fp.found is None else [fp.found]
+
+
+def _same_outcome(a, b, what) -> None:
+    """Equal verdict material: solutions (their enclosures within the float
+    noise), unresolved boxes, unproved regions, ambiguity, time-out."""
+    assert (len(a.found), a.n_unresolved, len(a.unproved), a.ambiguous, a.timed_out) == (
+        len(b.found), b.n_unresolved, len(b.unproved), b.ambiguous, b.timed_out), what
+    key = lambda f: tuple(f.x.round(6))  # noqa: E731
+    for fa, fb in zip(sorted(a.found, key=key), sorted(b.found, key=key)):
+        assert (fa.existence_proof, fa.uniqueness_proof) == (fb.existence_proof, fb.uniqueness_proof), what
+        _same_interval(fa.existence, fb.existence, what + " existence")
+
+
+@built
+@pytest.mark.skipif(native.disabled(), reason="the compiled search is turned off (GOUGH_DK_KERNEL=0)")
+def test_compiled_point_search_matches_the_numpy_loop_on_random_balls() -> None:
+    """search.branch_and_prune, compiled (csrc/search.c) against the numpy
+    loop (prune with PointEnds): on a thousand certify searches of every
+    robot, and solve_all on three, the same solutions, unresolved boxes and
+    time-outs; the box counts are equal too (the two run the same phases in
+    the same order), but for a handful where a probe's float noise decides
+    a threshold."""
+    rng = np.random.default_rng(17)
+    robots = [(r, home, DKSolver(r, compiled=False).form) for r, home in _robots(rng) if r.name != "grandon_321"]
+    searched, boxes, other_count, found = 0, collections.Counter(), 0, collections.Counter()
+    settings_ = SearchSettings(max_boxes=3000)
+    while searched < 1000:
+        robot, home, form = robots[rng.integers(len(robots))]
+        case = _search_case(rng, robot, home, form)
+        if case is None:
+            continue
+        rhs, box, pre = case
+        got = branch_and_prune(form, rhs, box, found=list(pre), settings=settings_)
+        with native.reference_only():
+            want = branch_and_prune(form, rhs, box, found=list(pre), settings=settings_)
+        _same_outcome(got, want, robot.name)
+        other_count += got.boxes != want.boxes
+        boxes[robot.name] += got.boxes
+        found[len(got.found)] += 1
+        searched += 1
+    # solve_all on the default robot (at a generic pose: some of its assembly
+    # modes at the symmetric home cannot be certified), planar_66 and a
+    # random planar robot
+    generic = make_pose([0.01, 0.01, 0.56], Rotation.from_euler("xyz", np.radians([10, -5, 15])).as_quat())
+    for (robot, home, form), pose in zip(robots[:3], (generic, None, None)):
+        rhs = form.rhs(inverse_kinematics(robot, pose or home), robot.sensor_error)
+        filt = DKSolver(robot, compiled=False).filters(rhs, above_base=True, joint_limits=False)
+        got = branch_and_prune(form, rhs, form.search_domain(rhs), filt=filt)
+        with native.reference_only():
+            want = branch_and_prune(form, rhs, form.search_domain(rhs), filt=filt)
+        _same_outcome(got, want, robot.name + " solve_all")
+        assert got.complete and len(got.found) >= 2, robot.name
+        other_count += got.boxes != want.boxes
+    assert other_count <= 10, other_count
+    assert sum(boxes.values()) > 10_000 and found[1] > 500, (boxes, found)
+
+
+@built
+def test_the_compiled_search_keeps_exact_solutions() -> None:
+    """A pose whose right-hand sides are the two doubles around their exact
+    values (Fractions) is an exact solution: the compiled search never
+    excludes it. It lies in a certified existence box, an unresolved box or
+    an unprovable region, over boxes of 1–100 mm around it (and around a
+    centre beside it)."""
+    rng = np.random.default_rng(71)
+    kept = collections.Counter()
+    for robot, home in _robots(rng):
+        form = copy.copy(DKSolver(robot, compiled=False).form)
+        for _ in range(25):
+            x = form.pose_to_x(_draw(rng, robot, home)[0])
+            exact = _exact_rhs(form, x)
+            form.__dict__.pop("_search_tables", None)
+            object.__setattr__(form, "extra_dist2", Interval._raw(exact.lo[9:], exact.hi[9:]))
+            rhs = Interval._raw(exact.lo[:9], exact.hi[:9])
+            w = 10 ** rng.uniform(-3, -1) * rng.uniform(0.3, 1.0, 9)
+            mid = x + rng.uniform(-0.9, 0.9, 9) * w
+            out = branch_and_prune(form, rhs, Interval._raw(mid - w, mid + w), settings=SearchSettings(max_boxes=3000))
+            inside = lambda lo, hi: bool(((lo <= x) & (x <= hi)).all())  # noqa: E731
+            if any(inside(f.existence.lo, f.existence.hi) for f in out.found):
+                kept["certified"] += 1
+            elif any(inside(u.lo[i], u.hi[i]) for u in out.unresolved for i in range(len(u.lo))):
+                kept["unresolved"] += 1
+            elif any(inside(r.lo, r.hi) for p in out.unproved for r in p.regions) or out.unlisted:
+                kept["unproved"] += 1
+            else:
+                raise AssertionError(f"{robot.name}: the exact solution was excluded ({out})")
+    assert kept["certified"] > 150, kept
+
+
+@built
+@pytest.mark.skipif(native.disabled(), reason="the compiled search is turned off (GOUGH_DK_KERNEL=0)")
+@pytest.mark.parametrize("limit", ["past deadline", "1 ms", "max_boxes"])
+def test_the_compiled_search_stops_at_its_limit_with_the_rest_unresolved(limit) -> None:
+    """A deadline (or max_boxes) reached inside the compiled search ends it
+    as timed out and incomplete, with the open boxes unresolved; what it
+    certified before is a subset of the complete search's solutions."""
+    robot = planar_66_instance()
+    s = DKSolver(robot)
+    rhs = s.form.rhs(inverse_kinematics(robot, make_pose(*PLANAR_66_POSE)), robot.sensor_error)
+    domain = s.form.search_domain(rhs)
+    full = branch_and_prune(s.form, rhs, domain)
+    assert full.complete and len(full.found) >= 4
+    t0 = time.perf_counter()
+    deadline = {"past deadline": t0 - 1.0, "1 ms": t0 + 1e-3, "max_boxes": np.inf}[limit]
+    out = branch_and_prune(s.form, rhs, domain, deadline=deadline,
+                           settings=SearchSettings(max_boxes=200 if limit == "max_boxes" else 2_000_000))
+    assert out.timed_out and not out.complete and out.n_unresolved >= 1, limit
+    assert out.boxes < full.boxes and len(out.found) < len(full.found)
+    for f in out.found:
+        assert any(f.existence.intersect(g.existence).is_empty().any() == False for g in full.found)  # noqa: E712
+    if limit == "past deadline":
+        assert out.boxes <= 1 and not out.found  # checked before the first box's phases
+
+
 # -- the fallback -------------------------------------------------------------------
 
 
@@ -596,6 +772,6 @@ def test_compiled_false_runs_the_numpy_reference_throughout(monkeypatch) -> None
     truth = make_pose(*PLANAR_66_POSE)
     lengths = inverse_kinematics(s.robot, truth)
     res = s.certify(lengths, center=truth, linear_radius=0.05, angular_radius=0.0, budget_s=10)
-    assert res.status is Verdict.UNIQUE and res.boxes > 10
+    assert res.status is Verdict.UNIQUE and res.boxes >= 1  # the search ran (the fast path counts 0)
     assert len(s.solve_all(lengths, above_base=True, budget_s=60).solutions) == 4
     assert DKSolver(grandon_321(), compiled=False).solve_regions(GRANDON_321_READINGS, budget_s=60).regions

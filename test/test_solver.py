@@ -295,7 +295,8 @@ def test_carving_a_known_solution_keeps_every_point_outside_its_region() -> None
         hi = lo + w
         lo[3] = x + 0.1  # a box beside the point
         tag = np.arange(4.0)
-        clo, chi, ctag = _carve(found, lo, hi, tag)
+        n, clo, chi, ctag = _carve(found, lo, hi, tag)
+        assert n == 1  # the box beside the point, then the slabs
         assert list(ctag[: (ctag == 3).sum()]) == [3.0] and np.array_equal(clo[0], lo[3])
         slabs = ctag != 3
         assert 1 <= slabs.sum() <= 3 * 18
@@ -317,8 +318,8 @@ def test_carving_a_known_solution_keeps_every_point_outside_its_region() -> None
 def test_search_defaults_are_pinned() -> None:
     """Docstrings give each default a reason; this keeps code and docs in step."""
     s = SearchSettings()
-    assert (s.batch, s.hc4_passes, s.hc4_tol, s.krawczyk_width, s.min_width, s.smear_rounds) == (2048, 8, 0.03, 0.02, 1e-9, 4)
-    assert (s.newton_width, s.newton_ratio, s.max_boxes, s.min_width_error_ratio) == (0.1, 8.0, 2_000_000, 0.1)
+    assert (s.batch, s.hc4_passes, s.hc4_tol, s.krawczyk_width, s.min_width, s.smear_rounds) == (2048, 4, 0.03, 0.02, 1e-9, 4)
+    assert (s.newton_width, s.newton_ratio, s.max_boxes, s.min_width_error_ratio, s.gauss_seidel_width) == (0.1, 8.0, 2_000_000, 0.1, 0.3)
     import inspect
 
     assert inspect.signature(analyse).parameters["krawczyk_steps"].default == 1

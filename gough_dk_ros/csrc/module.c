@@ -295,6 +295,32 @@ static PyObject *py_krawczyk_batch(PyObject *self, PyObject *const *args, Py_ssi
     Py_RETURN_NONE;
 }
 
+/* gauss_seidel(constants, rhs_lo, rhs_hi, lo, hi): one interval Gauss-Seidel
+ * step on each box (N, 9), in place (existence.gauss_seidel); a box shown to
+ * hold no solution comes back empty. */
+static PyObject *py_gauss_seidel(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    static const BufferSpec spec[5] = {
+        {0, "constants", COUNT(KernelConstants), 0, 0}, {1, "rhs_lo", 9, 0, 0}, {2, "rhs_hi", 9, 0, 0},
+        {3, "lo", 0, 1, 0}, {4, "hi", 0, 1, 0},
+    };
+    Py_buffer b[5];
+    if (nargs != 5) {
+        PyErr_SetString(PyExc_TypeError, "gauss_seidel(constants, rhs_lo, rhs_hi, lo, hi)");
+        return NULL;
+    }
+    if (!get_buffers(args, spec, 5, b))
+        return NULL;
+    Py_ssize_t cells = DOUBLES(b[3]);
+    if (cells % 9 || b[4].len != b[3].len)
+        return refuse(b, 5, "gauss_seidel: expected boxes lo, hi (N, 9)");
+    Py_BEGIN_ALLOW_THREADS
+    gauss_seidel_batch(b[0].buf, b[1].buf, b[2].buf, b[3].buf, b[4].buf, (long)(cells / 9));
+    Py_END_ALLOW_THREADS
+    release_buffers(b, 5);
+    Py_RETURN_NONE;
+}
+
 /* newton_probe(constants, target, lo, hi, iters, x, conv, seconds): search's
  * Newton probes from the midpoints of the boxes (N, 9); x (N, 9) float64 and
  * conv (N,) uint8 are filled. */
@@ -506,6 +532,8 @@ static PyMethodDef methods[] = {
      "search.branch_and_prune, compiled: one call for a whole point search (csrc/search.h)"},
     {"krawczyk_batch", (PyCFunction)(void (*)(void))py_krawczyk_batch, METH_FASTCALL,
      "krawczyk_batch(constants, rhs_lo, rhs_hi, lo, hi, klo, khi, unique, seconds)"},
+    {"gauss_seidel", (PyCFunction)(void (*)(void))py_gauss_seidel, METH_FASTCALL,
+     "gauss_seidel(constants, rhs_lo, rhs_hi, lo, hi): one interval Gauss-Seidel step on each box, in place"},
     {"newton_probe", (PyCFunction)(void (*)(void))py_newton_probe, METH_FASTCALL,
      "newton_probe(constants, target, lo, hi, iters, x, conv, seconds)"},
     {"solution_of", (PyCFunction)(void (*)(void))py_solution_of, METH_FASTCALL,

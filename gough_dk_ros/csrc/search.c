@@ -394,19 +394,18 @@ static int contract_box(Run *u, double *lo, double *hi)
  * difference, Lemma 2 for the sums, Lemma 3 for C J(X). Returns 0 when the
  * box comes out empty (no solution in it); a row whose A_ii holds 0 is
  * skipped. No claim of existence is made here. */
-static int gauss_seidel(const Run *u, double *lo, double *hi)
+static int gauss_seidel(const KernelConstants *k, const double *rlo, const double *rhi, double *lo, double *hi)
 {
-    const SearchProblem *p = u->p;
     double m[N], pt[27], j[N * N], c[N * N], plo[27], phi[27], cflo[N], cfhi[N];
     double elo[27], ehi[27], jlo[N * N], jhi[N * N], alo[N * N], ahi[N * N], dlo[N], dhi[N];
     for (int i = 0; i < N; i++)
         m[i] = iv_mid(lo[i], hi[i]);
-    fp_offsets(p->k, m, pt);
-    fp_jacobian(p->k, pt, j);
-    if (!fp_inv9(j, c) || !fp_c_times_f(p->k, p->rlo, p->rhi, m, c, plo, phi, cflo, cfhi))
+    fp_offsets(k, m, pt);
+    fp_jacobian(k, pt, j);
+    if (!fp_inv9(j, c) || !fp_c_times_f(k, rlo, rhi, m, c, plo, phi, cflo, cfhi))
         return 1;
-    fp_offsets_enclosure(p->k, lo, hi, elo, ehi);
-    fp_jacobian_enclosure(p->k, elo, ehi, jlo, jhi);
+    fp_offsets_enclosure(k, lo, hi, elo, ehi);
+    fp_jacobian_enclosure(k, elo, ehi, jlo, jhi);
     if (!fp_matmul_point(c, jlo, jhi, N, N, N, alo, ahi))
         return 1;
     for (int i = 0; i < N; i++) {
@@ -443,6 +442,19 @@ static int gauss_seidel(const Run *u, double *lo, double *hi)
         hi[i] = rd_min(hi[i], rd_up(m[i] + dhi[i]));
     }
     return !is_empty(lo, hi);
+}
+
+void gauss_seidel_batch(const KernelConstants *k, const double *rlo, const double *rhi, double *lo, double *hi,
+                        long n)
+{
+    for (long i = 0; i < n; i++) {
+        double *l = lo + N * i, *h = hi + N * i;
+        if (!gauss_seidel(k, rlo, rhi, l, h))
+            for (int c = 0; c < N; c++) { /* empty, as existence.gauss_seidel marks it */
+                l[c] = RD_INF;
+                h[c] = -RD_INF;
+            }
+    }
 }
 
 /* ---- existence ---------------------------------------------------------------- */
@@ -656,15 +668,16 @@ static int proved_known(Run *u, double *b)
 /* 2B, then interval Newton on a box no wider than gs_width; 0 when empty. */
 static int contract(Run *u, double *b)
 {
+    const SearchProblem *p = u->p;
     /* interval Newton first where it applies: it empties most boxes near a solution
      * for a third of HC4's cost */
-    if (max_width(b, b + N) <= u->p->gs_width && !gauss_seidel(u, b, b + N))
+    if (max_width(b, b + N) <= p->gs_width && !gauss_seidel(p->k, p->rlo, p->rhi, b, b + N))
         return 0;
     if (!contract_box(u, b, b + N))
         return 0;
     double w = max_width(b, b + N);
     for (int it = 0; it < GS_ITERS && w <= u->p->gs_width; it++) { /* Newton converges fast once it contracts */
-        if (!gauss_seidel(u, b, b + N))
+        if (!gauss_seidel(p->k, p->rlo, p->rhi, b, b + N))
             return 0;
         double w2 = max_width(b, b + N);
         if (w2 > GS_PROGRESS * w)
@@ -748,9 +761,10 @@ void point_search(SearchProblem *p, SearchResult *r)
         COMPACT(&work, i, contract(&u, box_at(&work, i)));
         if (r->n_known > 0) {
             children.n = 0;
-            COMPACT(&work, i, cut(&u, box_at(&work, i), box_at(&work, i) + N) && !proved_known(&u, box_at(&work, i)) &&
-                                  !carve(&u, &children, box_at(&work, i), box_at(&work, i) + N, box_at(&work, i)[18],
-                                         box_at(&work, i)[19]));
+            COMPACT(&work, i, cut(&u, box_at(&work, i), box_at(&work, i) + N));
+            COMPACT(&work, i, !proved_known(&u, box_at(&work, i)));
+            COMPACT(&work, i, !carve(&u, &children, box_at(&work, i), box_at(&work, i) + N, box_at(&work, i)[18],
+                                     box_at(&work, i)[19]));
             for (long i = 0; i < children.n; i++)
                 if (contract(&u, box_at(&children, i)))
                     append(&u, &work, box_at(&children, i), box_at(&children, i) + N, box_at(&children, i)[18],

@@ -73,4 +73,11 @@ typedef struct {
 /* search.branch_and_prune on the compiled path. */
 void point_search(SearchProblem *p, SearchResult *r);
 
+/* existence.gauss_seidel: one interval Gauss-Seidel step on each box (n, 9),
+ * in place; a box shown to hold no solution comes back empty (lo = inf,
+ * hi = -inf). The search calls it box by box; this entry is for the test of
+ * the twins. */
+void gauss_seidel_batch(const KernelConstants *k, const double *rlo, const double *rhi, double *lo, double *hi,
+                        long n);
+
 #endif
