@@ -14,20 +14,30 @@ side by side:
 2. the kernel call alone on the same samples;
 3. ``certify`` for balls of ±5, ±20 and ±50 mm around the true pose (box of
    half-width r on every reference-point coordinate: ``linear_radius = r``,
-   ``angular_radius = 0``), the setting of the IBEX reference;
+   ``angular_radius = 0``), the setting of the IBEX reference, and the
+   12 mm / 0.012 rad ball that a 20-30 ms input gap makes;
 4. ``solve_all`` with the platform above the base (compiled path);
 5. the first certify in a new process, import included;
+6. certify's CPU time against the ball's radius, 1 to 50 mm (compiled
+   path), beside the 1 ms period and the node's 4 ms budget (``--plot``
+   draws it);
+7. the search's contraction settings (HC4 passes, interval Newton's width)
+   on the searched balls and the planar ``solve_all``, against the
+   previous defaults in the same run;
+8. uncertain geometry: ±0.1 mm on every coordinate, a 5 mm / 5 mrad ball;
 
 on the default robot and on the planar 6-6 reference instance, and prints
 them beside the IBEX 2.9.1 and hexapod_kinematics figures and the targets.
 
-    .venv/bin/python scripts/bench_core.py [--samples 2000] [--reps 20] [--json FILE]
+    .venv/bin/python scripts/bench_core.py [--samples 2000] [--reps 20] [--json FILE] [--plot PNG]
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
+import os
 import subprocess
 import sys
 import time
@@ -38,24 +48,54 @@ from scipy.spatial.transform import Rotation
 from gough_dk_ros import Verdict, default_robot, inverse_kinematics, kernel, make_pose
 from gough_dk_ros.existence import newton
 from gough_dk_ros.robot import PLANAR_66_POSE, planar_66_instance
+from gough_dk_ros.search import SearchSettings
 from gough_dk_ros.solver import DKSolver
 
-IBEX = {"ball_5": (1.3e-3, 1.6e-3), "ball_20": 2.1e-3, "ball_50": 12e-3, "solve_all": 1.68}
-"""IBEX 2.9.1 (C++, HC4 + ACID + Newton, SmearSumRelative, eps 1e-8) on the
-planar 6-6 instance, built and measured on this machine (seconds)."""
+IBEX = {
+    "as first written": {"ball_5": (1.3e-3, 1.6e-3), "ball_20": 2.1e-3, "ball_50": 11.0e-3, "solve_all": 1.67},
+    "--simpl=2": {"ball_50": 2.54e-3, "solve_all": 0.080},
+}
+"""IBEX 2.9.1 (C++, HC4 + ACID + Hansen's Newton on every box, SmearSumRelative,
+eps 1e-8, without its LP contractor) on the planar 6-6 instance, built and
+measured on this machine (wall, seconds). "As first written": each platform
+point written as ``x1 + u*(x2-x1) + v*(x3-x1)``; ``--simpl=2``: IBEX's own
+simplification of the same input, or the same terms as linear forms, which
+is the fair comparison."""
+
+IBEX_CELLS = {"as first written": {"ball_50": 11, "solve_all": 2175}, "--simpl=2": {"ball_50": 1, "solve_all": 83}}
+"""IBEX's cells in the runs above."""
 
 HEXAPOD_NEWTON_S = 3.8e-6
 """A C++ Newton direct kinematics (hexapod_kinematics), uncertified, from a
 ±1 cm guess, measured on this machine (seconds)."""
 
 TARGETS = {"cpu_p50": 60e-6, "cpu_p99": 150e-6, "kernel_p50": 30e-6, "ratio": 10.0, "first": 50e-3,
-           "ball_20": 1e-3, "ball_50": 2e-3, "solve_all_planar": 0.2, "solve_all_default": 0.5, "box_ratio": 1.5}
-"""The targets of the fast path (trajectory, ±5 mm, first certify) and of
-the search (±20 and ±50 mm on planar_66, solve_all; boxes at most 1.5 times
-IBEX's cells)."""
+           "gap_p50": 0.3e-3, "gap_p99": 1e-3, "default_20": 0.5e-3, "default_50": 1e-3, "planar_50": 0.5e-3,
+           "solve_all_default": 0.1, "solve_all_planar": 0.04, "solve_all_planar_boxes": 125,
+           "uncertain_p50": 0.3e-3}
+"""The targets of the fast path (trajectory, ±5 mm, first certify), of the
+search (the gap's ball, ±20 and ±50 mm, solve_all: a ball decided inside one
+1 ms period, boxes toward IBEX's cells) and of uncertain geometry."""
 
-IBEX_CELLS = 2171
-"""IBEX's cells for the planar 6-6 solve_all (measured with the times above)."""
+GAP_BALL = (12e-3, 0.012)
+"""The ball (m, rad) after a 20-30 ms gap in the samples on the default robot."""
+
+RADII_MM = (1, 2, 5, 8, 12, 16, 20, 30, 40, 50)
+"""The radius curve: ``linear_radius = r``, ``angular_radius = 2 r`` rad/m,
+the ratio of the tracker's default velocity bounds (0.5 m/s, 1 rad/s), so
+that a gap of ``r / 0.5 m/s`` makes the ball."""
+
+SWEEP = ((8, 0.0), (4, 0.0), (8, 0.3), (4, 0.3), (2, 0.3))
+"""(hc4_passes, gauss_seidel_width): the previous defaults first, the current ones (4, 0.3)."""
+
+
+def ibex_best(key: str):
+    """IBEX's best time for ``key`` (``ball_5`` ... ``solve_all``), the low end of a range."""
+    for variant in ("--simpl=2", "as first written"):
+        v = IBEX[variant].get(key)
+        if v is not None:
+            return v[0] if isinstance(v, tuple) else v
+    raise KeyError(key)
 
 
 def trajectory(home, n: int, rate_hz: float = 1000.0):
@@ -125,24 +165,90 @@ def bench_trajectory(solvers: dict, home, n: int, rng) -> dict:
     return out
 
 
+BALLS = {"ball_5": (5e-3, 0.0), "ball_20": (20e-3, 0.0), "ball_50": (50e-3, 0.0), "gap": GAP_BALL}
+"""The balls (linear, angular radius) centred at the truth."""
+
+
+def _repeat(fn, reps: int):
+    """The last result and the CPU / wall statistics of ``reps`` calls (after one untimed call: caches)."""
+    res = fn()
+    cpu, wall = [], []
+    for _ in range(reps):
+        res, c, w = _timed(fn)
+        cpu.append(c)
+        wall.append(w)
+    return res, _stats(np.array(cpu), np.array(wall))
+
+
+def _certify_at(solver: DKSolver, truth, lin: float, ang: float, reps: int) -> dict:
+    readings = inverse_kinematics(solver.robot, truth)
+    res, st = _repeat(lambda: solver.certify(readings, center=truth, linear_radius=lin, angular_radius=ang, budget_s=5), reps)
+    st.update(status=res.status.value, boxes=res.boxes)
+    return st
+
+
 def bench_balls(solvers: dict, truth, reps: int) -> dict:
-    robot = next(iter(solvers.values())).robot
-    readings = inverse_kinematics(robot, truth)
+    """Each ball on each path; 10 times the repetitions for the fast ±5 mm
+    ball, so that its p99 is not a single sample."""
+    return {f"{name}_{key}": _certify_at(solver, truth, lin, ang, reps * (10 if key == "ball_5" else 1))
+            for name, solver in solvers.items() for key, (lin, ang) in BALLS.items()}
+
+
+def bench_radius(solver: DKSolver, truth, reps: int) -> list[dict]:
+    """certify against the ball's radius (``RADII_MM``), centred at the truth."""
+    return [dict(_certify_at(solver, truth, r * 1e-3, 2 * r * 1e-3, reps), r_mm=r) for r in RADII_MM]
+
+
+def bench_settings(robots: dict, reps: int) -> dict:
+    """The contraction settings (``SWEEP``) on the searched balls and the
+    planar ``solve_all``: boxes and CPU p50 (compiled path when built)."""
     out = {}
-    for name, solver in solvers.items():
-        for mm in (5, 20, 50):
-            cpu, wall = [], []
-            # one untimed call (caches), and 10 times the repetitions for the
-            # fast ±5 mm ball, so that its p99 is not a single sample
-            res = solver.certify(readings, center=truth, linear_radius=mm * 1e-3, angular_radius=0.0, budget_s=5)
-            for _ in range(reps * (10 if mm == 5 else 1)):
-                res, c, w = _timed(lambda: solver.certify(readings, center=truth, linear_radius=mm * 1e-3, angular_radius=0.0, budget_s=5))
-                cpu.append(c)
-                wall.append(w)
-            st = _stats(np.array(cpu), np.array(wall))
-            st.update(status=res.status.value, boxes=res.boxes)
-            out[f"{name}_ball_{mm}"] = st
+    for passes, gs in SWEEP:
+        st = SearchSettings(hc4_passes=passes, gauss_seidel_width=gs)
+        row = {}
+        for name, (robot, home, _) in robots.items():
+            solver = DKSolver(robot, settings=st)
+            for key in ("gap", "ball_20", "ball_50"):
+                row[f"{name}_{key}"] = _certify_at(solver, home, *BALLS[key], reps)
+            if name == "planar_66":
+                row["solve_all"] = bench_solve_all(solver, home, max(1, reps // 3))
+        out[f"{passes},{gs}"] = row
     return out
+
+
+def bench_uncertain(reps: int) -> dict:
+    """certify at home with ±0.1 mm on every base and platform coordinate,
+    a 5 mm / 5 mrad ball (compiled path when built)."""
+    d = default_robot()
+    tol = np.full((6, 3), 1e-4)
+    solver = DKSolver(dataclasses.replace(d, base_tolerance=tol, platform_tolerance=tol))
+    return _certify_at(solver, make_pose([0.0, 0.0, 0.512414]), 5e-3, 5e-3, reps)
+
+
+def plot_radius(path: str, curves: dict) -> None:
+    """certify's CPU p50 and p99 against the radius, with the period and the node's budget."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    for (name, rows), colour in zip(curves.items(), ("tab:blue", "tab:orange")):
+        r = [row["r_mm"] for row in rows]
+        ax.plot(r, [row["cpu_p50"] * 1e3 for row in rows], "o-", color=colour, label=f"{name}, CPU p50")
+        ax.plot(r, [row["cpu_p99"] * 1e3 for row in rows], "x--", color=colour, alpha=0.6, label=f"{name}, CPU p99")
+    ax.axhline(1.0, color="k", lw=1, label="1 ms: the period at 1 kHz")
+    ax.axhline(4.0, color="grey", lw=1, ls=":", label="4 ms: the node's time_budget_s")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("ball radius r (mm), angular radius 2r mrad  (a gap of 2r ms at 0.5 m/s, 1 rad/s)")
+    ax.set_ylabel("certify CPU time (ms)")
+    ax.set_title("certify against the ball's radius (compiled path, centred at the truth)")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
 
 
 def bench_solve_all(solver: DKSolver, truth, reps: int) -> dict:
@@ -191,7 +297,18 @@ def main(argv=None) -> int:
     ap.add_argument("--samples", type=int, default=2000, help="trajectory samples at 1 kHz (default 2000)")
     ap.add_argument("--reps", type=int, default=20, help="repetitions of each ball (default 20)")
     ap.add_argument("--json", help="also write the numbers to this file")
+    ap.add_argument("--plot", help="draw the radius curve to this PNG (needs matplotlib)")
     args = ap.parse_args(argv)
+    if args.samples < 1 or args.reps < 1:
+        ap.error("--samples and --reps must be at least 1")
+    if args.plot is not None:  # before the work: a bad path or a missing matplotlib would lose the run
+        folder = os.path.dirname(os.path.abspath(args.plot)) if args.plot else ""
+        if not args.plot.lower().endswith(".png") or not os.path.isdir(folder) or not os.access(folder, os.W_OK):
+            ap.error(f"--plot {args.plot!r}: expected a .png path in an existing, writable folder")
+        try:
+            import matplotlib  # noqa: F401
+        except ImportError:
+            ap.error("--plot needs matplotlib (pip install matplotlib)")
     rng = np.random.default_rng(0)
     paths = {"compiled": True, "numpy": False} if kernel._kernel is not None else {"numpy": False}
     print(f"fast path: {kernel.status()}", file=sys.stderr)
@@ -213,9 +330,16 @@ def main(argv=None) -> int:
         r.update(bench_balls(solvers, home, args.reps))
         print(f"[{name}] solve_all ...", file=sys.stderr)
         r["solve_all"] = bench_solve_all(next(iter(solvers.values())), solve_pose, 3)
+        print(f"[{name}] radius curve ...", file=sys.stderr)
+        r["radius"] = bench_radius(next(iter(solvers.values())), home, args.reps)
         results[name] = r
+    print("[search settings] ...", file=sys.stderr)
+    results["settings"] = sweep = bench_settings(robots, max(3, args.reps // 2))
+    print("[uncertain geometry] ...", file=sys.stderr)
+    results["uncertain"] = unc = bench_uncertain(max(3, args.reps // 2))
     print("[first certify in a new process] ...", file=sys.stderr)
     results["first_certify"] = first = bench_first_certify()
+    best = "compiled" if "compiled" in paths else "numpy"
 
     print("\n#### certify over a 1 kHz trajectory (ball: 2 mm, 2 mrad), CPU and wall time per sample\n")
     print("| robot | path | CPU p50 | CPU p99 | wall p50 | wall p99 | Newton CPU p50 (same language) | certify/Newton | verdicts | truth in bounds |")
@@ -231,14 +355,19 @@ def main(argv=None) -> int:
                           f"p99 {us(results[n]['trajectory']['compiled']['kernel_cpu_p99']).strip()}" for n in robots) + ".")
 
     print("\n#### certify in a box of ±r around the truth, CPU p50 (IBEX 2.9.1 on planar_66, wall)\n")
-    print("| robot | path | ±5 mm | ±20 mm | ±50 mm |")
-    print("|---|---|---|---|---|")
+    print("The boxes of ±5, ±20 and ±50 mm have `angular_radius = 0` (IBEX's setting); the gap's ball is "
+          f"{GAP_BALL[0] * 1e3:g} mm / {GAP_BALL[1]:g} rad, what a 20-30 ms gap in the samples makes.\n")
+    print("| robot | path | ±5 mm | ±20 mm | ±50 mm | gap's ball |")
+    print("|---|---|---|---|---|---|")
     for name in robots:
         for path in paths:
-            cells = [f"{ms(results[name][f'{path}_ball_{mm}']['cpu_p50'])} ({results[name][f'{path}_ball_{mm}']['status']}, "
-                     f"{results[name][f'{path}_ball_{mm}']['boxes']} boxes)" for mm in (5, 20, 50)]
+            cells = [f"{ms(results[name][f'{path}_{k}']['cpu_p50'])} ({results[name][f'{path}_{k}']['status']}, "
+                     f"{results[name][f'{path}_{k}']['boxes']} boxes)" for k in BALLS]
             print(f"| {name} | {path} | " + " | ".join(cells) + " |")
-    print(f"| planar_66 | IBEX | {ms(IBEX['ball_5'][0])} – {ms(IBEX['ball_5'][1]).strip()} | {ms(IBEX['ball_20'])} | {ms(IBEX['ball_50'])} |")
+    first_w, simpl = IBEX["as first written"], IBEX["--simpl=2"]
+    print(f"| planar_66 | IBEX, as first written | {ms(first_w['ball_5'][0])} – {ms(first_w['ball_5'][1]).strip()} "
+          f"| {ms(first_w['ball_20'])} | {ms(first_w['ball_50'])} ({IBEX_CELLS['as first written']['ball_50']} cells) | |")
+    print(f"| planar_66 | IBEX `--simpl=2` | | | {ms(simpl['ball_50'])} ({IBEX_CELLS['--simpl=2']['ball_50']} cell) | |")
 
     print("\n#### solve_all, platform above the base\n")
     print("| robot | CPU | wall | solutions | complete | boxes |")
@@ -246,9 +375,43 @@ def main(argv=None) -> int:
     for name in robots:
         s = results[name]["solve_all"]
         print(f"| {name} | {s['cpu']:.3f} s | {s['wall']:.3f} s | {s['solutions']} | {s['complete']} | {s['boxes']} |")
-    print(f"| IBEX (planar_66) | | {IBEX['solve_all']:.3f} s | 4 | True | {IBEX_CELLS} cells |")
+    for variant in ("as first written", "--simpl=2"):
+        print(f"| IBEX {variant} (planar_66) | | {IBEX[variant]['solve_all']:.3f} s | 4 | True "
+              f"| {IBEX_CELLS[variant]['solve_all']} cells |")
 
-    best = "compiled" if "compiled" in paths else "numpy"
+    print(f"\n#### certify against the ball's radius ({best} path, centred at the truth)\n")
+    print("Linear radius r, angular radius 2r rad/m: the ball a gap of 2r ms makes at the tracker's default "
+          "velocity bounds (0.5 m/s, 1 rad/s). A 1 kHz node has 1 ms a sample; its `time_budget_s` is 4 ms.\n")
+    print("| r (mm) | gap at 0.5 m/s | " + " | ".join(f"{n} CPU p50 | {n} p99 | {n} boxes" for n in robots) + " | within 1 ms (p50) |")
+    print("|---|---|" + "---|---|---|" * len(robots) + "---|")
+    for i, rm in enumerate(RADII_MM):
+        rows = [results[n]["radius"][i] for n in robots]
+        cells = " | ".join(f"{ms(x['cpu_p50']).strip()} | {ms(x['cpu_p99']).strip()} | {x['boxes']} ({x['status']})" for x in rows)
+        fits = ", ".join(n for n, x in zip(robots, rows) if x["cpu_p50"] <= 1e-3) or "neither"
+        print(f"| {rm} | {2 * rm} ms | {cells} | {fits} |")
+    if args.plot:
+        plot_radius(args.plot, {n: results[n]["radius"] for n in robots})
+        print(f"\nPlotted: `{args.plot}`.")
+
+    base = f"{SWEEP[0][0]},{SWEEP[0][1]}"
+    print(f"\n#### the search's contraction: HC4 passes and interval Newton's width ({best} path)\n")
+    print(f"CPU p50 and boxes; the ratio is to ({base.replace(',', ', ')}), the previous defaults, in this run. "
+          "Interval Newton (Gauss-Seidel) runs on boxes no wider than `gauss_seidel_width` m (0: never).\n")
+    keys = ("default_gap", "default_ball_20", "default_ball_50", "planar_66_ball_50")
+    print("| hc4_passes, gauss_seidel_width | " + " | ".join(keys) + " | planar_66 solve_all |")
+    print("|---|" + "---|" * (len(keys) + 1))
+    for tag, row in sweep.items():
+        cells = [f"{ms(row[k]['cpu_p50']).strip()}, {row[k]['boxes']} boxes ({row[k]['cpu_p50'] / sweep[base][k]['cpu_p50']:.2f}×)"
+                 for k in keys]
+        sa = row["solve_all"]
+        cells.append(f"{sa['cpu']:.3f} s, {sa['boxes']} boxes ({sa['cpu'] / sweep[base]['solve_all']['cpu']:.2f}×)")
+        mark = " (default)" if tag == f"{SearchSettings().hc4_passes},{SearchSettings().gauss_seidel_width}" else ""
+        print(f"| {tag.replace(',', ', ')}{mark} | " + " | ".join(cells) + " |")
+
+    print(f"\n#### uncertain geometry ({best} path)\n")
+    print(f"Default robot, ±0.1 mm on every base and platform coordinate, at home, 5 mm / 5 mrad ball: "
+          f"CPU p50 {ms(unc['cpu_p50']).strip()}, p99 {ms(unc['cpu_p99']).strip()}, {unc['status']}, {unc['boxes']} boxes.")
+
     checks = []
     for name in robots:
         t = results[name]["trajectory"][best]
@@ -263,15 +426,18 @@ def main(argv=None) -> int:
         if "kernel_cpu_p50" in t:
             checks.append((f"kernel alone CPU p50 <= 30 µs ({name})", t["kernel_cpu_p50"], TARGETS["kernel_p50"], us))
     checks.append(("first certify in a new process, import included, <= 50 ms", first["time"], TARGETS["first"], ms))
-    p66 = results["planar_66"]
+    d, p66 = results["default"], results["planar_66"]
     checks += [
-        ("certify ±20 mm CPU p50 <= 1 ms (planar_66)", p66[f"{best}_ball_20"]["cpu_p50"], TARGETS["ball_20"], ms),
-        ("certify ±50 mm CPU p50 <= 2 ms (planar_66)", p66[f"{best}_ball_50"]["cpu_p50"], TARGETS["ball_50"], ms),
-        ("solve_all CPU <= 0.2 s (planar_66)", p66["solve_all"]["cpu"], TARGETS["solve_all_planar"], lambda v: f"{v:.3f} s"),
-        (f"solve_all boxes <= 1.5 x IBEX's {IBEX_CELLS} cells (planar_66)", p66["solve_all"]["boxes"] / IBEX_CELLS,
-         TARGETS["box_ratio"], lambda v: f"{v * IBEX_CELLS:.0f} ({v:.2f} x)"),
-        ("solve_all CPU <= 0.5 s (default)", results["default"]["solve_all"]["cpu"], TARGETS["solve_all_default"],
-         lambda v: f"{v:.3f} s"),
+        ("certify, the gap's ball, CPU p50 <= 0.3 ms (default)", d[f"{best}_gap"]["cpu_p50"], TARGETS["gap_p50"], ms),
+        ("certify, the gap's ball, CPU p99 <= 1 ms (default)", d[f"{best}_gap"]["cpu_p99"], TARGETS["gap_p99"], ms),
+        ("certify ±20 mm CPU p50 <= 0.5 ms (default)", d[f"{best}_ball_20"]["cpu_p50"], TARGETS["default_20"], ms),
+        ("certify ±50 mm CPU p50 <= 1 ms (default)", d[f"{best}_ball_50"]["cpu_p50"], TARGETS["default_50"], ms),
+        ("certify ±50 mm CPU p50 <= 0.5 ms (planar_66)", p66[f"{best}_ball_50"]["cpu_p50"], TARGETS["planar_50"], ms),
+        ("solve_all CPU <= 0.1 s (default)", d["solve_all"]["cpu"], TARGETS["solve_all_default"], lambda v: f"{v:.3f} s"),
+        ("solve_all CPU <= 0.04 s (planar_66)", p66["solve_all"]["cpu"], TARGETS["solve_all_planar"], lambda v: f"{v:.3f} s"),
+        ("solve_all boxes <= 125 (planar_66; IBEX --simpl=2: 83 cells)", p66["solve_all"]["boxes"],
+         TARGETS["solve_all_planar_boxes"], lambda v: f"{v:.0f}"),
+        ("uncertain geometry ±0.1 mm, 5 mm ball, CPU p50 <= 0.3 ms (default)", unc["cpu_p50"], TARGETS["uncertain_p50"], ms),
     ]
     print(f"\n#### targets ({best} path)\n")
     print("| target | measured | met |")

@@ -59,6 +59,7 @@ import reproduce_node  # noqa: E402
 import reproduce_workspace  # noqa: E402
 from mdoc import Doc  # noqa: E402
 
+RADIUS_PLOT = "certify_radius.png"  # scripts/bench_core.py --plot
 CALIBRATION_PLOT = "calibration_lm_offsets.png"
 MM = 1e-3
 READINGS = np.asarray(GRANDON_321_READINGS, float)
@@ -723,7 +724,7 @@ def where_we_stand(runs, inner, ours, step, gough, bench_json, empty, fine=None)
     bad = sum(g["sound"]["viol_pos"] + g["sound"]["viol_b"] for g in gough.values())
     stand.append(f"Gough soundness with drawn true geometries: {bad} violations.")
     if bench_json:
-        from bench_core import IBEX
+        from bench_core import ibex_best
 
         p66 = bench_json.get("planar_66", {})
         path = "compiled" if "compiled_ball_5" in p66 else "numpy"
@@ -731,9 +732,9 @@ def where_we_stand(runs, inner, ours, step, gough, bench_json, empty, fine=None)
                          ("solve_all", "solve_all")):
             key = k if k == "solve_all" else f"{path}_{k}"
             if key in p66:
-                ref = IBEX[k][0] if isinstance(IBEX[k], tuple) else IBEX[k]
-                v, fmt = (p66[key]["wall"], lambda x: f"{x:.2f} s") if k == "solve_all" else (p66[key]["wall_p50"], ms)
-                stand.append(f"{label} on planar_66 ({path if k != 'solve_all' else 'wall'}): {fmt(v)} vs IBEX {fmt(ref)}: "
+                ref = ibex_best(k)
+                v, fmt = (p66[key]["wall"], lambda x: f"{x:.3f} s") if k == "solve_all" else (p66[key]["wall_p50"], ms)
+                stand.append(f"{label} on planar_66 ({path if k != 'solve_all' else 'wall'}): {fmt(v)} vs IBEX's best {fmt(ref)}: "
                              + ("faster." if v < ref else "**slower**."))
     return stand
 
@@ -779,7 +780,7 @@ def measure(cfg: dict, rng, skip_bench_core: bool, failures: list[str]) -> dict:
     m["bench_text"], m["bench_json"] = "", None
     if not skip_bench_core:
         log("scripts/bench_core.py " + " ".join(cfg["bench_core"]) + " ...")
-        m["bench_text"], m["bench_json"] = run_bench_core(cfg["bench_core"], failures)
+        m["bench_text"], m["bench_json"] = run_bench_core(cfg["bench_core"] + ["--plot", cfg["bench_plot"]], failures)
     return m
 
 
@@ -812,23 +813,25 @@ def write_doc(m: dict, images: list, cfg: dict, args, failures: list[str]) -> Do
     ours = doc_selected(doc, runs, inner, sel, sel_region, m["step"], cfg) if sel is not None else {}
     doc_inner(doc, runs, inner, cfg, failures)
     doc_gough(doc, m["gough"], cfg, failures)
+    img_rel = os.path.relpath(os.path.abspath(args.img_dir), os.path.dirname(os.path.abspath(args.out)))
     doc("## 7. Figures")
     if images:
         doc("The paper's figures 2–3 show the boxes of its algorithms around the three points. Ours: our 3B and 2B "
             "boxes, the sampled solutions (green: random points; grey: vertices of the parameter box) and the paper's 3B "
             "half-widths as a dashed box centred on the midpoint of the sampled hull (the paper gives no centres).")
-        img_rel = os.path.relpath(os.path.abspath(args.img_dir), os.path.dirname(os.path.abspath(args.out)))
         for caption, path in images:
             doc(f"![{caption}]({os.path.join(img_rel, os.path.basename(path))})")
     else:
         doc("No selected solution was found, so no figure was drawn.")
     doc("## 8. The certified core: scripts/bench_core.py (IBEX comparison)")
     if m["bench_text"]:
-        body = "\n".join("#" + ln if ln.startswith("## ") else ln for ln in m["bench_text"].strip("\n").splitlines())
-        doc(f"`scripts/bench_core.py {' '.join(cfg['bench_core'])}`, run as a subprocess in this run:\n\n{body}")
+        plot = os.path.join(img_rel, RADIUS_PLOT)
+        body = "\n".join(f"![certify against the ball's radius]({plot})" if ln.startswith("Plotted: ")
+                         else "#" + ln if ln.startswith("## ") else ln for ln in m["bench_text"].strip("\n").splitlines())
+        flags = " ".join(cfg["bench_core"] + ["--plot", os.path.relpath(cfg["bench_plot"], ROOT)])
+        doc(f"`scripts/bench_core.py {flags}`, run as a subprocess in this run:\n\n{body}")
     else:
         doc("Skipped (`--skip-bench-core`)." if args.skip_bench_core else "bench_core.py printed nothing.")
-    img_rel = os.path.relpath(os.path.abspath(args.img_dir), os.path.dirname(os.path.abspath(args.out)))
     reproduce_calibration.doc_section(doc, m["calibration"], failures, (
         "Like the paper's Fig. 3: the least-squares solutions' offset l beside the certified x1",
         os.path.join(img_rel, CALIBRATION_PLOT)))
@@ -858,6 +861,7 @@ def main(argv=None) -> int:
     }
     for d in (args.img_dir, os.path.dirname(os.path.abspath(args.out))):
         os.makedirs(d, exist_ok=True)
+    cfg["bench_plot"] = os.path.join(args.img_dir, RADIUS_PLOT)
     failures: list[str] = []
     m = measure(cfg, np.random.default_rng(args.seed), args.skip_bench_core, failures)
     images = draw_plots(args.img_dir, m) if m["sel"] is not None else []
