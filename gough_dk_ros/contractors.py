@@ -70,6 +70,8 @@ def hc4(
     (:mod:`~gough_dk_ros.rounding`); products and quotients by coefficients
     in {-1, 0, 1} are exact and skip the rounding. A box with an empty
     intermediate interval comes out empty (``lo = inf``, ``hi = -inf``).
+    In a pass the equations come one after the other, each on the box the
+    ones before it narrowed.
 
     ``passes = 2``: the second pass usually gains a further few percent,
     a third rarely pays for itself inside branch-and-prune. ``tol > 0``
@@ -133,7 +135,27 @@ def _hc4(form, r: Interval, lo, hi, passes, tol, deadline=math.inf):
 
 
 def _hc4_pass(lo, hi, c, nz, cpos, csafe, unit, alo, ahi, rlo, rhi):
-    """One forward-backward pass of :func:`hc4` on live boxes (N, 9)."""
+    """One forward-backward pass of :func:`hc4` on live boxes (N, 9): the
+    equations one after the other, each projected on the box the ones
+    before it narrowed (HC4-revise's order; with the box of the pass's
+    start for every equation, the narrowing of one would reach the others
+    only a pass later, and the same contraction takes about a fifth more
+    work)."""
+    lo, hi = lo.copy(), hi.copy()
+    bad = np.zeros(len(lo), bool)
+    for e in range(len(c)):
+        s = slice(e, e + 1)
+        ql, qh, b = _hc4_project(lo, hi, c[s], nz[s], cpos[s], csafe[s], unit, alo[s], ahi[s], rlo[s], rhi[s])
+        lo, hi = np.maximum(lo, ql), np.minimum(hi, qh)
+        bad |= b
+    dead = bad | (lo > hi).any(axis=1) | np.isnan(lo).any(axis=1) | np.isnan(hi).any(axis=1)
+    lo[dead], hi[dead] = np.inf, -np.inf
+    return lo, hi
+
+
+def _hc4_project(lo, hi, c, nz, cpos, csafe, unit, alo, ahi, rlo, rhi):
+    """The projections of the equations ``c`` (m, ...) on boxes (N, 9):
+    their bounds on each variable (N, 9), and which boxes they prove empty."""
     down, up = rd.down, rd.up
     n = len(lo)
     blo = lo.reshape(n, 1, 3, 3)  # (N, 1, k, c)
@@ -186,11 +208,7 @@ def _hc4_pass(lo, hi, c, nz, cpos, csafe, unit, alo, ahi, rlo, rhi):
         qh = np.where(cpos, qb, rd.div_up(tnl, csafe))
     ql = np.where(nz, ql, -np.inf)
     qh = np.where(nz, qh, np.inf)
-    nlo = np.maximum(lo, ql.max(axis=1).reshape(n, 9))
-    nhi = np.minimum(hi, qh.min(axis=1).reshape(n, 9))
-    dead = bad | (nlo > nhi).any(axis=1) | np.isnan(nlo).any(axis=1) | np.isnan(nhi).any(axis=1)
-    nlo[dead], nhi[dead] = np.inf, -np.inf
-    return nlo, nhi
+    return ql.max(axis=1).reshape(n, 9), qh.min(axis=1).reshape(n, 9), bad
 
 
 @dataclass(frozen=True)

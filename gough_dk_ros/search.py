@@ -76,19 +76,20 @@ class SearchSettings:
         binds first.
     batch: 2048 boxes a round: large enough that numpy's per-call overhead is
         amortised, small enough to stay in cache.
-    hc4_passes, hc4_tol: at most 4 passes for point problems
+    hc4_passes, hc4_tol: at most 2 passes for point problems
         (:func:`branch_and_prune`), a box stopping once no width shrank by
         3 % in a pass. Interval Newton does the rest near a solution: with
-        it, 4 passes cost the least over certify ±11 to ±50 mm and the
-        planar 6-6 ``solve_all`` (instruction counts, docs/BENCHMARKS.md);
-        8 save boxes but not time. :func:`solution_regions` keeps 2
-        (``_REGION_HC4_PASSES``).
+        it, 2 passes cost the least on the searched certify balls (12 to
+        50 mm) and the planar 6-6 ``solve_all``, by 5-10 % against 4
+        (instruction counts); 4 save boxes but not time, except on the
+        default robot's ``solve_all`` (6 % less). ``scripts/bench_core.py``
+        prints the comparison.
     gauss_seidel_width: 0.3 m. After 2B, a box no wider than this runs
         interval Newton (:func:`~gough_dk_ros.existence.gauss_seidel`),
         once before 2B and then while each step shrinks it to at most 0.7
-        of its width (at most 6 steps). A ±11 mm certify ball of the default
-        robot then takes 1 box instead of 11, and the planar 6-6
-        ``solve_all`` 1,537 boxes instead of 2,721, in less time. On
+        of its width (at most 6 steps). The gap's 12 mm / 0.012 rad ball of
+        the default robot then takes 1 box instead of 15, and the planar
+        6-6 ``solve_all`` 1,547 boxes instead of 2,811, in less time. On
         wider boxes ``J(X)`` is too wide for it to contract: it only costs
         time. 0 turns it off.
     krawczyk_width: 0.02 m; above it ``C J(X)`` is too far from the identity
@@ -119,7 +120,7 @@ class SearchSettings:
 
     max_boxes: int = 2_000_000
     batch: int = 2048
-    hc4_passes: int = 4
+    hc4_passes: int = 2
     hc4_tol: float = 0.03
     krawczyk_width: float = 0.02
     min_width: float = 1e-9

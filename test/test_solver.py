@@ -318,7 +318,7 @@ def test_carving_a_known_solution_keeps_every_point_outside_its_region() -> None
 def test_search_defaults_are_pinned() -> None:
     """Docstrings give each default a reason; this keeps code and docs in step."""
     s = SearchSettings()
-    assert (s.batch, s.hc4_passes, s.hc4_tol, s.krawczyk_width, s.min_width, s.smear_rounds) == (2048, 4, 0.03, 0.02, 1e-9, 4)
+    assert (s.batch, s.hc4_passes, s.hc4_tol, s.krawczyk_width, s.min_width, s.smear_rounds) == (2048, 2, 0.03, 0.02, 1e-9, 4)
     assert (s.newton_width, s.newton_ratio, s.max_boxes, s.min_width_error_ratio, s.gauss_seidel_width) == (0.1, 8.0, 2_000_000, 0.1, 0.3)
     import inspect
 

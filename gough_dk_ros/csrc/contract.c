@@ -20,15 +20,17 @@ static inline double np_max(double a, double b) { return (a >= b || a != a) ? a 
 static inline double np_min(double a, double b) { return (a <= b || a != a) ? a : b; }
 
 /* contractors._hc4_pass on one box: writes the contracted box to nlo, nhi
- * (empty: +inf, -inf). Each equation is projected against the same box
- * (Jacobi order) and the projections intersected. */
-static void hc4_pass(const Hc4System *s, const double *lo, const double *hi, double *nlo, double *nhi)
+ * (empty: +inf, -inf). The equations are projected one after the other,
+ * each on the box the ones before it narrowed (HC4-revise's order): an
+ * equation narrows each of its variables once, so the box is narrowed as
+ * each projection comes. */
+static void hc4_pass(const Hc4System *s, const double *lo0, const double *hi0, double *nlo, double *nhi)
 {
-    double qlmax[9], qhmin[9];
+    double lo[9], hi[9];
     int bad = 0;
     for (int v = 0; v < 9; v++) {
-        qlmax[v] = -RD_INF;
-        qhmin[v] = RD_INF;
+        lo[v] = lo0[v];
+        hi[v] = hi0[v];
     }
     for (int e = 0; e < s->m; e++) {
         const double *c = s->coef + 3 * e;
@@ -103,15 +105,15 @@ static void hc4_pass(const Hc4System *s, const double *lo, const double *hi, dou
                     qh = rd_div_up(tnl, c[k]);
                 }
                 int v = 3 * k + j;
-                qlmax[v] = np_max(qlmax[v], ql);
-                qhmin[v] = np_min(qhmin[v], qh);
+                lo[v] = np_max(lo[v], ql);
+                hi[v] = np_min(hi[v], qh);
             }
         }
     }
     int dead = bad;
     for (int v = 0; v < 9; v++) {
-        nlo[v] = np_max(lo[v], qlmax[v]);
-        nhi[v] = np_min(hi[v], qhmin[v]);
+        nlo[v] = lo[v];
+        nhi[v] = hi[v];
         dead |= nlo[v] > nhi[v] || nlo[v] != nlo[v] || nhi[v] != nhi[v];
     }
     if (dead)
