@@ -14,7 +14,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
-from gough_dk_ros import default_robot, make_pose
+from gough_dk_ros import default_robot, make_pose, native
 from gough_dk_ros.contractors import LinearFilter, contract, linear_contract, shave
 from gough_dk_ros.existence import quadratic_krawczyk
 from gough_dk_ros.interval import Interval
@@ -65,6 +65,14 @@ def _cases():
     ]
 
 
+_COMPILED = native.extension() is not None
+SHAVED = 3 if _COMPILED else 1
+"""Boxes shaved a trial: 3B's own steps are the same Python on both paths and
+HC4 is the same bit for bit (test_kernel.py), so on the numpy path, where
+each of 3B's thousands of HC4 calls costs milliseconds, one box once a robot
+is enough."""
+
+
 @pytest.mark.parametrize("robot,pose", _cases(), ids=lambda v: getattr(v, "name", ""))
 def test_contract_and_shave_keep_an_exact_solution(robot, pose) -> None:
     """``contract`` (the shared-point equations, HC4, the linear filters) and
@@ -84,8 +92,8 @@ def test_contract_and_shave_keep_an_exact_solution(robot, pose) -> None:
         for passes, tol in ((2, 0.0), (20, 1e-3)):
             clo, chi = contract(exact, rhs, lo, hi, filt if keep else None, passes, tol)
             assert ((clo <= x) & (x <= chi)).all(), (robot.name, trial)
-        if trial % 10 == 0:
-            slo, shi = shave(exact, rhs, lo[:3], hi[:3], filt if keep else None)
+        if trial % 10 == 0 and (trial == 0 or _COMPILED):
+            slo, shi = shave(exact, rhs, lo[:SHAVED], hi[:SHAVED], filt if keep else None)
             assert ((slo <= x) & (x <= shi)).all(), (robot.name, trial)
 
 

@@ -295,6 +295,20 @@ def _exact_rhs(form, x: np.ndarray) -> Interval:
     return Interval._raw(np.nextafter(v, -np.inf), np.nextafter(v, np.inf))
 
 
+def _exact_or_drawn(rng, form, robot, home):
+    """``(x, exact, r)``: a pose near home and, half of the time, the
+    right-hand sides of every HC4 equation exact at it (:func:`_exact_rhs`),
+    else those of a random reading (``r`` None when it is refused)."""
+    truth, reads, errs, *_ = _draw(rng, robot, home)
+    x = form.pose_to_x(truth)
+    if rng.random() < 0.5:
+        return x, True, _exact_rhs(form, x)
+    try:
+        return x, False, form.hc4_rhs(form.rhs(reads, errs))
+    except InputError:
+        return x, False, None
+
+
 def _boxes(rng, x: np.ndarray, n: int, around: bool):
     """``n`` random boxes near ``x`` (all containing it when ``around``),
     half-widths from 1e-7 to 0.3, and when not ``around`` a few empty,
@@ -334,16 +348,9 @@ def test_compiled_hc4_equals_the_numpy_reference_on_random_boxes() -> None:
     for robot, home in _robots(rng):
         form = DKSolver(robot, compiled=False).form
         for _ in range(30):
-            truth, reads, errs, *_ = _draw(rng, robot, home)
-            x = form.pose_to_x(truth)
-            exact = rng.random() < 0.5
-            if exact:
-                r = _exact_rhs(form, x)
-            else:
-                try:
-                    r = form.hc4_rhs(form.rhs(reads, errs))
-                except InputError:
-                    continue
+            x, exact, r = _exact_or_drawn(rng, form, robot, home)
+            if r is None:
+                continue
             lo, hi = _boxes(rng, x, 40, around=exact)
             for passes, tol in ((1, 0.0), (3, 0.0), (12, 1e-3)):
                 with np.errstate(all="ignore"):
@@ -513,17 +520,10 @@ def test_compiled_gauss_seidel_matches_the_numpy_reference() -> None:
         form = DKSolver(robot, compiled=False).form
         consts = native.constants(form)
         for _ in range(30):
-            truth, reads, errs, *_ = _draw(rng, robot, home)
-            x = form.pose_to_x(truth)
-            exact = rng.random() < 0.5
-            if exact:
-                r = _exact_rhs(form, x)
-                r = Interval._raw(r.lo[:9], r.hi[:9])
-            else:
-                try:
-                    r = form.rhs(reads, errs)
-                except InputError:
-                    continue
+            x, exact, r = _exact_or_drawn(rng, form, robot, home)
+            if r is None:
+                continue
+            r = Interval._raw(r.lo[:9], r.hi[:9])  # the system's own nine
             lo, hi = _beside(rng, x, -1.0, (0.0, 0.5, 1.0, 3.0) if not exact else (0.0, 0.5))
             with np.errstate(all="ignore"):
                 want = gauss_seidel(form, r, lo, hi)

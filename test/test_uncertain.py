@@ -13,7 +13,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from gough_dk_ros import InputError, RegionStatus, Verdict, default_robot, inverse_kinematics, make_pose
+from gough_dk_ros import InputError, RegionStatus, Verdict, default_robot, inverse_kinematics, make_pose, native
 from gough_dk_ros.contractors import contract, shave
 from gough_dk_ros.kinematics import quat_to_matrix
 from gough_dk_ros.robot import GRANDON_321_READINGS, grandon_321, planar_66_instance, PLANAR_66_POSE
@@ -136,8 +136,9 @@ def test_shave_keeps_known_solutions() -> None:
     rhs = s.form.rhs(lengths, np.zeros(6))
     x = s.form.pose_to_x(pose)
     rng = np.random.default_rng(5)
-    lo = x - rng.uniform(1e-4, 5e-2, (30, 9))
-    hi = x + rng.uniform(1e-4, 5e-2, (30, 9))
+    n = 30 if native.extension() is not None else 3  # numpy: each of 3B's HC4 calls costs milliseconds
+    lo = x - rng.uniform(1e-4, 5e-2, (n, 9))
+    hi = x + rng.uniform(1e-4, 5e-2, (n, 9))
     l3, h3 = shave(s.form, rhs, lo, hi)
     l2, h2 = contract(s.form, rhs, lo, hi)
     assert ((l3 <= x) & (x <= h3)).all()
