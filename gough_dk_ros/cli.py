@@ -537,17 +537,10 @@ def _missing_extra(command: str) -> str | None:
 def _check_output_paths(args: argparse.Namespace) -> str | None:
     """Why an output path of ``replay`` cannot be written, or None: checked
     before the run, so that a typo does not cost a whole replay."""
-    for option, path, must_be_new in (("--plot", args.plot, False), ("--out", args.out, True)):
-        if path is None:
-            continue
-        parent = os.path.dirname(os.path.abspath(path))
-        if not os.path.isdir(parent):
-            return f"{option} {path}: the folder {parent} does not exist"
-        if not os.access(parent, os.W_OK):
-            return f"{option} {path}: the folder {parent} is not writable"
-        if must_be_new and os.path.exists(path):
-            return f"{option} {path}: already exists (rosbag2 writes a new bag folder)"
-    return None
+    from .textio import PLOT_FORMATS, output_problem
+
+    return (output_problem(args.plot, "--plot", endings=PLOT_FORMATS, needs="matplotlib")
+            or output_problem(args.out, "--out", new_folder=True))
 
 
 def _run_bag_command(args: argparse.Namespace) -> int:
@@ -600,8 +593,18 @@ def main(argv: Sequence[str] | None = None, stdin: TextIO | None = None, stdout:
     """Run ``gough-dk``; returns the exit status (see the module docstring).
 
     ``argv`` defaults to ``sys.argv[1:]``, ``stdin`` and ``stdout`` to the
-    process's streams.
+    process's streams. When the reader of the output goes away (``| head``)
+    every command stops quietly, with status 1.
     """
+    try:
+        return _run(argv, stdin, stdout)
+    except BrokenPipeError:
+        if stdout is None:  # keep the interpreter's final flush from failing again
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_BAD_LINE
+
+
+def _run(argv: Sequence[str] | None, stdin: TextIO | None, stdout: TextIO | None) -> int:
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
@@ -632,10 +635,6 @@ def main(argv: Sequence[str] | None = None, stdin: TextIO | None = None, stdout:
                 status = EXIT_BAD_LINE
             out.write(text + "\n")
             out.flush()
-    except BrokenPipeError:  # the reader went away (e.g. `| head`): stop quietly
-        if stdout is None:  # keep the interpreter's final flush from failing again
-            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        return EXIT_BAD_LINE
     except KeyboardInterrupt:
         return 130
     return status

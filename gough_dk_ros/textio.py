@@ -11,28 +11,65 @@ import math
 import os
 from typing import Any, TextIO
 
-import yaml
+from . import yaml12
 
-__all__ = ["answer", "finite_number", "read_yaml"]
+__all__ = ["PLOT_FORMATS", "answer", "finite_number", "output_problem", "read_yaml"]
 
 
 def read_yaml(path: str | os.PathLike[str], error: type[Exception]) -> tuple[Any, str]:
-    """``(data, source)`` of the YAML file at ``path``, read with the robot
-    files' loader (YAML 1.2 floats, duplicated keys refused)."""
-    from .robot.files import _UniqueKeySafeLoader
-
+    """``(data, source)`` of the YAML file at ``path``, read by the project's
+    YAML 1.2 reader (:mod:`gough_dk_ros.yaml12`)."""
     source = os.fspath(path)
     try:
         with open(source, encoding="utf-8") as fh:
             text = fh.read()
     except (OSError, UnicodeDecodeError) as exc:
         raise error(f"{source}: cannot read: {exc}") from None
-    try:
-        return yaml.load(text, Loader=_UniqueKeySafeLoader), source  # noqa: S506 - a SafeLoader subclass
-    except yaml.YAMLError as exc:
-        raise error(f"{source}: not valid YAML: {exc}") from None
-    except Exception as exc:  # the loader's own errors (a duplicated key) name the key
-        raise error(f"{source}: {exc}") from None
+    return yaml12.parse(text, source, error), source
+
+
+PLOT_FORMATS = (".png", ".pdf", ".svg")
+"""The plot files the commands write (matplotlib's formats, by the name's ending)."""
+
+
+def output_problem(path: str | None, option: str, *, endings: tuple[str, ...] = (), needs: str | None = None,
+                   new_folder: bool = False) -> str | None:
+    """Why the command's output ``path`` (given with ``option``) cannot be
+    written, or None: checked before the work, so that a typo or a missing
+    plotting library does not cost the run and its result. ``endings``: the
+    name must end with one of them; ``needs``: a module the writer imports;
+    ``new_folder``: the path is a folder still to be made (a bag)."""
+    if path is None:
+        return None
+    if not path.strip():
+        return f"{option}: the path is empty"
+    if endings and not path.lower().endswith(endings):
+        return f"{option} {path}: expected a file name ending in {', '.join(endings)}"
+    if new_folder:
+        if os.path.exists(path):
+            return f"{option} {path}: already exists (a new folder is written)"
+    elif os.path.isdir(path):
+        return f"{option} {path}: is a folder; give a file name"
+    parent = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(parent):
+        return f"{option} {path}: the folder {parent} does not exist"
+    if not os.access(parent, os.W_OK):
+        return f"{option} {path}: the folder {parent} is not writable"
+    if not new_folder:  # try it: a permission check does not see /proc or a read-only mount
+        existed = os.path.exists(path)
+        try:
+            with open(path, "a", encoding="utf-8"):
+                pass
+        except OSError as exc:
+            return f"{option} {path}: cannot be written: {exc.strerror or exc}"
+        if not existed:
+            os.unlink(path)
+    if needs is not None:
+        import importlib.util
+
+        if importlib.util.find_spec(needs) is None:
+            return f"{option} needs {needs}, which is not installed (pip install {needs})"
+    return None
 
 
 def finite_number(value: Any, where: str, error: type[Exception]) -> float:

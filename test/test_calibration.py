@@ -361,7 +361,7 @@ def test_yaml_csv_and_bag_inputs_give_the_same_records(tmp_path) -> None:
 
 
 BAD_FILES = {
-    "not yaml": ("m.yaml", "measurements: [\n", "not valid YAML"),
+    "not yaml": ("m.yaml", "measurements: [\n", "invalid YAML"),
     "a list": ("m.yaml", "- 1\n", "expected a mapping"),
     "unknown top key": ("m.yaml", "errors: {position: 1.0e-6, reading: 1.0e-6, axis: 1.0e-6, angle: 1.0e-6}\nmeasurement: []\n", "unknown key"),
     "errors missing a key": ("m.yaml", "errors: {position: 1.0e-6}\nmeasurements: RECORDS\n", "missing ['reading', 'axis', 'angle']"),
@@ -371,6 +371,8 @@ BAD_FILES = {
     "string number": ("m.yaml", "measurements: [{position: [0, '0', 0.5], orientation: [0, 0, 0, 1], legs: [1, 1, 1, 1, 1, 1]}]\n", "record 1: position[1]: expected a number"),
     "nan": ("m.yaml", "measurements: [{position: [0, .nan, 0.5], orientation: [0, 0, 0, 1], legs: [1, 1, 1, 1, 1, 1]}]\n", "record 1: position[1]: expected a finite"),
     "huge": ("m.yaml", "measurements: [{position: [0, 1.0e999, 0.5], orientation: [0, 0, 0, 1], legs: [1, 1, 1, 1, 1, 1]}]\n", "1.0e999 is beyond the range of doubles"),
+    "1e308": ("m.yaml", "measurements: [{position: [0, 1.0e308, 0.5], orientation: [0, 0, 0, 1], legs: [1, 1, 1, 1, 1, 1]}]\n", "record 1: position[1]: 1e+308 is beyond ±1000"),
+    "-1e308 reading": ("m.yaml", "measurements: [{position: [0, 0, 0.5], orientation: [0, 0, 0, 1], legs: [1, -1.0e308, 1, 1, 1, 1]}]\n", "record 1: legs[1]: -1e+308 is beyond ±1000"),
     "missing key": ("m.yaml", "measurements: [{position: [0, 0, 0.5], legs: [1, 1, 1, 1, 1, 1]}]\n", "record 1: missing ['orientation']"),
     "duplicate key": ("m.yaml", "measurements: []\nmeasurements: []\n", "measurements"),
     "bad quaternion": ("m.yaml", "BADQUAT", "record 3: orientation has norm"),
@@ -380,6 +382,8 @@ BAD_FILES = {
     "bad header": ("m.csv", "x,y,z\n1,2,3\n", "header must be"),
     "bad cell": ("m.csv", "CSVHEAD\n" + ",".join(["0"] * 6 + ["1"] + ["oops"] + ["1"] * 5) + "\n", "record 1: leg1: not a number"),
     "short row": ("m.csv", "CSVHEAD\n0,0,0\n", "record 1: 3 columns"),
+    "1e308 cell": ("m.csv", "CSVHEAD\n" + ",".join(["1e308"] + ["0"] * 5 + ["1"] + ["1"] * 6) + "\n", "record 1: x: 1e+308 is beyond"),
+    "a 200,000-character field": ("m.csv", "CSVHEAD\n\"" + "1" * 200_000 + "\"\n", "not a readable CSV file: field larger than field limit"),
     "missing file": ("nothing.yaml", None, "cannot read"),
 }
 
@@ -412,7 +416,8 @@ def test_malformed_measurement_files_get_a_clear_error(case, tmp_path, capsys) -
 
 
 @pytest.mark.parametrize("argv, needle", [
-    (["--radius", "0"], "--radius"), (["--radius", "nan"], "--radius"), (["--refine-steps", "-1"], "--refine-steps"),
+    (["--radius", "0"], "--radius"), (["--radius", "nan"], "--radius"), (["--radius", "1e308"], "at most 1 m"),
+    (["--refine-steps", "-1"], "--refine-steps"),
     (["--budget", "-1"], "--budget"), (["-o", "/no/such/folder/out.yaml"], "does not exist"),
     (["--initial", "/no/such/robot.yaml"], "robot_file"), (["--angle-error", "2.0"], "errors.angle"),
 ])

@@ -323,7 +323,7 @@ def test_the_command_proves_plots_and_finds_witnesses(tmp_path) -> None:
 
 
 BAD = {
-    "not yaml": ("workspace: [\n", "not valid YAML"),
+    "not yaml": ("workspace: [\n", "invalid YAML"),
     "a list": ("- 1\n", "expected a mapping"),
     "unknown key": ("workspace: {}\nspeed: 1\n", "unknown key(s) ['speed']"),
     "missing coordinate": ("workspace: {x: [0, 1], y: [0, 1], z: [0, 1], roll: [0, 0], pitch: [0, 0]}\n", "missing ['yaw']"),

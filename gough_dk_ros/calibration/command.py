@@ -19,6 +19,7 @@ import yaml
 
 from ..errors import GoughDKError
 from ..textio import answer as write_answer
+from ..textio import output_problem
 
 __all__ = ["add_parser", "run"]
 
@@ -68,18 +69,13 @@ def _is_bag(path: str) -> bool:
 def _check_arguments(args: argparse.Namespace) -> str | None:
     import math
 
-    if not (math.isfinite(args.radius) and args.radius > 0):
-        return f"--radius: expected a finite number > 0 (metres), got {args.radius!r}"
+    if not (math.isfinite(args.radius) and 0 < args.radius <= 1.0):
+        return f"--radius: expected a number > 0 and at most 1 m (a wider box proves nothing), got {args.radius!r}"
     if args.refine_steps < 0:
         return f"--refine-steps: expected >= 0, got {args.refine_steps}"
     if args.budget is not None and not (math.isfinite(args.budget) and args.budget > 0):
         return f"--budget: expected a finite number > 0 (seconds), got {args.budget!r}"
-    parent = os.path.dirname(os.path.abspath(args.output))
-    if not os.path.isdir(parent):
-        return f"--output {args.output}: the folder {parent} does not exist"
-    if not os.access(parent, os.W_OK):
-        return f"--output {args.output}: the folder {parent} is not writable"
-    return None
+    return output_problem(args.output, "--output")
 
 
 def _load(args: argparse.Namespace):

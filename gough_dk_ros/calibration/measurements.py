@@ -199,8 +199,17 @@ def rodrigues_boxes(quaternions: np.ndarray, axis_error: float, angle_error: flo
 # --------------------------------------------------------------------------- #
 # Files
 # --------------------------------------------------------------------------- #
+MAX_MAGNITUDE = 1e3
+"""The largest magnitude of a number in a measurement file (m, or rad):
+a kilometre is beyond any parallel robot, and far larger numbers would
+overflow the certified computations."""
+
+
 def _number(value: Any, where: str) -> float:
-    return finite_number(value, where, CalibrationDataError)
+    x = finite_number(value, where, CalibrationDataError)
+    if abs(x) > MAX_MAGNITUDE:
+        raise CalibrationDataError(f"{where}: {x!r} is beyond ±{MAX_MAGNITUDE:g} (metres or radians)")
+    return x
 
 
 def _numbers(value: Any, n: int, where: str) -> list[float]:
@@ -255,7 +264,10 @@ def measurements_from_dict(data: Any, source: str = "<data>") -> Measurements:
 
 
 def _read_csv(text: str, source: str) -> Measurements:
-    rows = list(csv.reader(io.StringIO(text)))
+    try:
+        rows = list(csv.reader(io.StringIO(text)))
+    except csv.Error as exc:  # a field over the csv module's 131,072 characters, a NUL
+        raise CalibrationDataError(f"{source}: not a readable CSV file: {exc}") from None
     rows = [r for r in rows if r and not (len(r) == 1 and not r[0].strip()) and not r[0].lstrip().startswith("#")]
     if not rows:
         raise CalibrationDataError(f"{source}: empty file")
@@ -272,10 +284,8 @@ def _read_csv(text: str, source: str) -> Measurements:
             try:
                 v = float(cell)
             except ValueError:
-                raise CalibrationDataError(f"{where}: {name}: not a number: {cell.strip()!r}") from None
-            if not math.isfinite(v):
-                raise CalibrationDataError(f"{where}: {name}: expected a finite number, got {cell.strip()!r}")
-            vals.append(v)
+                raise CalibrationDataError(f"{where}: {name}: not a number: {cell.strip()[:40]!r}") from None
+            vals.append(_number(v, f"{where}: {name}"))
         pos.append(vals[0:3])
         quat.append(vals[3:7])
         legs.append(vals[7:])

@@ -80,6 +80,8 @@ def box_bounds(u_mat: np.ndarray, u_vec: np.ndarray, box: Interval) -> Interval 
     a_ub = scaled / norms[:, None]
     b_ub = (u_vec - u_mat @ mid) / norms
     zb = list(zip((box.lo - mid) / rad, (box.hi - mid) / rad))
+    if not (np.isfinite(a_ub).all() and np.isfinite(b_ub).all() and np.isfinite(zb).all()):
+        return box  # numbers beyond the doubles: no LP, the box's own bounds (sound, only loose)
     lo, hi = box.lo.copy(), box.hi.copy()
     for i in range(n):
         for sign in (1.0, -1.0):

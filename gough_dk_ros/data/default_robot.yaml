@@ -53,7 +53,7 @@ leg_length_range: [0.45, 0.60]
 
 # Half-width of each leg-length reading's error [m] (+-5 um, as in Daney et
 # al.), the same for every leg (a list of 6 is also accepted).
-# Write 5.0e-6, not 5e-6: PyYAML reads the latter as a string.
+# Numbers are read as YAML 1.2 writes them: 5e-6 and 5.0e-6 are the same.
 sensor_error: 5.0e-6
 
 # Per-leg offset [m]: |A_i B_i| = reading_i + leg_offsets[i].

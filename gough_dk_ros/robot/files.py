@@ -10,13 +10,12 @@ from __future__ import annotations
 
 import math
 import os
-import re
 from typing import Any, Mapping
 
 import numpy as np
-import yaml
 
 from .. import rounding as rd
+from .. import yaml12
 from ..errors import ModelError
 from .model import (
     ATTACHMENT_321, N_LEGS, Robot, _DISTANCE_KEYS, _FIRST_LEG_321, _as_finite_scalar, _as_float_array,
@@ -393,69 +392,9 @@ def to_dict(robot: Robot) -> dict[str, Any]:
 # --------------------------------------------------------------------------- #
 # YAML
 # --------------------------------------------------------------------------- #
-_BASE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml's parser when PyYAML has it
-
-_FLOAT_12 = re.compile(r"^[-+]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)[eE][-+]?[0-9]+$")
-"""Floats with an exponent that YAML 1.2 reads as numbers and PyYAML's YAML
-1.1 resolver reads as strings: ``5e-6``, ``1.0e300`` (no sign, or no point)."""
-
-
-class _UniqueKeySafeLoader(_BASE_LOADER):
-    """PyYAML's safe loader (its C parser when available), which also
-
-    - rejects duplicated mapping keys: plain ``yaml.safe_load`` keeps the
-      last of two equal keys silently, which would hide a pasted-twice
-      ``sensor_error`` just like a typo would;
-    - reads YAML 1.2 floats such as ``5e-6`` (:data:`_FLOAT_12`) as numbers,
-      as users and Python's ``repr`` write them;
-    - refuses a float that overflows (``1e400``), with its line, rather than
-      reading it as infinity.
-    """
-
-    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict[Any, Any]:
-        seen: set[Any] = set()
-        for key_node, _ in node.value:
-            if key_node.tag == "tag:yaml.org,2002:merge":  # '<<' merges may override
-                continue
-            key = self.construct_object(key_node, deep=deep)
-            try:
-                duplicate = key in seen
-            except TypeError:  # unhashable key; let the base class report it
-                break
-            if duplicate:
-                mark = key_node.start_mark
-                raise yaml.constructor.ConstructorError(
-                    None, None, f"duplicate key {key!r}", mark
-                )
-            seen.add(key)
-        return super().construct_mapping(node, deep=deep)
-
-
-    def construct_yaml_float(self, node: yaml.ScalarNode) -> float:
-        value = super().construct_yaml_float(node)
-        text = str(node.value).strip().lower().lstrip("+-")
-        if math.isinf(value) and text not in (".inf",):
-            raise yaml.constructor.ConstructorError(
-                None, None, f"{node.value} is beyond the range of doubles (about ±1.8e308)", node.start_mark
-            )
-        return value
-
-
-_UniqueKeySafeLoader.add_implicit_resolver("tag:yaml.org,2002:float", _FLOAT_12, list("-+0123456789."))
-_UniqueKeySafeLoader.add_constructor("tag:yaml.org,2002:float", _UniqueKeySafeLoader.construct_yaml_float)
-
-
 def _parse_yaml(text: str, source: str) -> Robot:
     """Parse YAML ``text`` (from ``source``) into a robot."""
-    try:
-        data = yaml.load(text, Loader=_UniqueKeySafeLoader)  # noqa: S506 - a SafeLoader
-    except RecursionError:
-        raise ModelError("robot_file", f"invalid YAML in {source}: nested too deeply") from None
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        problem = getattr(exc, "problem", None) or str(exc)
-        at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
-        raise ModelError("robot_file", f"invalid YAML in {source}{at}: {problem}") from None
+    data = yaml12.parse(text, source, lambda message: ModelError("robot_file", message))
     if data is None:
         raise ModelError("robot_file", f"{source} is empty; expected a mapping of robot keys")
     if not isinstance(data, dict):
@@ -472,10 +411,8 @@ def load_robot(path: str | os.PathLike[str]) -> Robot:
     Parameters
     ----------
     path : str or os.PathLike
-        The YAML file; keys as in :meth:`Robot.from_dict`. It is parsed with
-        PyYAML's safe loader, extended to reject duplicated keys, to read
-        YAML 1.2 floats and to refuse numbers that overflow
-        (:class:`_UniqueKeySafeLoader`).
+        The YAML file; keys as in :meth:`Robot.from_dict`, read by the
+        project's YAML 1.2 reader (:mod:`gough_dk_ros.yaml12`).
 
     Returns
     -------

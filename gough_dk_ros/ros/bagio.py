@@ -191,10 +191,12 @@ def open_reader(path: str | os.PathLike[str]) -> Any:
     path = os.fspath(path)
     if not os.path.exists(path):
         raise BagError(f"{path}: no such bag")
+    if os.path.isdir(path) and not os.path.exists(os.path.join(path, "metadata.yaml")):
+        raise BagError(f"{path}: not a rosbag2 bag: the folder has no metadata.yaml")
     try:
         reader = Reader(path)
         reader.open()
-    except ReaderError as exc:
+    except (ReaderError, OSError, ValueError, KeyError, TypeError) as exc:  # rosbags' own, and a damaged file's
         raise BagError(f"{path}: not a readable rosbag2 bag: {exc}") from None
     return reader
 

@@ -562,19 +562,17 @@ def load_params(path: str | os.PathLike[str], node_name: str | None = None) -> d
     """The ``ros__parameters`` of the node in a ROS parameter file
     (``gough_dk: {ros__parameters: {...}}``, ``/gough_dk``, or the wildcard
     ``/**``; a node entry overrides the wildcard)."""
-    import yaml
-
+    from .. import yaml12
     from .node import NODE_NAME
 
     name = node_name or NODE_NAME
     source = os.fspath(path)
     try:
         with open(source, encoding="utf-8") as fh:
-            data = yaml.safe_load(fh)
-    except OSError as exc:
-        raise InputError(f"{source}: cannot read parameter file: {exc.strerror}") from None
-    except yaml.YAMLError as exc:
-        raise InputError(f"{source}: invalid YAML: {exc}") from None
+            text = fh.read()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"{source}: cannot read parameter file: {getattr(exc, 'strerror', None) or exc}") from None
+    data = yaml12.parse(text, source, InputError)
     if not isinstance(data, dict):
         raise InputError(f"{source}: expected '{name}: {{ros__parameters: {{...}}}}'")
     out: dict[str, Any] = {}

@@ -54,8 +54,8 @@ from dataclasses import dataclass, field
 from typing import Any, Iterator, NamedTuple, Sequence
 
 import numpy as np
-import yaml
 
+from .. import yaml12
 from ..errors import InputError
 from ..kinematics import Pose, inverse_kinematics, make_pose
 from ..realtime import CollectorPolicy, RealtimeRequest, apply_realtime
@@ -370,10 +370,7 @@ def load_pose_file(path: str | os.PathLike[str]) -> np.ndarray:
                     ) from None
                 rows = [dict(zip(header, (c.strip() for c in r))) for r in rows[1:]]
         return _pose_rows(rows, source)
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise InputError(f"{source}: invalid YAML: {exc}") from None
+    data = yaml12.parse(text, source, InputError)
     if isinstance(data, dict) and "poses" in data:
         data = data["poses"]
     if not isinstance(data, list):

@@ -13,13 +13,13 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import os
 import sys
 from typing import Any
 
 import numpy as np
 
 from ..errors import GoughDKError
+from ..textio import PLOT_FORMATS, output_problem
 from ..textio import answer as write_answer
 
 __all__ = ["add_parser", "run"]
@@ -93,11 +93,7 @@ def _check_arguments(args: argparse.Namespace) -> str | None:
     axes = args.section.split(",")
     if len(axes) != 2 or any(a not in SECTIONS for a in axes) or axes[0] == axes[1]:
         return f"--section: expected two different names of {', '.join(SECTIONS)}, like x,y; got {args.section!r}"
-    if args.plot is not None:
-        parent = os.path.dirname(os.path.abspath(args.plot))
-        if not os.path.isdir(parent):
-            return f"--plot {args.plot}: the folder {parent} does not exist"
-    return None
+    return output_problem(args.plot, "--plot", endings=PLOT_FORMATS, needs="matplotlib")
 
 
 def run(args: argparse.Namespace, out=None) -> int:

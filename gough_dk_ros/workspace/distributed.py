@@ -23,6 +23,8 @@ from __future__ import annotations
 import contextlib
 from typing import Any, Callable, Iterator, Sequence
 
+from ..errors import InputError
+
 __all__ = ["cluster", "dask_mapper"]
 
 
@@ -61,7 +63,11 @@ def cluster(workers: int | None = None, scheduler: str | None = None, timeout_s:
     except ImportError:
         raise ImportError("the Dask scale-out needs distributed: pip install 'gough_dk_ros[dask]'") from None
     if scheduler is not None:
-        client = Client(scheduler, timeout=timeout_s)
+        try:
+            client = Client(scheduler, timeout=timeout_s)
+        except (ValueError, TypeError, OSError) as exc:  # a malformed address; none answering in time
+            raise InputError(f"--scheduler {scheduler!r}: cannot connect ({exc}); expected a running Dask "
+                             "scheduler's address, like tcp://HOST:8786") from None
         try:
             yield client
         finally:
