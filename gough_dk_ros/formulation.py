@@ -449,7 +449,7 @@ class Formulation:
         if (hi > self.rho_cap).any():
             i = int(np.flatnonzero(hi > self.rho_cap)[0])
             raise InputError(
-                f"leg {i}: length up to {float(hi[i]):g} m (reading + offset + error) exceeds twice the "
+                f"leg {i + 1}: length up to {float(hi[i]):g} m (reading + offset + error) exceeds twice the "
                 f"leg's maximum {float(self.rho_cap[i] / 2):g} m, beyond the model's bounds"
             )
         rho = Interval._raw(np.maximum(lo, 0.0), hi)

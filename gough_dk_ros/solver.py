@@ -102,7 +102,7 @@ class DKSolver:
         if bad:
             i = bad[0]
             raise InputError(
-                f"leg {i}: reading {float(r[i]):g} m gives a non-positive length with offset {float(self.robot.leg_offsets[i]):g} m"
+                f"leg {i + 1}: reading {float(r[i]):g} m gives a non-positive length with offset {float(self.robot.leg_offsets[i]):g} m"
             )
         return r, e
 
@@ -120,7 +120,7 @@ class DKSolver:
         if i < 0:
             return None
         geo, lr = r[i] + self.robot.leg_offsets[i], self.robot.leg_range[i]
-        return f"leg {i} length {geo:.6f} m ± {e[i]:.2g} m is outside its range [{lr[0]}, {lr[1]}] m"
+        return f"leg {i + 1} length {geo:.6f} m ± {e[i]:.2g} m is outside its range [{lr[0]}, {lr[1]}] m"
 
     # -- certify ------------------------------------------------------------
     def certify(

@@ -616,12 +616,12 @@ class Tracker:
             values = a.tolist()
             if not all(map(math.isfinite, values)):
                 i = next(i for i, v in enumerate(values) if not math.isfinite(v))
-                raise _Rejected(StopReason.INVALID_INPUT, f"{name}: leg {i} is {values[i]!r} (NaN or infinite)")
+                raise _Rejected(StopReason.INVALID_INPUT, f"{name}: leg {i + 1} is {values[i]!r} (NaN or infinite)")
             lists.append(values)
         rl, el = lists
         if min(el) < 0:
             i = next(i for i, v in enumerate(el) if v < 0)
-            raise _Rejected(StopReason.INVALID_INPUT, f"errors: leg {i} half-width {el[i]!r} m is negative")
+            raise _Rejected(StopReason.INVALID_INPUT, f"errors: leg {i + 1} half-width {el[i]!r} m is negative")
         stamp = m.stamp_ns
         if type(stamp) is not int and (isinstance(stamp, (bool, np.bool_)) or not isinstance(stamp, numbers.Integral)):
             raise _Rejected(StopReason.INVALID_INPUT, f"stamp must be integer nanoseconds, got {stamp!r}")
@@ -651,7 +651,7 @@ class Tracker:
                 i = nonpositive[0]
                 raise _Rejected(
                     StopReason.OUT_OF_RANGE,
-                    f"leg {i}: reading {rl[i]!r} m gives a non-positive length with offset {offsets[i]!r} m",
+                    f"leg {i + 1}: reading {rl[i]!r} m gives a non-positive length with offset {offsets[i]!r} m",
                 )
             # the core's own range test (one place computes it)
             if leg_out_of_range(self.solver.robot, r, e) >= 0:

@@ -284,7 +284,7 @@ def test_non_finite_values(key: str, index: tuple[int, ...], bad: float) -> None
         ([0.50, 0.50], "must be <"),
         ([-0.10, 0.60], "must be > 0"),
         ([0.0, 0.60], "must be > 0"),
-        ([[0.45, 0.60]] * 3 + [[0.7, 0.6]] + [[0.45, 0.60]] * 2, "leg 3"),
+        ([[0.45, 0.60]] * 3 + [[0.7, 0.6]] + [[0.45, 0.60]] * 2, "leg 4"),  # the fourth, counted from 1
     ],
 )
 def test_bad_leg_length_range(value: Any, text: str) -> None:

@@ -135,7 +135,7 @@ def test_lengths_out_of_range_is_none(default_solver: DKSolver) -> None:
     readings[2] = 0.70  # stroke is [0.45, 0.60]
     res = default_solver.certify(readings, center=make_pose([0, 0, 0.5]), linear_radius=0.01, angular_radius=0.01)
     assert res.status is Verdict.NONE
-    assert "leg 2" in res.reason
+    assert "leg 3 length" in res.reason  # readings[2]: the third leg, named leg3
 
 
 # -- several solutions in the ball ------------------------------------------------

@@ -705,12 +705,12 @@ def test_the_stop_keeps_its_cause_until_reset(solver) -> None:
     tr = running(solver)
     t = tr.last_stamp_ns
     bad = t + PERIOD
-    tr.step(meas(solver.robot, TRUTH, bad, noise=np.array([0, 0, 0, -0.2, 0, 0])))
+    tr.step(meas(solver.robot, TRUTH, bad, noise=np.array([0, 0, 0, -0.2, 0, 0])))  # the fourth leg, named leg4
     for k in range(2, 5):  # later valid samples do not overwrite it
         tr.step(meas(solver.robot, TRUTH, t + k * PERIOD))
     st = tr.stats
     assert st.stopped and st.stop_reason is StopReason.OUT_OF_RANGE
-    assert "leg 3 length" in st.stop_message and st.stop_stamp_ns == bad
+    assert "leg 4 length" in st.stop_message and st.stop_stamp_ns == bad
     assert "sample kept for reset" in st.last_message
     ok, why = tr.reset()
     assert ok, why

@@ -538,18 +538,18 @@ class Robot:
         for i, (lo, hi) in enumerate(legs.tolist()):
             if lo <= 0.0:
                 raise ModelError(
-                    "leg_range", f"leg {i} (counting from 0): min {lo!r} m must be > 0"
+                    "leg_range", f"leg {i + 1}: min {lo!r} m must be > 0"
                 )
             if lo >= hi:
                 raise ModelError(
                     "leg_range",
-                    f"leg {i} (counting from 0): min {lo!r} m must be < max {hi!r} m",
+                    f"leg {i + 1}: min {lo!r} m must be < max {hi!r} m",
                 )
         negative = np.flatnonzero(err < 0.0)
         if negative.size:
             i = int(negative[0])
             raise ModelError(
-                "sensor_error", f"leg {i} (counting from 0): {float(err[i])!r} m must be >= 0"
+                "sensor_error", f"leg {i + 1}: {float(err[i])!r} m must be >= 0"
             )
 
         if arch == "3-2-1":
