@@ -47,7 +47,7 @@ setup(
         Extension(
             f"{PACKAGE}._kernel",
             sources=[f"{PACKAGE}/csrc/module.c", f"{PACKAGE}/csrc/fastpath.c", f"{PACKAGE}/csrc/contract.c", f"{PACKAGE}/csrc/hulls.c",
-                     f"{PACKAGE}/csrc/search.c"],
+                     f"{PACKAGE}/csrc/search.c", f"{PACKAGE}/csrc/regions.c"],
             depends=sorted(glob(f"{PACKAGE}/csrc/*.h")),
             extra_compile_args=KERNEL_FLAGS,
             optional=True,

@@ -13,6 +13,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from . import native
 from .contractors import LinearFilter, box_empty, contract
 from .existence import analyse, newton, perron_bound, quadratic_krawczyk
 from .formulation import Formulation
@@ -222,6 +223,17 @@ def tighten_region(form: Formulation, rhs: Interval, box: Interval, deadline: fl
     term is four times wider than the expansion's ``Q``), and neither 3B
     nor 49,000 boxes of 1 mm did better than 1.45."""
     lo, hi = contract(form, rhs, box.lo[None], box.hi[None], None, 20, 1e-3, deadline)
+    ext = native.extension()
+    if ext is not None:  # the steps compiled (csrc/regions.c, tighten_steps)
+        lo, hi = np.ascontiguousarray(lo[0]), np.ascontiguousarray(hi[0])
+        left = deadline - time.perf_counter() if deadline != np.inf else 1e300
+        ext.tighten_steps(native.constants(form), _f(rhs.lo), _f(rhs.hi), lo, hi, _TIGHTEN_STEPS, max(left, 0.0))
+        return lo[None], hi[None]
+    return _tighten_numpy(form, rhs, lo, hi, deadline)
+
+
+def _tighten_numpy(form: Formulation, rhs: Interval, lo: np.ndarray, hi: np.ndarray, deadline: float):
+    """:func:`tighten_region`'s steps, numpy: the reference of ``tighten_steps``."""
     for _ in range(_TIGHTEN_STEPS):
         if box_empty(lo, hi).any() or time.perf_counter() > deadline:
             break
@@ -238,6 +250,10 @@ def tighten_region(form: Formulation, rhs: Interval, box: Interval, deadline: fl
     return lo, hi
 
 
+def _f(a) -> np.ndarray:
+    return np.ascontiguousarray(a, dtype=float)
+
+
 _TIGHTEN_STEPS = 8
 """At most 8 steps in :func:`tighten_region` (on the ±0.1 mm region they
 stop gaining 1 % after 4 or 5)."""
@@ -249,19 +265,31 @@ def continuation_proof(form: Formulation, rhs: Interval, box: Interval) -> bool:
     member at the midpoints (anchors and ``rhs``) has a certified solution
     in it. The caller supplies condition 1 (no solution of any member can
     leave the box: the rest of a connected search domain is excluded)."""
+    point = _point_member(form)
+    t = rhs.mid()
+    ext = native.extension()
+    if ext is not None:  # compiled (csrc/regions.c, continuation_proof)
+        return bool(ext.continuation_proof(native.constants(form), native.constants(point), _f(t), _f(box.lo), _f(box.hi)))
     if not _regular(form, box):
         return False
-    a = form.anchor_iv.mid()
-    extra = np.zeros((len(form.hc4_coef) - len(a), 3))
-    point = replace(
-        form, anchor=a, anchor_iv=Interval._raw(a, a), hc4_anchor_iv=Interval._raw(np.vstack([a, extra]), np.vstack([a, extra]))
-    )
-    t = rhs.mid()
     x, ok = newton(point, t, box.mid())
     if not ok or not box.contains(x).all():
         return False
     an = analyse(point, Interval._raw(t, t), x)
     return an.existence is not None and bool(an.existence.subset(box).all())
+
+
+def _point_member(form: Formulation) -> Formulation:
+    """The member of the family at the anchors' midpoints (exact geometry),
+    made once per formulation."""
+    point = form.__dict__.get("_point_member")
+    if point is None:
+        a = form.anchor_iv.mid()
+        extra = np.zeros((len(form.hc4_coef) - len(a), 3))
+        point = replace(form, anchor=a, anchor_iv=Interval._raw(a, a),
+                        hc4_anchor_iv=Interval._raw(np.vstack([a, extra]), np.vstack([a, extra])))
+        point = form.__dict__.setdefault("_point_member", point)
+    return point
 
 
 def _prove_by_continuation(form: Formulation, rhs: Interval, regions: list[Region], deadline: float = np.inf) -> bool:

@@ -671,6 +671,65 @@ def test_the_compiled_search_stops_at_its_limit_with_the_rest_unresolved(limit) 
         assert out.boxes <= 1 and not out.found  # checked before the first box's phases
 
 
+def _interval_robots(rng):
+    """(robot, home) of the random cases whose geometry is uncertain, and
+    the default robot at ±0.1 mm (a calibrated file's tolerances)."""
+    tol = np.full((6, 3), 1e-4)
+    wide = dataclasses.replace(default_robot(), base_tolerance=tol, platform_tolerance=tol, name="default ±0.1 mm")
+    return [(r, h) for r, h in _robots(rng) if DKSolver(r, compiled=False).form.uncertain_geometry] + [
+        (wide, make_pose([0.0, 0.0, 0.512414]))]
+
+
+@built
+def test_compiled_region_steps_match_the_numpy_reference() -> None:
+    """csrc/regions.c against regions.py on robots of uncertain geometry:
+    quadratic Krawczyk and the tightening keep an exact solution of a
+    member (Fractions, anchors at their lower ends) and agree with numpy to
+    the float noise of C; the continuation proof gives the same answer but
+    where the Perron bound is within 1e-6 of 1 (the two estimate the Perron
+    vector another way)."""
+    from gough_dk_ros.regions import _point_member, _regular, _tighten_numpy, continuation_proof
+    from gough_dk_ros.existence import quadratic_krawczyk, perron_bound
+
+    rng = np.random.default_rng(61)
+    ext = native._kernel
+    boxes, proved, border = 0, 0, 0
+    for robot, home in _interval_robots(rng):
+        form = DKSolver(robot, compiled=False).form
+        consts, point = native.constants(form), native.constants(_point_member(form))
+        for _ in range(30):
+            x = form.pose_to_x(_draw(rng, robot, home)[0])
+            exact = _exact_rhs(form, x)
+            rhs = Interval._raw(exact.lo[:9], exact.hi[:9])
+            w = 10 ** rng.uniform(-4.5, -2) * rng.uniform(0.3, 1.0, 9)
+            mid = x + rng.uniform(-0.5, 0.5, 9) * w
+            lo, hi = mid - w, mid + w
+            c = np.linalg.inv(form.jacobian(mid))
+            want = quadratic_krawczyk(form, rhs, Interval._raw(lo[None], hi[None]), mid[None], c[None])
+            klo, khi = np.empty(9), np.empty(9)
+            assert ext.quadratic_krawczyk(consts, rhs.lo, rhs.hi, lo, hi, mid, c, klo, khi)
+            for a, b in ((klo, khi), (want.lo[0], want.hi[0])):
+                assert ((a <= x) & (x <= b)).all(), robot.name
+            assert _agree(klo, want.lo[0], 1e-9) and _agree(khi, want.hi[0], 1e-9), robot.name
+            tl, th = lo.copy(), hi.copy()
+            ext.tighten_steps(consts, rhs.lo, rhs.hi, tl, th, 8, 1e9)
+            nl, nh = _tighten_numpy(form, rhs, lo[None], hi[None], np.inf)
+            for a, b in ((tl, th), (nl[0], nh[0])):
+                assert ((a <= x) & (x <= b)).all(), robot.name
+            assert _agree(tl, nl[0], 1e-7) and _agree(th, nh[0], 1e-7), robot.name
+            box = Interval._raw(lo, hi)
+            got = ext.continuation_proof(consts, point, rhs.mid(), lo, hi)
+            with native.reference_only():
+                ref = continuation_proof(form, rhs, box)
+            if got != ref:  # only at the border of the Perron test
+                m = (np.eye(9) - np.linalg.inv(form.jacobian(box.mid())) @ form.jacobian_enclosure(box)).mag()
+                assert abs(float(perron_bound(m)) - 1.0) < 1e-6 and _regular(form, box) == ref, robot.name
+                border += 1
+            proved += bool(got)
+            boxes += 1
+    assert boxes >= 90 and proved >= 20 and border <= 2, (boxes, proved, border)
+
+
 # -- the fallback -------------------------------------------------------------------
 
 

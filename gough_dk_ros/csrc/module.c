@@ -11,6 +11,7 @@
 #include "contract.h"
 #include "fastpath.h"
 #include "hulls.h"
+#include "regions.h"
 #include "rounding.h"
 #include "search.h"
 
@@ -321,6 +322,78 @@ static PyObject *py_gauss_seidel(PyObject *self, PyObject *const *args, Py_ssize
     Py_RETURN_NONE;
 }
 
+/* quadratic_krawczyk(constants, rhs_lo, rhs_hi, lo, hi, mid, c, klo, khi) -> bool:
+ * existence.quadratic_krawczyk on one box (regions.h). */
+static PyObject *py_quadratic_krawczyk(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    static const BufferSpec spec[9] = {
+        {0, "constants", COUNT(KernelConstants), 0, 0}, {1, "rhs_lo", 9, 0, 0}, {2, "rhs_hi", 9, 0, 0},
+        {3, "lo", 9, 0, 0}, {4, "hi", 9, 0, 0}, {5, "mid", 9, 0, 0}, {6, "c", 81, 0, 0},
+        {7, "klo", 9, 1, 0}, {8, "khi", 9, 1, 0},
+    };
+    Py_buffer b[9];
+    if (nargs != 9) {
+        PyErr_SetString(PyExc_TypeError, "quadratic_krawczyk(constants, rhs_lo, rhs_hi, lo, hi, mid, c, klo, khi)");
+        return NULL;
+    }
+    if (!get_buffers(args, spec, 9, b))
+        return NULL;
+    int ok = quadratic_krawczyk(b[0].buf, b[1].buf, b[2].buf, b[3].buf, b[4].buf, b[5].buf, b[6].buf, b[7].buf,
+                                b[8].buf);
+    release_buffers(b, 9);
+    return PyBool_FromLong(ok);
+}
+
+/* tighten_steps(constants, rhs_lo, rhs_hi, lo, hi, steps, seconds) -> steps made:
+ * regions.tighten_region's steps on one box (9,), in place (regions.h). */
+static PyObject *py_tighten_steps(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    static const BufferSpec spec[5] = {
+        {0, "constants", COUNT(KernelConstants), 0, 0}, {1, "rhs_lo", 9, 0, 0}, {2, "rhs_hi", 9, 0, 0},
+        {3, "lo", 9, 1, 0}, {4, "hi", 9, 1, 0},
+    };
+    Py_buffer b[5];
+    if (nargs != 7) {
+        PyErr_SetString(PyExc_TypeError, "tighten_steps(constants, rhs_lo, rhs_hi, lo, hi, steps, seconds)");
+        return NULL;
+    }
+    long steps = PyLong_AsLong(args[5]);
+    double seconds = PyFloat_AsDouble(args[6]);
+    if (PyErr_Occurred() || !get_buffers(args, spec, 5, b))
+        return NULL;
+    if (steps < 0 || steps > 1000)
+        return refuse(b, 5, "tighten_steps: expected 0 <= steps <= 1000");
+    int made;
+    Py_BEGIN_ALLOW_THREADS
+    made = tighten_steps(b[0].buf, b[1].buf, b[2].buf, b[3].buf, b[4].buf, (int)steps, seconds);
+    Py_END_ALLOW_THREADS
+    release_buffers(b, 5);
+    return PyLong_FromLong(made);
+}
+
+/* continuation_proof(constants, point_constants, target, lo, hi) -> bool:
+ * regions.continuation_proof on one box (regions.h). */
+static PyObject *py_continuation_proof(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    static const BufferSpec spec[5] = {
+        {0, "constants", COUNT(KernelConstants), 0, 0}, {1, "point_constants", COUNT(KernelConstants), 0, 0},
+        {2, "target", 9, 0, 0}, {3, "lo", 9, 0, 0}, {4, "hi", 9, 0, 0},
+    };
+    Py_buffer b[5];
+    if (nargs != 5) {
+        PyErr_SetString(PyExc_TypeError, "continuation_proof(constants, point_constants, target, lo, hi)");
+        return NULL;
+    }
+    if (!get_buffers(args, spec, 5, b))
+        return NULL;
+    int ok;
+    Py_BEGIN_ALLOW_THREADS
+    ok = continuation_proof(b[0].buf, b[1].buf, b[2].buf, b[3].buf, b[4].buf);
+    Py_END_ALLOW_THREADS
+    release_buffers(b, 5);
+    return PyBool_FromLong(ok);
+}
+
 /* newton_probe(constants, target, lo, hi, iters, x, conv, seconds): search's
  * Newton probes from the midpoints of the boxes (N, 9); x (N, 9) float64 and
  * conv (N,) uint8 are filled. */
@@ -534,6 +607,12 @@ static PyMethodDef methods[] = {
      "krawczyk_batch(constants, rhs_lo, rhs_hi, lo, hi, klo, khi, unique, seconds)"},
     {"gauss_seidel", (PyCFunction)(void (*)(void))py_gauss_seidel, METH_FASTCALL,
      "gauss_seidel(constants, rhs_lo, rhs_hi, lo, hi): one interval Gauss-Seidel step on each box, in place"},
+    {"quadratic_krawczyk", (PyCFunction)(void (*)(void))py_quadratic_krawczyk, METH_FASTCALL,
+     "quadratic_krawczyk(constants, rhs_lo, rhs_hi, lo, hi, mid, c, klo, khi) -> bool"},
+    {"tighten_steps", (PyCFunction)(void (*)(void))py_tighten_steps, METH_FASTCALL,
+     "tighten_steps(constants, rhs_lo, rhs_hi, lo, hi, steps, seconds) -> steps made"},
+    {"continuation_proof", (PyCFunction)(void (*)(void))py_continuation_proof, METH_FASTCALL,
+     "continuation_proof(constants, point_constants, target, lo, hi) -> bool"},
     {"newton_probe", (PyCFunction)(void (*)(void))py_newton_probe, METH_FASTCALL,
      "newton_probe(constants, target, lo, hi, iters, x, conv, seconds)"},
     {"solution_of", (PyCFunction)(void (*)(void))py_solution_of, METH_FASTCALL,
