@@ -717,6 +717,22 @@ def _stop(*procs: subprocess.Popen) -> list[str]:
     return outs
 
 
+def test_sim_legs_stops_quietly_on_sigint_while_publishing() -> None:
+    """Ctrl-C while the publisher thread runs: exit 0, the summary line, and
+    no error (the failed publish after the context went down is the
+    shutdown itself)."""
+    for k in range(3):
+        p = _ros_process("gough_dk_ros.ros.sim_legs", f"/quiet{os.getpid()}_{k}", "-p", "wait_for_subscribers:=0")
+        try:
+            time.sleep(1.5 + 0.2 * k)  # the thread is publishing
+            (out,) = _stop(p)
+        finally:
+            if p.poll() is None:
+                p.kill()
+        assert p.returncode == 0, out
+        assert "published" in out and "[ERROR]" not in out and "Traceback" not in out, out
+
+
 def test_freezes_of_the_node_publish_no_stop(ros) -> None:
     """The node's process frozen (SIGSTOP, 20 ms, SIGCONT) ten times while it
     tracks sim_legs at 500 Hz: no stop=true is published, poses resume

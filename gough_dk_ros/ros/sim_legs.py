@@ -775,8 +775,10 @@ def _define_node_class() -> type:
         def _run(self) -> None:
             try:
                 self._publish_loop()
-            except Exception as exc:  # the context went away under the thread (shutdown)
-                if not self._halt.is_set() and not self.finished.done():
+            except Exception as exc:
+                # a signal shuts the context down before destroy_node stops this thread: the
+                # publish that fails then is the shutdown, not an error
+                if not self._halt.is_set() and not self.finished.done() and self.context.ok():
                     self.get_logger().error(f"publisher thread stopped: {exc!r}")
             finally:
                 if not self.finished.done():
