@@ -534,12 +534,23 @@ def _missing_extra(command: str) -> str | None:
     return None
 
 
-def _check_output_paths(args: argparse.Namespace) -> str | None:
-    """Why an output path of ``replay`` cannot be written, or None: checked
-    before the run, so that a typo does not cost a whole replay."""
+def _check_bag_arguments(args: argparse.Namespace) -> str | None:
+    """Why the numbers or output paths of ``replay`` or ``play`` cannot be
+    used, or None: checked before the run, so that a typo does not cost a
+    whole replay."""
     from .textio import PLOT_FORMATS, output_problem
 
-    return (output_problem(args.plot, "--plot", endings=PLOT_FORMATS, needs="matplotlib")
+    def non_negative(option: str, value: float | None) -> str | None:
+        if value is not None and not (math.isfinite(value) and value >= 0):
+            return f"{option}: expected a finite number >= 0 (seconds), got {value!r}"
+        return None
+
+    if args.command == "play":
+        if not (math.isfinite(args.rate) and args.rate > 0):
+            return f"--rate: expected a finite number > 0, got {args.rate!r}"
+        return non_negative("--wait", args.wait)
+    return (non_negative("--reset-after", args.reset_after)
+            or output_problem(args.plot, "--plot", endings=PLOT_FORMATS, needs="matplotlib")
             or output_problem(args.out, "--out", new_folder=True))
 
 
@@ -552,15 +563,15 @@ def _run_bag_command(args: argparse.Namespace) -> int:
         return EXIT_USAGE
     from .ros import bags
 
+    why = _check_bag_arguments(args)
+    if why is not None:
+        print(f"{PROG}: {why}", file=sys.stderr)
+        return EXIT_USAGE
     try:
         if args.command == "play":
             n = bags.play(args.bag, rate=args.rate, topics=args.topics, wait_s=args.wait, clock=args.clock)
             print(f"published {n} messages" + ("" if args.clock else PLAY_CLOCK_NOTE))
             return EXIT_OK
-        why = _check_output_paths(args)
-        if why is not None:
-            print(f"{PROG}: {why}", file=sys.stderr)
-            return EXIT_USAGE
         robot_file = getattr(args, "robot", None)
         robot = load_robot(robot_file) if robot_file is not None else None
         summary = bags.replay(

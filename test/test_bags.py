@@ -325,8 +325,13 @@ def test_replay_with_resets_lists_every_episode(tmp_path, capsys):
     assert first.recovered_by in ("certify", "solve_all") and first.resumed_after_s < 0.1
     assert first.uncertified_s == pytest.approx(0.105, abs=0.011) and "nan" in first.message
     assert second.resumed_after_s is None and plain.labels[-1] == "stopped" and plain.stopped_at_end
-    res = replay(tmp_path / "in", params=PARAMS, progress=False, reset_after_s=0.0, plot=tmp_path / "r.png")
+    res = replay(tmp_path / "in", params=PARAMS, progress=False, reset_after_s=0.0, plot=tmp_path / "r.png",
+                 out_bag=tmp_path / "out")
     assert [e.reason for e in res.episodes] == ["invalid_input", "no_solution"]
+    # the NaN samples stay rejected with resets too, each sample is counted once, each pose written once
+    assert res.counts["rejected"] == plain.counts["rejected"] == 20 and sum(res.counts.values()) == 200
+    poses = [t for t, _ in read_all(tmp_path / "out")["/pose"]]
+    assert len(poses) == len(set(poses)) == res.counts["unique"]
     assert res.episodes[0].start_s == pytest.approx(0.32, abs=0.011) and res.episodes[1].start_s == pytest.approx(0.7, abs=0.011)
     assert res.episodes[1].recovered_by == "reset" and res.episodes[1].resumed_after_s < 0.02
     assert res.labels[-1] == "unique" and not res.stopped_at_end

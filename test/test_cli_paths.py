@@ -103,3 +103,16 @@ def test_a_reader_that_goes_away_stops_the_command_quietly(capsys, tmp_path, arg
     home = json.dumps({"position": [0, 0, 0.512414], "orientation": [0, 0, 0, 1]}) + "\n"
     assert main(argv, stdin=io.StringIO(home), stdout=_GoneReader()) == 1
     assert "Traceback" not in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["replay", "BAG", "--reset-after", "-1"], "--reset-after: expected a finite number >= 0"),
+    (["replay", "BAG", "--reset-after", "nan"], "--reset-after: expected a finite number >= 0"),
+    (["play", "BAG", "--wait", "-5"], "--wait: expected a finite number >= 0"),
+    (["play", "BAG", "--rate", "0"], "--rate: expected a finite number > 0"),
+    (["play", "BAG", "--rate", "inf"], "--rate: expected a finite number > 0"),
+])
+def test_bag_command_numbers_are_checked_before_the_bag(capsys, not_a_bag, argv, message) -> None:
+    assert main([not_a_bag if a == "BAG" else a for a in argv]) == 2
+    err = capsys.readouterr().err
+    assert message in err and "metadata.yaml" not in err, err
