@@ -25,7 +25,7 @@ from .search import (
 )
 
 __all__ = [
-    "Region", "RegionOutcome", "RegionEnds", "solution_regions", "continuation_proof", "tighten_region",
+    "Region", "RegionOutcome", "RegionEnds", "solution_regions", "continuation_proof", "tighten_region", "prove_isolated",
     "DEFAULT_REGION_PRECISION",
 ]
 
@@ -277,6 +277,30 @@ def continuation_proof(form: Formulation, rhs: Interval, box: Interval) -> bool:
         return False
     an = analyse(point, Interval._raw(t, t), x)
     return an.existence is not None and bool(an.existence.subset(box).all())
+
+
+def prove_isolated(form: Formulation, rhs: Interval, box: Interval, deadline: float = np.inf) -> Interval | None:
+    """An enclosure of exactly one solution of every member of the family
+    in ``box`` (one (9,) box), or None. Needs nothing about the rest of the
+    search (unlike :func:`_prove_by_continuation`'s condition 1):
+
+    1. :func:`tighten_region` encloses every member's solutions in ``box``
+       in ``T``; ``T`` inside the interior of ``box`` puts none on its
+       boundary;
+    2. :func:`continuation_proof`: the Jacobian is regular on ``box`` for
+       every member (at most one solution each) and the midpoint member
+       has a certified solution in it.
+
+    The members with a solution in ``box`` then form an open set (the
+    implicit function theorem at an interior solution, 1-2) and a closed
+    one (``box`` is compact), so, the family's box being connected, every
+    member has exactly one solution in ``box``, and it lies in ``T``."""
+    if time.perf_counter() > deadline or not continuation_proof(form, rhs, box):
+        return None
+    lo, hi = tighten_region(form, rhs, box, deadline)
+    if box_empty(lo, hi).any() or not bool(((lo[0] > box.lo) & (hi[0] < box.hi)).all()):
+        return None
+    return Interval._raw(lo[0], hi[0])
 
 
 def _point_member(form: Formulation) -> Formulation:

@@ -24,7 +24,7 @@ from .interval import Interval
 from .kinematics import Pose, cos_enclosure, make_pose
 from .results import CertifyResult, Proof, RegionStatus, RegionsResult, SolutionRegion, SolveAllResult, Verdict
 from .robot import Robot, default_robot
-from .regions import DEFAULT_REGION_PRECISION, Region, continuation_proof, solution_regions, tighten_region
+from .regions import DEFAULT_REGION_PRECISION, Region, continuation_proof, prove_isolated, solution_regions, tighten_region
 from .search import Found, SearchSettings, branch_and_prune, check_consistency
 
 __all__ = [
@@ -334,6 +334,7 @@ class DKSolver:
         domain = self.form.search_domain(rhs)
         out = branch_and_prune(self.form, rhs, domain, filt=filt, settings=self.settings,
                                deadline=_search_deadline(t0, budget))
+        self._prove_unproved(rhs, out, _search_deadline(t0, budget))
         kept, straddle = [], 0
         for f in out.found:
             v = filt.evaluate(f.existence) if filt.size else None
@@ -350,14 +351,33 @@ class DKSolver:
         elif out.timed_out:
             reason = f"time budget of {budget:g} s exhausted"
         else:
+            why = ("too wide for the existence tests over the geometry, or near a singularity"
+                   if self.form.uncertain_geometry else "near a singularity")
             reason = (
                 f"{out.n_unresolved} unresolved boxes, {len(out.unproved)} solution regions whose existence "
-                f"could not be proved (near a singularity), {straddle} on a filter boundary, {out.ambiguous} ambiguous"
+                f"could not be proved ({why}), {straddle} on a filter boundary, {out.ambiguous} ambiguous"
             )
         unresolved = out.n_unresolved + len(out.unproved) + straddle + out.ambiguous
         timed_out = not complete and out.timed_out
         return SolveAllResult(tuple(sols), complete, unresolved, time.perf_counter() - t0, out.boxes, reason, timed_out)
 
+
+    def _prove_unproved(self, rhs: Interval, out, deadline: float) -> None:
+        """The search's unproved cubes that hold exactly one solution of every
+        member, by :func:`~gough_dk_ros.regions.prove_isolated`, become
+        solutions (proof: continuation). A cube that meets another known box
+        stays unproved (its solution may be that one)."""
+        keep = []
+        for u in out.unproved:
+            boxes = [g.existence for g in out.found] + [r for v in out.unproved if v is not u for r in v.regions]
+            e = None
+            if len(u.regions) == 1 and all(u.regions[0].intersect(b).is_empty().any() for b in boxes):
+                e = prove_isolated(self.form, rhs, u.regions[0], deadline)
+            if e is None:
+                keep.append(u)
+            else:
+                out.found.append(Found(e, list(u.regions), Proof.CONTINUATION, Proof.CONTINUATION, u.x))
+        out.unproved[:] = keep
 
     @_quiet
     def solve_regions(

@@ -329,6 +329,36 @@ def test_calibrate_then_certify_with_the_output_file(tmp_path) -> None:
         assert np.all((pb[:, 0] <= pose.position) & (pose.position <= pb[:, 1]))
 
 
+def test_the_calibrated_file_localises_and_tracks_with_default_parameters(tmp_path) -> None:
+    """The README's recipe, then what the node does with the file and its
+    default parameters: solve_all at the first sample (platform above the
+    base, joint limits) proves exactly one pose, by continuation over the
+    file's tolerances, and a replay of the true robot's trajectory is unique
+    throughout, but for a sample cut short by its budget, with the truth
+    inside every bound."""
+    from gough_dk_ros.ros.bags import replay, write_sim_bag
+    from gough_dk_ros.ros.sim_legs import LegSimulator, SimConfig
+    from gough_dk_ros.tracker import TrackerConfig
+
+    out = tmp_path / "calibrated.yaml"
+    code, summary = run_cli("calibrate", str(EXAMPLE), "--initial", str(REPO / "gough_dk_ros/data/default_robot.yaml"),
+                            "--radius", "0.0001", "-o", str(out), "--no-progress")
+    assert code == 0, summary
+    cal, truth = load_robot(out), load_robot(EXAMPLE_TRUTH)
+    cfg = TrackerConfig()
+    home = make_pose([0.0, 0.0, 0.512414])
+    res = DKSolver(cal).solve_all(inverse_kinematics(truth, home), above_base=cfg.above_base, joint_limits=cfg.joint_limits)
+    assert res.complete and len(res.solutions) == 1, res.reason
+    (sol,) = res.solutions
+    assert sol.certificate.existence_proof.value == "continuation"
+    assert np.all((sol.position_bounds[:, 0] <= home.position) & (home.position <= sol.position_bounds[:, 1]))
+    write_sim_bag(tmp_path / "bag", LegSimulator(truth, SimConfig(rate_hz=200.0), 1_700_000_000_000_000_000), 1.0)
+    summary = replay(tmp_path / "bag", robot=cal, progress=False)
+    # a sample whose certify ran out of the 4 ms budget on a busy machine is ridden out, not a stop
+    assert summary.counts["unique"] >= 196 and set(summary.counts) <= {"unique", "undecided"}, summary.format()
+    assert summary.episodes == () and summary.truth_inside is True, summary.format()
+
+
 def test_yaml_csv_and_bag_inputs_give_the_same_records(tmp_path) -> None:
     from gough_dk_ros.ros.bagio import BagWriter
     from gough_dk_ros.ros.sim_legs import sample_messages

@@ -341,3 +341,29 @@ def test_solve_regions_of_a_321_robot_whose_triangle_can_degenerate() -> None:
         assert res.regions
         for g in res.regions:
             assert (g.rotation.lo >= -1).all() and (g.rotation.hi <= 1).all()
+
+
+def test_solve_all_proves_an_isolated_region_by_continuation_and_encloses_every_member() -> None:
+    """±0.1 mm on every coordinate: solve_all with the tracker's filters
+    proves the one pose by continuation (regions.prove_isolated), and the
+    solution of each of 40 geometries drawn in the tolerance boxes (their
+    own readings within the sensor error) lies in its enclosure."""
+    robot = _gough_with_tolerance(1e-4)
+    solver = DKSolver(robot)
+    pose = make_pose([0.004, -0.003, 0.515], [0.01, -0.02, 0.03, 1.0])
+    readings = inverse_kinematics(robot, pose)
+    res = solver.solve_all(readings, above_base=True, joint_limits=True)
+    assert res.complete and len(res.solutions) == 1, res.reason
+    (sol,) = res.solutions
+    assert sol.certificate.existence_proof.value == "continuation"
+    rng = np.random.default_rng(12)
+    lo, hi = sol.position_bounds[:, 0], sol.position_bounds[:, 1]
+    for _ in range(40):
+        true = dataclasses.replace(robot, base_points=np.asarray(robot.base_points) + rng.uniform(-1e-4, 1e-4, (6, 3)),
+                                   platform_points=np.asarray(robot.platform_points) + rng.uniform(-1e-4, 1e-4, (6, 3)) * [1, 1, 0],
+                                   base_tolerance=np.zeros((6, 3)), platform_tolerance=np.zeros((6, 3)))
+        # the member's pose with these readings: the pose whose true lengths equal them, to the sensor error
+        member = DKSolver(true).certify(readings, center=pose, linear_radius=0.005, angular_radius=0.02, budget_s=5)
+        assert member.status is Verdict.UNIQUE, member.reason
+        mlo, mhi = member.position_bounds[:, 0], member.position_bounds[:, 1]
+        assert np.all((lo <= mlo) & (mhi <= hi)), (mlo, mhi, lo, hi)
