@@ -210,14 +210,15 @@ class DKSolver:
             return done(Verdict.UNIQUE, inside, "one certified solution; the rest of the ball is excluded", proofs, out.boxes)
         if complete:
             return done(Verdict.NONE, [], "every box of the ball was excluded", proofs, out.boxes)
-        f = self._by_continuation(rhs, box, out, inside, straddle, deadline)
+        f, late = self._by_continuation(rhs, box, out, inside, straddle, deadline)
         if f is not None:
             return done(
                 Verdict.UNIQUE, [f], "one solution region: regular Jacobian on it for every geometry and length, "
                 "the rest of the ball excluded, one member certified (continuation)",
                 proofs + [Proof.CONTINUATION], out.boxes,
             )
-        if out.timed_out:
+        timed_out = out.timed_out or late
+        if timed_out:  # also a continuation proof the budget left no time for: time alone, not the robot
             reason = f"time budget of {budget:g} s exhausted ({out.boxes} boxes)"
         elif straddle:
             reason = "a solution lies on the boundary of the ball"
@@ -231,28 +232,40 @@ class DKSolver:
             reason = f"{len(out.unproved)} solution region(s) whose existence is not provable {where}"
         else:
             reason = f"{out.n_unresolved} boxes unresolved at the minimum width (near a singularity)"
-        return done(Verdict.UNDECIDED, [], reason, proofs, out.boxes, False, out.timed_out)
+        return done(Verdict.UNDECIDED, [], reason, proofs, out.boxes, False, timed_out)
 
-    def _by_continuation(self, rhs: Interval, box: Interval, out, inside, straddle, deadline: float = math.inf) -> Found | None:
+    def _by_continuation(self, rhs: Interval, box: Interval, out, inside, straddle,
+                         deadline: float = math.inf) -> tuple[Found | None, bool]:
         """UNIQUE when the search left exactly one unproved cube ``U``
         strictly inside the ball's box and excluded everything else: no
         solution of any member can leave ``U`` (the rest of the connected box
         is empty), so :func:`~gough_dk_ros.regions.continuation_proof` (a
         regular Jacobian on ``U``, one member certified in it) gives exactly
         one solution in ``U`` for every geometry and length vector. Its
-        enclosure is ``U`` tightened by :func:`~gough_dk_ros.regions.tighten_region`."""
-        if out.timed_out or out.unresolved or out.ambiguous or straddle or inside or len(out.unproved) != 1:
-            return None
+        enclosure is ``U`` tightened by :func:`~gough_dk_ros.regions.tighten_region`.
+        Returns the solution or None, and whether the budget left no time to
+        try."""
+        if not self._continuable(box, out, inside, straddle):
+            return None, False
         if time.perf_counter() > deadline:  # the proof below takes milliseconds: none after the deadline
-            return None
+            return None, True
         (u,) = out.unproved[0].regions
-        if not (bool(u.interior(box).all()) and continuation_proof(self.form, rhs, u)):
-            return None
+        if not continuation_proof(self.form, rhs, u):
+            return None, False
         lo, hi = tighten_region(self.form, rhs, u, deadline)
         if bool((lo > hi).any()):
-            return None  # cannot happen after a certified member solution; refuse rather than guess
+            return None, False  # cannot happen after a certified member solution; refuse rather than guess
         e = Interval._raw(lo[0], hi[0])
-        return Found(e, [u], Proof.CONTINUATION, Proof.CONTINUATION, out.unproved[0].x)
+        return Found(e, [u], Proof.CONTINUATION, Proof.CONTINUATION, out.unproved[0].x), False
+
+    @staticmethod
+    def _continuable(box: Interval, out, inside, straddle) -> bool:
+        """The search left what :meth:`_by_continuation` can decide: one
+        unproved cube, strictly inside the ball's box, and nothing else."""
+        if out.timed_out or out.unresolved or out.ambiguous or straddle or inside or len(out.unproved) != 1:
+            return False
+        regions = out.unproved[0].regions
+        return len(regions) == 1 and bool(regions[0].interior(box).all())
 
     # -- solve_all ----------------------------------------------------------
     def filters(self, rhs: Interval, *, above_base: bool, joint_limits: bool) -> LinearFilter:

@@ -367,3 +367,30 @@ def test_solve_all_proves_an_isolated_region_by_continuation_and_encloses_every_
         assert member.status is Verdict.UNIQUE, member.reason
         mlo, mhi = member.position_bounds[:, 0], member.position_bounds[:, 1]
         assert np.all((lo <= mlo) & (mhi <= hi)), (mlo, mhi, lo, hi)
+
+
+def test_a_budget_that_ends_before_the_continuation_proof_is_a_time_out(monkeypatch) -> None:
+    """The search left one region for the continuation proof, but the
+    budget ran out first: undecided by time alone (a soft cause for the
+    tracker), not "existence not provable" (a hard one)."""
+    import math
+    import time
+
+    import gough_dk_ros.solver as solver_module
+
+    real = solver_module.branch_and_prune
+
+    def late(*args, deadline=math.inf, **kwargs):
+        out = real(*args, **kwargs)  # the whole search, then past the deadline
+        while time.perf_counter() <= deadline:
+            time.sleep(1e-3)
+        return out
+
+    robot = _gough_with_tolerance(1e-4)
+    solver = DKSolver(robot)
+    home = make_pose([0.0, 0.0, 0.512414])
+    lengths = inverse_kinematics(robot, home)
+    assert solver.certify(lengths, center=home, linear_radius=5e-3, angular_radius=5e-3).status is Verdict.UNIQUE
+    monkeypatch.setattr(solver_module, "branch_and_prune", late)
+    res = solver.certify(lengths, center=home, linear_radius=5e-3, angular_radius=5e-3, budget_s=0.02)
+    assert res.status is Verdict.UNDECIDED and res.timed_out and "time budget" in res.reason, res.reason
