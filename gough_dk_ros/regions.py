@@ -119,6 +119,12 @@ passes give a selected hull 1.2 % wider than Table 2's 3B row in y3, those
 of 2 passes 1.0 %."""
 
 
+_POST_S_PER_LEAF = 4e-5
+"""What a leaf costs after the search, at most: grouping (about 20 µs a leaf
+at 20,000 leaves) and the regions' results. The search stops that much
+earlier, so that a time-out keeps the regions it found within the budget."""
+
+
 class RegionEnds(Ends):
     """:func:`solution_regions`' strategy: 2B filtering, a Krawczyk proof
     makes a region (the boxes stay as they are: parametric Krawczyk only
@@ -151,6 +157,10 @@ class RegionEnds(Ends):
     def give_up(self, b: Boxes, stack: list[Boxes]) -> None:
         self.out.timed_out = True
         self.rest = [b, *stack]
+
+    def reserve(self) -> float:
+        """Time for the hulls and the regions' results of the leaves so far."""
+        return _POST_S_PER_LEAF * sum(len(x) for x in self.leaf_lo)
 
 
 def _solution_regions(form, rhs, domain, filt, precision, consistency, s, deadline) -> RegionOutcome:

@@ -500,6 +500,11 @@ class Ends:
         boxes open."""
         raise NotImplementedError
 
+    def reserve(self) -> float:
+        """Seconds the strategy needs after the loop to make its result from
+        what the loop found (the loop stops that much before its deadline)."""
+        return 0.0
+
 
 _GS_STEPS = 6  # Gauss-Seidel steps on a box after 2B (csrc/search.c GS_ITERS), while each
 _GS_PROGRESS = 0.7  # shrinks it to at most this share of its width (GS_PROGRESS)
@@ -525,21 +530,22 @@ def prune(form: Formulation, rhs: Interval, domain: Interval, ends: Ends, s: Sea
     (``ends.probe``), tries Krawczyk on the boxes narrower than
     ``s.krawczyk_width`` (proofs go to ``ends.proved``), hands the boxes no
     wider than ``ends.leaf_width`` to ``ends.leaves`` and bisects the rest.
-    Past ``deadline`` (checked between phases; each phase is sound to skip)
-    or ``s.max_boxes`` the open boxes go to ``ends.give_up``. Returns the
+    Past ``deadline`` less ``ends.reserve()`` (checked between phases; each
+    phase is sound to skip) or ``s.max_boxes`` the open boxes go to
+    ``ends.give_up``. Returns the
     number of boxes processed."""
     stack = [Boxes(domain.lo[None].copy(), domain.hi[None].copy(), np.zeros(1, int), np.full(1, np.inf))]
     boxes = 0
     per_box = _ROUND_S_PER_BOX
-    late = lambda: time.perf_counter() > deadline  # noqa: E731
+    late = lambda: time.perf_counter() > deadline - ends.reserve()  # noqa: E731
     while stack:
         b = stack.pop()
         t_round = time.perf_counter()
-        batch = _batch_size(s.batch, deadline, t_round, per_box)
+        batch = _batch_size(s.batch, deadline - ends.reserve(), t_round, per_box)
         if len(b) > batch:  # split the batch, keep the rest for later
             stack.append(b.take(slice(batch, None)))
             b = b.take(slice(batch))
-        if t_round > deadline or boxes >= s.max_boxes:
+        if t_round > deadline - ends.reserve() or boxes >= s.max_boxes:
             ends.give_up(b, stack)
             break
         boxes += len(b)

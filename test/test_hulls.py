@@ -71,6 +71,8 @@ def test_the_grouping_is_the_definition_on_random_boxes() -> None:
 
 @built
 def test_compiled_grouping_equals_the_numpy_reference() -> None:
+    """The compiled grouping (a sweep and union-find) and the reference (box
+    by box) find the same groups, numbered alike, on 2,000 random sets."""
     rng = np.random.default_rng(6)
     for _ in range(2000):
         n, d = int(rng.integers(1, 200)), int(rng.integers(1, 10))

@@ -394,3 +394,19 @@ def test_a_budget_that_ends_before_the_continuation_proof_is_a_time_out(monkeypa
     monkeypatch.setattr(solver_module, "branch_and_prune", late)
     res = solver.certify(lengths, center=home, linear_radius=5e-3, angular_radius=5e-3, budget_s=0.02)
     assert res.status is Verdict.UNDECIDED and res.timed_out and "time budget" in res.reason, res.reason
+
+
+def test_a_time_out_keeps_the_regions_it_found_and_the_budget() -> None:
+    """Grandon's example at precision 0.002 (2B) needs more than 1 s: the
+    time-out keeps the regions the search made (it used to merge them all
+    into one hull while grouping tens of thousands of leaves past the
+    budget), every nominal solution inside one of them, within the budget."""
+    g = grandon_321()
+    pd = np.asarray(g.platform_distances).mean(axis=1)
+    sols = solve_321(np.asarray(g.base_points)[None], np.asarray(GRANDON_321_READINGS)[None], pd[None])[0]
+    sols = sols[np.isfinite(sols).all(axis=1)]
+    res = DKSolver(g).solve_regions(GRANDON_321_READINGS, precision=0.002, consistency="2B", budget_s=1.0)
+    assert not res.complete and "exhausted" in res.reason and len(res.regions) > 8, (len(res.regions), res.reason)
+    for x in sols:
+        assert any(((r.bpoints.lo.ravel() <= x) & (x <= r.bpoints.hi.ravel())).all() for r in res.regions)
+    assert res.time_s <= 1.1, res.time_s  # the budget's 10 % (bench_budget.py measures the distribution)

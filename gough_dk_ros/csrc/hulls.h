@@ -1,7 +1,10 @@
 /*
  * Regions from the leaves of a search: the twin of gough_dk_ros/hulls.py
- * (_hull_groups), step for step and in the same order, so that both number
- * the groups alike. Comparisons and min/max only: no rounding.
+ * (_hull_groups). The grouping is unique (the finest one into pairwise
+ * disjoint hulls), so both find the same groups and number them alike,
+ * in order of first appearance; the C finds them in O(n log n + pairs)
+ * (a sweep and union-find), the reference box by box. Comparisons and
+ * min/max only: no rounding.
  */
 #ifndef GOUGH_DK_HULLS_H
 #define GOUGH_DK_HULLS_H
@@ -12,7 +15,7 @@
 typedef struct {
     double *glo, *ghi;  /* (n, d) group hulls */
     unsigned char *alive; /* (n,) */
-    int64_t *parent, *owner, *hits; /* (n,) each */
+    int64_t *parent, *owner, *hits, *live, *ids; /* (n,) each (hulls.c says what for) */
 } HullWork;
 
 /* Group n boxes (n, d) as hulls._hull_groups does; labels (n,) get each

@@ -508,7 +508,9 @@ static PyObject *py_hull_groups(PyObject *self, PyObject *const *args, Py_ssize_
     w.parent = PyMem_RawMalloc(sizeof(int64_t) * (size_t)n);
     w.owner = PyMem_RawMalloc(sizeof(int64_t) * (size_t)n);
     w.hits = PyMem_RawMalloc(sizeof(int64_t) * (size_t)n);
-    if (w.glo && w.ghi && w.alive && w.parent && w.owner && w.hits) {
+    w.live = PyMem_RawMalloc(sizeof(int64_t) * (size_t)n);
+    w.ids = PyMem_RawMalloc(sizeof(int64_t) * (size_t)n);
+    if (w.glo && w.ghi && w.alive && w.parent && w.owner && w.hits && w.live && w.ids) {
         int64_t g;
         Py_BEGIN_ALLOW_THREADS
         g = hull_groups(l.buf, h.buf, (int64_t)n, d, lab.buf, &w);
@@ -523,6 +525,8 @@ static PyObject *py_hull_groups(PyObject *self, PyObject *const *args, Py_ssize_
     PyMem_RawFree(w.parent);
     PyMem_RawFree(w.owner);
     PyMem_RawFree(w.hits);
+    PyMem_RawFree(w.live);
+    PyMem_RawFree(w.ids);
 done:
     PyBuffer_Release(&l);
     PyBuffer_Release(&h);

@@ -39,6 +39,7 @@ enum { K_KIND = 0, K_ELO = 1, K_EHI = 10, K_NREG = 19, K_REG = 20, K_X = 56, K_P
 #define NEWTON_TOL 1e-14     /* existence.newton's default tol */
 #define TIGHTEN_STEPS 3      /* _certify_box: tighten(..., steps=3) */
 #define REGION_CUBE 1.5      /* search._REGION_CUBE */
+#define ROUND_S_PER_BOX 2e-5 /* search._ROUND_S_PER_BOX: the least a box of a round is taken to cost */
 #define GS_ITERS 6           /* Gauss-Seidel steps on a box, while each shrinks it ... */
 #define GS_PROGRESS 0.7      /* ... to at most this share of its width */
 
@@ -746,8 +747,12 @@ void point_search(SearchProblem *p, SearchResult *r)
     Batch work = {p->work, 0, p->work_capacity}, children = {p->children, 0, p->children_capacity};
     append(&u, &children, p->domain_lo, p->domain_hi, 0.0, RD_INF);
     push_batch(&u, &children);
+    double per_box = ROUND_S_PER_BOX;
     while (u.n_batches > 0) {
-        pop_batch(&u, &work, p->batch);
+        /* [search._batch_size] fewer boxes when the time left is shorter than a batch takes */
+        double t_round = monotonic_s(), fit = (u.deadline - t_round) / per_box;
+        pop_batch(&u, &work, fit < 1.0 ? 1 : (fit < (double)p->batch ? (long)fit : p->batch));
+        long popped = work.n;
         if (late(&u) || r->boxes >= p->max_boxes || r->overflow) {
             give_up(&u, &work);
             break;
@@ -814,6 +819,9 @@ void point_search(SearchProblem *p, SearchResult *r)
             give_up(&u, &work);
             break;
         }
+        /* the measured cost per box of this round, its fixed cost included */
+        double cost = (monotonic_s() - t_round) / (double)popped;
+        per_box = cost > ROUND_S_PER_BOX ? cost : ROUND_S_PER_BOX;
     }
     if (r->overflow && !r->timed_out)
         give_up(&u, NULL);
