@@ -59,10 +59,22 @@ __all__ = [
 CONSISTENCIES = ("2B", "3B")
 """The filtering levels: HC4 with the shared-point equations, or 3B on top."""
 
+def json_repr(value) -> str:
+    """``value`` as JSON writes it, when it can (else Python's repr)."""
+    import json
+
+    try:
+        return json.dumps(value)
+    except (TypeError, ValueError):
+        return repr(value)
+
+
 def check_consistency(value, error: type[Exception] = ValueError) -> str:
     """``value`` if it is one of :data:`CONSISTENCIES`, else raise ``error``."""
-    if value not in CONSISTENCIES:
-        raise error(f"consistency must be '2B' or '3B', got {value!r}")
+    if not isinstance(value, str) or value not in CONSISTENCIES:
+        # as the JSON lines and the YAML files write them: null, true, false, "3b"
+        shown = {"None": "null", "True": "true", "False": "false"}.get(repr(value), json_repr(value))
+        raise error(f"consistency must be \"2B\" or \"3B\", got {shown}")
     return value
 
 

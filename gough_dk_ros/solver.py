@@ -147,9 +147,7 @@ class DKSolver:
         cover the box, branch-and-prune over it.
         """
         t0 = time.perf_counter()
-        budget = DEFAULT_CERTIFY_BUDGET_S if budget_s is None else float(budget_s)
-        if not (math.isfinite(budget) and budget > 0):
-            raise InputError("budget_s must be a finite positive number of seconds")
+        budget = _budget(budget_s, DEFAULT_CERTIFY_BUDGET_S)
         for name, v in (("linear_radius", linear_radius), ("angular_radius", angular_radius)):
             if not (isinstance(v, (int, float, np.floating)) and math.isfinite(v) and v >= 0):
                 raise InputError(f"{name} must be a finite number >= 0, got {v!r}")
@@ -162,6 +160,8 @@ class DKSolver:
             if r is not None and e is not None and c is not None:
                 fp = self._compiled(r, e, c, lin, ang)
         if fp is None:
+            if _centre(center) is None:
+                raise InputError(f"center must be a Pose (position (3,), orientation (4,)), got {type(center).__name__}")
             center = make_pose(center.position, center.orientation)
             r, e = self._readings(lengths, errors)
             with np.errstate(all="ignore"):  # the interval layer handles inf and 0 * inf
@@ -336,9 +336,7 @@ class DKSolver:
         incomplete.
         """
         t0 = time.perf_counter()
-        budget = DEFAULT_SOLVE_ALL_BUDGET_S if budget_s is None else float(budget_s)
-        if not (math.isfinite(budget) and budget > 0):
-            raise InputError("budget_s must be a finite positive number of seconds")
+        budget = _budget(budget_s, DEFAULT_SOLVE_ALL_BUDGET_S)
         rhs, r, e = self._rhs(lengths, errors)
         why = self.out_of_range(r, e)
         if why:
@@ -416,9 +414,7 @@ class DKSolver:
         error box).
         """
         t0 = time.perf_counter()
-        budget = DEFAULT_SOLVE_ALL_BUDGET_S if budget_s is None else float(budget_s)
-        if not (math.isfinite(budget) and budget > 0):
-            raise InputError("budget_s must be a finite positive number of seconds")
+        budget = _budget(budget_s, DEFAULT_SOLVE_ALL_BUDGET_S)
         if not (isinstance(precision, (int, float, np.floating)) and math.isfinite(precision) and precision > 0):
             raise InputError(f"precision must be a finite number > 0, got {precision!r}")
         check_consistency(consistency, InputError)
@@ -489,6 +485,17 @@ def _search_deadline(t0: float, budget: float, reserve: float = _RESULT_RESERVE_
     """The search's deadline: the budget less the results' reserve (at most
     a quarter of the budget)."""
     return t0 + budget - min(reserve, 0.25 * budget)
+
+
+def _budget(budget_s, default: float) -> float:
+    """``budget_s`` (seconds) checked, or ``default`` for None."""
+    if budget_s is None:
+        return default
+    if isinstance(budget_s, bool) or not isinstance(budget_s, (int, float, np.integer, np.floating)):
+        raise InputError(f"budget_s must be a number of seconds, got {budget_s!r}")
+    if not (math.isfinite(budget_s) and budget_s > 0):
+        raise InputError(f"budget_s must be a finite positive number of seconds, got {budget_s!r}")
+    return float(budget_s)
 
 
 def _six(values) -> np.ndarray | None:

@@ -1121,3 +1121,20 @@ def test_readme_yaml_example_is_grandon_321() -> None:
     d.update(leg_length_range=[0.5, 1.5], sensor_error=0.005, name="grandon_321",
              leg_offsets=[0.0] * 6)
     assert Robot.from_dict(d) == grandon_321()
+
+
+@pytest.mark.parametrize("key, value", [
+    ("base_points", [[1e308, 0.0, 0.0]] + [[0.1, 0.0, 0.0]] * 5),
+    ("base_tolerance", 1e308),
+    ("leg_length_range", [0.45, 1e308]),
+    ("sensor_error", 2e3),
+])
+def test_numbers_beyond_any_robot_are_refused_by_name(key, value) -> None:
+    """A 1e308 coordinate or range used to load with numpy overflow warnings,
+    and the errors came later and blamed the pose ("undecided near a
+    singularity"): the file's key is named instead."""
+    d = valid_dict()
+    d[key] = value
+    with raises_on(key) as exc:
+        Robot.from_dict(d)
+    assert "within ±1000" in str(exc.value)

@@ -256,6 +256,10 @@ def test_bad_lengths_raise(default_solver: DKSolver, lengths, match: str) -> Non
         ({"angular_radius": -0.1}, "angular_radius"),
         ({"budget_s": 0.0}, "budget_s"),
         ({"budget_s": float("inf")}, "budget_s"),
+        ({"budget_s": "1"}, "budget_s must be a number of seconds, got '1'"),
+        ({"budget_s": True}, "budget_s must be a number of seconds"),
+        ({"center": None}, "center must be a Pose"),
+        ({"center": [0, 0, 0.5]}, "center must be a Pose"),
     ],
 )
 def test_bad_certify_arguments_raise(default_solver: DKSolver, kwargs, match: str) -> None:

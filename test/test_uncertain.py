@@ -212,6 +212,10 @@ def test_bad_region_options() -> None:
         s.solve_regions(GRANDON_321_READINGS, precision=float("nan"))
     with pytest.raises(ValueError, match="consistency"):
         SearchSettings(consistency="3b")
+    for value, shown in ((None, "null"), (True, "true"), ("3b", '"3b"')):  # as the JSON and YAML inputs write them
+        with pytest.raises(InputError) as exc:
+            s.solve_regions(GRANDON_321_READINGS, consistency=value)
+        assert str(exc.value) == f'consistency must be "2B" or "3B", got {shown}'
 
 
 def test_settings_pin_defaults() -> None:

@@ -97,6 +97,11 @@ def _load(args: argparse.Namespace):
                          angle=args.angle_error)
 
 
+_NAMES = ("a_x", "a_y", "a_z", "b_x", "b_y", "b_z", "l")
+_HEADER = " " * 18 + " ".join(f"{n:>8}" for n in _NAMES) + "   iterations, time"
+"""The per-leg table's header: the certified radius of each parameter [µm]."""
+
+
 def _row(o) -> str:
     if o.box is None:
         return f"  leg {o.leg + 1}: INCONSISTENT after {o.iterations} iterations ({o.time_s:.2f} s)"
@@ -133,8 +138,8 @@ def run(args: argparse.Namespace, out=None) -> int:
                 print(_row(o), file=sys.stderr, flush=True)
 
         if not args.no_progress:
-            print(f"calibrating {robot.name!r} from {len(m)} records of {m.source}:   a_x a_y a_z b_x b_y b_z l",
-                  file=sys.stderr, flush=True)
+            print(f"calibrating {robot.name!r} from {len(m)} records of {m.source}", file=sys.stderr)
+            print(_HEADER, file=sys.stderr, flush=True)
         result = calibrate(robot, m, radius=args.radius, settings=settings, progress=progress)
         summary = result.summary()
         if not result.consistent:

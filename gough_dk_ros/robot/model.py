@@ -153,8 +153,16 @@ def _nested_reals(value: Any, name: str, index: tuple[int, ...]) -> Any:
     return _check_real(value, name, f"entry {where}: " if where else "")
 
 
-def _as_float_array(value: Any, name: str, shape: tuple[int, ...], what: str) -> np.ndarray:
-    """Convert ``value`` into a fresh float64 array of ``shape``, finite everywhere.
+MAX_MAGNITUDE = 1e3
+"""The largest magnitude of a robot file's number (m, or rad): a kilometre is
+beyond any parallel robot, and far larger numbers overflow the interval
+computations (a 1e308 coordinate squared), whose errors would then blame
+the pose instead of the file."""
+
+
+def _as_float_array(value: Any, name: str, shape: tuple[int, ...], what: str, bounded: bool = True) -> np.ndarray:
+    """Convert ``value`` into a fresh float64 array of ``shape``, finite
+    everywhere and (``bounded``: not a direction) within ±:data:`MAX_MAGNITUDE`.
 
     Parameters
     ----------
@@ -188,6 +196,8 @@ def _as_float_array(value: Any, name: str, shape: tuple[int, ...], what: str) ->
     if arr.shape != shape:
         raise ModelError(name, f"expected {what} (shape {shape}), got shape {arr.shape}")
     _refuse_first(arr, ~np.isfinite(arr), name, "; every value must be finite")
+    if bounded:
+        _refuse_first(arr, np.abs(arr) > MAX_MAGNITUDE, name, f"; every value must be within ±{MAX_MAGNITUDE:g} (metres or radians)")
     return arr
 
 
@@ -205,6 +215,8 @@ def _as_finite_scalar(value: Any, name: str) -> float:
     x = _check_real(value, name, "")
     if not math.isfinite(x):
         raise ModelError(name, f"must be finite, got {x!r}")
+    if abs(x) > MAX_MAGNITUDE:
+        raise ModelError(name, f"must be within ±{MAX_MAGNITUDE:g} (metres or radians), got {x!r}")
     return x
 
 
@@ -568,7 +580,7 @@ class Robot:
         angle: float | None = None
         if axes_given:
             axes = _as_float_array(
-                self.base_joint_axes, "base_joint_axes", (6, 3), "6 vectors of 3 components"
+                self.base_joint_axes, "base_joint_axes", (6, 3), "6 vectors of 3 components", bounded=False
             )
             # scaled by the largest component first: a component near the
             # largest double would overflow the plain norm to inf and turn the
