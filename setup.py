@@ -1,6 +1,6 @@
 """setuptools shim for colcon (ament_python); pip reads pyproject.toml too.
 
-The metadata, packages and console scripts (``gough-dk``, ``dk_node``,
+The metadata, packages and console scripts (``gough-dk``, ``dk_node``, ``dk_managed_node``,
 ``sim_legs``) come from ``pyproject.toml``. This file adds:
 
 - the compiled kernel, ``gough_dk_ros._kernel`` (C99, ``gough_dk_ros/csrc``),

@@ -81,7 +81,7 @@ def test_ament_index_finds_the_package_and_its_executables(install):
     assert (Path(share) / "package.xml").is_file()
     for mod in (core, adapters, compiled):  # the installed copy (the kernel built by colcon), not the source tree
         assert Path(mod).is_relative_to(prefix), mod
-    for exe in ("dk_node", "sim_legs", "gough-dk"):
+    for exe in ("dk_node", "dk_managed_node", "sim_legs", "gough-dk"):
         path = prefix / "lib" / PACKAGE / exe
         assert path.is_file() and os.access(path, os.X_OK), path
     config = sorted(p.name for p in (REPO / "config").glob("*.yaml")) if (REPO / "config").is_dir() else []

@@ -51,6 +51,7 @@ no tf2_ros).
 
 from __future__ import annotations
 
+import functools
 import math
 import signal
 import sys
@@ -315,31 +316,53 @@ def realtime_request(get: Callable[[str], Any]) -> RealtimeRequest:
 # --------------------------------------------------------------------------- #
 # The node
 # --------------------------------------------------------------------------- #
-class DKNode(Node):
-    """The ``gough_dk`` node. Keyword arguments go to ``rclpy.node.Node``
-    (``context``, ``parameter_overrides``, ...).
+def _when_active(callback):
+    """A callback of the node's that does nothing while the node is not
+    active (a managed node before ``activate`` or after ``deactivate``)."""
 
-    Raises
-    ------
-    ParameterError
-        at construction, on a parameter it cannot run with (the message
-        names the parameter).
-    """
+    @functools.wraps(callback)
+    def wrapper(self, *args):
+        if self._active:
+            return callback(self, *args)
+        return None
 
-    def __init__(self, node_name: str = NODE_NAME, **kwargs):
-        super().__init__(node_name, **kwargs)
-        try:
-            self._setup()
-        except BaseException:
-            self.destroy_node()
-            raise
+    return wrapper
 
-    def _setup(self) -> None:
+
+class _Core:
+    """What the plain node (:class:`DKNode`) and the managed one
+    (:class:`~gough_dk_ros.ros.managed.ManagedDKNode`) share: the parameters
+    (:meth:`_declare`), the tracker with its topics, timers and service
+    (:meth:`_build`, :meth:`_teardown`), and every callback."""
+
+    _active = True
+    _built: list | tuple = ()  # (kind, entity) pairs, in the order _build made them
+
+    def _publisher(self, msg_type, topic: str, qos):
+        return self.create_publisher(msg_type, topic, qos)
+
+    def _declare(self) -> None:
         for name, d in PARAMETERS.items():
             try:
                 self.declare_parameter(name, d.default, _descriptor(name, d))
             except (rclpy.exceptions.ParameterException, TypeError, ValueError) as exc:
                 raise ParameterError(f"{name}: {exc}") from None
+
+    def _teardown(self) -> None:
+        """Destroy what :meth:`_build` made (a managed node's cleanup)."""
+        for kind, entity in reversed(self._built):
+            {"sub": self.destroy_subscription, "timer": self.destroy_timer, "service": self.destroy_service,
+             "pub": self._destroy_publisher, "on_set": self.remove_on_set_parameters_callback,
+             "post_set": self.remove_post_set_parameters_callback}[kind](entity)
+        self._built = []
+
+    def _destroy_publisher(self, pub) -> None:
+        self.destroy_publisher(pub)
+
+    def _build(self) -> None:
+        """The robot, the tracker, the publishers, subscriptions, timers, the
+        reset service and the parameter callbacks, from the parameters."""
+        built = self._built = []
         get = self._param
         self.robot = load_robot_param(get("robot_file"))
         try:
@@ -379,11 +402,20 @@ class DKNode(Node):
 
         self._msg_marker = Marker()
         self._writer = ad.PoseWriter(self.frame_id)
-        self.pub_pose = self.create_publisher(PoseStamped, "pose", 10)
-        self.pub_bounds = self.create_publisher(PoseWithCovarianceStamped, "pose_with_bounds", 10)
-        self.pub_stop = self.create_publisher(Bool, "stop", STOP_QOS)
-        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self.pub_marker = self.create_publisher(Marker, "enclosure_marker", 10)
+
+        def pub(msg_type, topic, qos):
+            built.append(("pub", self._publisher(msg_type, topic, qos)))
+            return built[-1][1]
+
+        def made(kind, entity):
+            built.append((kind, entity))
+            return entity
+
+        self.pub_pose = pub(PoseStamped, "pose", 10)
+        self.pub_bounds = pub(PoseWithCovarianceStamped, "pose_with_bounds", 10)
+        self.pub_stop = pub(Bool, "stop", STOP_QOS)
+        self.pub_diag = pub(DiagnosticArray, "/diagnostics", 10)
+        self.pub_marker = pub(Marker, "enclosure_marker", 10)
 
         self.sync: ad.LegSynchroniser | None = None
         if self.input_mode == "joint_state":
@@ -393,19 +425,23 @@ class DKNode(Node):
             qos = QoSProfile(depth=depth, reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE)
             self._reader = ad.JointStateReader(self.leg_names)
             # serialized: the readings are read from the bytes, no Python message is built
-            self.create_subscription(JointState, "legs", self._on_legs, qos, raw=True)
+            made("sub", self.create_subscription(JointState, "legs", self._on_legs, qos, raw=True))
         else:
             self.sync = ad.LegSynchroniser(get("sync_tolerance_s"))
             cls, cb = (JointState, self._on_leg_joint_state) if self.input_mode == "per_leg_joint_state" else (Float64, self._on_leg_float64)
             for i, topic in enumerate(topics):
-                self.create_subscription(cls, topic, lambda msg, i=i: cb(i, msg), qos_profile_sensor_data)
-        self.create_subscription(Float64MultiArray, "leg_errors", self._on_leg_errors, ERRORS_QOS)
-        self.create_service(Trigger, "~/reset", self._on_reset)
-        self.create_timer(STALE_CHECK_PERIOD_S, self._on_stale_timer)
-        self.create_timer(get("diagnostics_period_s"), self._on_diagnostics_timer)
+                made("sub", self.create_subscription(cls, topic, lambda msg, i=i: cb(i, msg), qos_profile_sensor_data))
+        made("sub", self.create_subscription(Float64MultiArray, "leg_errors", self._on_leg_errors, ERRORS_QOS))
+        made("service", self.create_service(Trigger, "~/reset", self._on_reset))
+        made("timer", self.create_timer(STALE_CHECK_PERIOD_S, self._on_stale_timer))
+        made("timer", self.create_timer(get("diagnostics_period_s"), self._on_diagnostics_timer))
         self.add_on_set_parameters_callback(self._check_parameters)
+        made("on_set", self._check_parameters)  # removed by the callback itself
         self.add_post_set_parameters_callback(self._apply_parameters)
+        made("post_set", self._apply_parameters)
 
+    def _start(self) -> None:
+        """Certify from the next sample on: stop until it localises."""
         self._publish_stop(True)
         how = "around initial_pose" if self.initial_pose is not None else "by solve_all"
         self.get_logger().info(
@@ -481,6 +517,7 @@ class DKNode(Node):
         self._publish(self.tracker.reject(exc.stamp_ns, str(exc), reason, now_ns=self._t_ns))
 
     # -- inputs -------------------------------------------------------------------
+    @_when_active
     def _on_legs(self, raw: bytes) -> None:
         self._enter()
         try:
@@ -492,6 +529,7 @@ class DKNode(Node):
         finally:
             self.loop.leave(sample=True)
 
+    @_when_active
     def _on_leg_joint_state(self, leg: int, msg: JointState) -> None:
         self._enter()
         try:
@@ -503,6 +541,7 @@ class DKNode(Node):
         finally:
             self.loop.leave()
 
+    @_when_active
     def _on_leg_float64(self, leg: int, msg: Float64) -> None:
         self._enter()
         try:
@@ -521,6 +560,7 @@ class DKNode(Node):
         speeds = leg_speed_bounds(self.robot, self.tracker.config)
         self._step(Measurement(s.lengths, ad.skew_inflated_errors(self.errors, s.skew_s, speeds), s.stamp_ns))
 
+    @_when_active
     def _on_leg_errors(self, msg: Float64MultiArray) -> None:
         self._enter()
         try:
@@ -531,6 +571,7 @@ class DKNode(Node):
             self.loop.leave()
 
     # -- timers and service -----------------------------------------------------------
+    @_when_active
     def _on_stale_timer(self) -> None:
         busy = self.loop.last_callback_s  # the callback before this one
         self._enter()
@@ -550,6 +591,7 @@ class DKNode(Node):
         finally:
             self.loop.leave()
 
+    @_when_active
     def _on_diagnostics_timer(self) -> None:
         self._enter()
         try:
@@ -585,6 +627,9 @@ class DKNode(Node):
             self.collector.collect_young()
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        if not self._active:
+            response.success, response.message = False, "the node is not active (lifecycle state): activate it first"
+            return response
         self._enter()
         try:
             # with the clock: resumes only on a current sample (stale input otherwise)
@@ -625,6 +670,30 @@ class DKNode(Node):
         self.publish_pose = bool(get("publish_pose"))
         self.publish_pose_with_bounds = bool(get("publish_pose_with_bounds"))
         self.publish_marker = bool(get("publish_marker"))
+
+
+class DKNode(_Core, Node):
+    """The ``gough_dk`` node. Keyword arguments go to ``rclpy.node.Node``
+    (``context``, ``parameter_overrides``, ...). It certifies from
+    construction on; :class:`~gough_dk_ros.ros.managed.ManagedDKNode` is
+    the same node with a lifecycle.
+
+    Raises
+    ------
+    ParameterError
+        at construction, on a parameter it cannot run with (the message
+        names the parameter).
+    """
+
+    def __init__(self, node_name: str = NODE_NAME, **kwargs):
+        super().__init__(node_name, **kwargs)
+        try:
+            self._declare()
+            self._build()
+            self._start()
+        except BaseException:
+            self.destroy_node()
+            raise
 
 
 TICK_SLACK_S = 0.002
