@@ -16,10 +16,11 @@ ball. :func:`certify_fast_path` is that path, step by step:
    search;
 5. for ``unique``, the solution's enclosures (:func:`solution_of`).
 
-This module is the executable specification. ``gough_dk_ros/_kernel/``
+This module is the executable specification. ``gough_dk_ros/csrc/fastpath.c``
 holds its compiled twin (one C function per Python function, same names,
-same rounding lemmas); :mod:`gough_dk_ros.kernel` binds it, and a
-cross-check test keeps the two equal on thousands of random cases.
+same rounding lemmas), built as the extension ``gough_dk_ros._kernel``;
+:mod:`gough_dk_ros.kernel` binds it, and a cross-check test keeps the two
+equal on thousands of random cases.
 """
 
 from __future__ import annotations
