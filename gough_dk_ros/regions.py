@@ -119,10 +119,11 @@ passes give a selected hull 1.2 % wider than Table 2's 3B row in y3, those
 of 2 passes 1.0 %."""
 
 
-_POST_S_PER_LEAF = 4e-5
-"""What a leaf costs after the search, at most: grouping (about 20 µs a leaf
-at 20,000 leaves) and the regions' results. The search stops that much
-earlier, so that a time-out keeps the regions it found within the budget."""
+_POST_S_PER_LEAF = (4e-5, 2e-3)
+"""What a leaf costs after the search, at most, compiled and on the numpy
+path: grouping (compiled, about 20 µs a leaf at 20,000 leaves) and the
+regions' results (numpy: 1-2 ms each). The search stops that much earlier,
+so that a time-out keeps the regions it found within the budget."""
 
 
 class RegionEnds(Ends):
@@ -160,7 +161,8 @@ class RegionEnds(Ends):
 
     def reserve(self) -> float:
         """Time for the hulls and the regions' results of the leaves so far."""
-        return _POST_S_PER_LEAF * sum(len(x) for x in self.leaf_lo)
+        per_leaf = _POST_S_PER_LEAF[0] if native.extension() is not None else _POST_S_PER_LEAF[1]
+        return per_leaf * sum(len(x) for x in self.leaf_lo)
 
 
 def _solution_regions(form, rhs, domain, filt, precision, consistency, s, deadline) -> RegionOutcome:
