@@ -395,7 +395,7 @@ def main(argv=None) -> int:
 
     base = f"{SWEEP[0][0]},{SWEEP[0][1]}"
     print(f"\n#### the search's contraction: HC4 passes and interval Newton's width ({best} path)\n")
-    print(f"CPU p50 and boxes; the ratio is to ({base.replace(',', ', ')}), the previous defaults, in this run. "
+    print(f"CPU p50 and boxes; the ratio is to ({base.replace(',', ', ')}), the defaults before interval Newton joined the loop, in this run (HC4 in its present order). "
           "Interval Newton (Gauss-Seidel) runs on boxes no wider than `gauss_seidel_width` m (0: never).\n")
     keys = ("default_gap", "default_ball_20", "default_ball_50", "planar_66_ball_50")
     print("| hc4_passes, gauss_seidel_width | " + " | ".join(keys) + " | planar_66 solve_all |")
