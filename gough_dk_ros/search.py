@@ -119,8 +119,10 @@ class SearchSettings:
         (:func:`~gough_dk_ros.contractors.shave`, coarse inside the loop,
         see ``_SHAVE_IN_LOOP``). Default 2B: for point problems Krawczyk and
         the Newton probes do the work, and 3B makes the planar 6-6
-        ``solve_all`` 4 times slower for 16 times fewer boxes; 3B pays on
-        the hulls of wide solution regions (Grandon et al. Table 2).
+        ``solve_all`` 10 times slower for 17 times fewer boxes (91, IBEX's
+        ACID 83; its HC4 work alone, compiled, would be 3 times the whole 2B
+        search); 3B pays on the hulls of wide solution regions (Grandon
+        et al. Table 2).
     newton_width, newton_ratio: 0.1 m and 8. A box narrower than
         ``newton_width`` runs a batched Newton from its midpoint, and again
         each time it has shrunk ``newton_ratio`` times since. A converged

@@ -13,10 +13,8 @@ import pytest
 pytest.importorskip("rclpy")
 pytest.importorskip("rosbags")
 
-import rclpy
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data
@@ -188,16 +186,6 @@ def test_replay_cli_errors_exit_2(tmp_path, capsys, argv, message):
 # --------------------------------------------------------------------------- #
 # Live == replay, and play
 # --------------------------------------------------------------------------- #
-@pytest.fixture
-def ros():
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=DOMAIN)
-    ex = SingleThreadedExecutor(context=ctx)
-    yield ctx, ex
-    ex.shutdown()
-    rclpy.shutdown(context=ctx)
-
-
 def test_live_node_and_replay_agree(ros, tmp_path):
     """sim_legs writes a bag while the node runs on its messages (one
     executor, so the node sees every sample); replaying the bag gives the

@@ -8,12 +8,9 @@ import os
 import time
 
 import numpy as np
-import pytest
-import rclpy
 import yaml
 from lifecycle_msgs.msg import State, Transition
 from lifecycle_msgs.srv import ChangeState, GetState
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data
@@ -23,6 +20,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
 
 import msg_adapters as ad
+from conftest import spin_until
 from gough_dk_ros import default_robot, inverse_kinematics, make_pose
 from gough_dk_ros.robot import to_dict
 from gough_dk_ros.ros.managed import ManagedDKNode
@@ -31,28 +29,6 @@ from gough_dk_ros.ros.node import STOP_QOS
 DOMAIN = 64  # this file's own DDS domain
 ROBOT = default_robot()
 TRUTH = make_pose((0.01, 0.01, 0.56), Rotation.from_euler("xyz", np.radians([10.0, -5.0, 15.0])).as_quat())
-
-
-@pytest.fixture
-def ros():
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=DOMAIN)
-    ex = SingleThreadedExecutor(context=ctx)
-    yield ctx, ex
-    for node in ex.get_nodes():
-        ex.remove_node(node)
-        node.destroy_node()
-    ex.shutdown()
-    rclpy.shutdown(context=ctx)
-
-
-def spin_until(ex, cond, timeout=10.0) -> bool:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if cond():
-            return True
-        ex.spin_once(timeout_sec=0.02)
-    return bool(cond())
 
 
 class Manager:

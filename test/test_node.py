@@ -32,6 +32,7 @@ from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker
 
 import msg_adapters as ad
+from conftest import spin_until
 from gough_dk_ros import default_robot, inverse_kinematics, make_pose
 from gough_dk_ros.kinematics import rotation_angle
 from gough_dk_ros.ros.node import STOP_QOS, DKNode, ParameterError
@@ -43,30 +44,6 @@ ROBOT = default_robot()
 NAMES = list(ad.DEFAULT_LEG_NAMES)
 TRUTH = make_pose((0.01, 0.01, 0.56), Rotation.from_euler("xyz", np.radians([10.0, -5.0, 15.0])).as_quat())
 TRUTH_PARAM = [*map(float, TRUTH.position), *map(float, TRUTH.orientation)]
-
-
-@pytest.fixture
-def ros():
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=DOMAIN)
-    ex = SingleThreadedExecutor(context=ctx)
-    yield ctx, ex
-    # destroy the nodes first: a node left alive keeps its DDS endpoints (a
-    # latched stop, say) visible to the next test in the same domain
-    for node in ex.get_nodes():
-        ex.remove_node(node)
-        node.destroy_node()
-    ex.shutdown()
-    rclpy.shutdown(context=ctx)
-
-
-def spin_until(ex, cond, timeout=10.0) -> bool:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if cond():
-            return True
-        ex.spin_once(timeout_sec=0.02)
-    return bool(cond())
 
 
 class Rig:

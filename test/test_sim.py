@@ -309,19 +309,6 @@ def test_the_generator_does_not_import_rclpy():
     subprocess.run([sys.executable, "-c", code], check=True)
 
 
-@pytest.fixture
-def ros():
-    rclpy = pytest.importorskip("rclpy")
-    from rclpy.executors import SingleThreadedExecutor
-
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=DOMAIN)
-    ex = SingleThreadedExecutor(context=ctx)
-    yield ctx, ex
-    ex.shutdown()
-    rclpy.shutdown(context=ctx)
-
-
 def _listener(ctx):
     from geometry_msgs.msg import PoseStamped
     from rclpy.node import Node

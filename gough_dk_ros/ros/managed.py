@@ -16,17 +16,14 @@ lifecycle manager drives through ``~/change_state``:
 
 from __future__ import annotations
 
-import signal
 import sys
-import threading
 
 import rclpy
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
-from rclpy.signals import SignalHandlerOptions
 
 from ..realtime import CollectorPolicy
 from ..tracker import Tracker
-from .node import NODE_NAME, ParameterError, _Core, _tear_down, make_executor, spin
+from .node import NODE_NAME, ParameterError, _Core, _tear_down, init_with_stop_flag, make_executor, spin
 
 __all__ = ["ManagedDKNode", "main"]
 
@@ -99,10 +96,7 @@ class ManagedDKNode(_Core, LifecycleNode):
 def main(args=None) -> int:
     """Init, spin the managed node (unconfigured until a lifecycle manager
     configures it), clean shutdown on SIGINT/SIGTERM."""
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    stopping = threading.Event()
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: stopping.set())
+    stopping = init_with_stop_flag(args)
     node = executor = None
     status = 0
     try:

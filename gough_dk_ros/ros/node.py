@@ -756,6 +756,16 @@ class _NeverDone(Future):
 _NEVER_DONE = _NeverDone()  # made at import: a signal cannot interrupt its construction
 
 
+def init_with_stop_flag(args=None) -> threading.Event:
+    """``rclpy.init`` without rclpy's signal handlers, and a flag that SIGINT
+    and SIGTERM set (see :func:`main`)."""
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stopping = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stopping.set())
+    return stopping
+
+
 def main(args=None) -> int:
     """Init, spin, clean shutdown on SIGINT/SIGTERM. Exit status 2 when a
     parameter is invalid (the reason is logged); 1 when a callback raised
@@ -767,10 +777,7 @@ def main(args=None) -> int:
     rclpy's own handlers would shut the context down under a spinning
     EventsExecutor, which now and then crashes it on the way out.
     """
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    stopping = threading.Event()
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: stopping.set())
+    stopping = init_with_stop_flag(args)
     node = executor = None
     status = 0
     try:
