@@ -797,6 +797,9 @@ class Tracker:
             # a rejected sample's stamp is not to be trusted: without a clock, no time has passed
             t = now_ns if now_ns is not None else (self._last_valid.stamp_ns if self._last_valid is not None else 0)
             self._soft(reason, message, stamp, t)
+        elif not self.localised and not self.latched and self._last_valid is None:
+            # still waiting for a first valid sample: say why none came (not "no measurement")
+            self._stop_cause = (f"not localised: no valid sample yet ({self._rejected} rejected; the last {message})", stamp)
         return self._outcome(stamp, False, None, message)
 
     def _record_solution(self, result: CertifyResult) -> None:

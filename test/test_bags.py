@@ -345,6 +345,7 @@ def test_a_replay_whose_every_sample_is_rejected_says_why(tmp_path):
     text = res.format()
     assert res.counts == {"rejected": 5} and sum(res.rejections.values()) == 5 and len(res.rejections) == 1
     assert "5 x missing legs" in text and "latched at the end: not_localised" in text
+    assert "no valid sample yet (5 rejected; the last rejected: missing legs" in text, text  # not "no measurement"
     assert "nan" not in text.lower().replace("not_localised", "") and "solve time:   none" in text
 
 
