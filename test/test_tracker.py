@@ -80,7 +80,12 @@ def meas(robot, pose, stamp, *, noise=None, errors=None) -> Measurement:
     return Measurement(lengths, e, stamp)
 
 
-def running(solver, config=TrackerConfig(), pose=TRUTH, stamp=T0) -> Tracker:
+CALM = TrackerConfig(time_budget_s=1.0)
+"""The default settings but a 1 s budget: where the verdict is under test,
+not the time, a busy machine must not turn it into a missed deadline."""
+
+
+def running(solver, config=CALM, pose=TRUTH, stamp=T0) -> Tracker:
     tr = Tracker(solver, config)
     ok, why = tr.reset(meas(solver.robot, pose, stamp), initial_pose=pose)
     assert ok, why
