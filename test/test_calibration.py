@@ -542,3 +542,24 @@ def test_consistent_parameter_vectors_are_inside_the_enclosure() -> None:
         assert len(points) == 14
         assert np.all((points >= box.lo) & (points <= box.hi)), seed
         assert np.all(np.max(points, 0) - np.min(points, 0) > 0)  # they span the set in every coordinate
+
+
+@pytest.mark.parametrize("argv, budget", [([], None), (["--refine-steps", "3"], 60.0),
+                                          (["--refine-steps", "3", "--budget", "5"], 5.0)])
+def test_refinement_is_bounded_by_default(monkeypatch, tmp_path, capsys, argv, budget) -> None:
+    """--refine-steps without --budget ran for minutes a leg without a word:
+    it now gets 60 s a leg, and says so."""
+    import importlib
+
+    calibrate_module = importlib.import_module("gough_dk_ros.calibration.calibrate")  # the package re-exports the function
+    seen = {}
+
+    def stub(robot, m, *, radius, settings, progress):
+        seen["budget"] = settings.budget_s
+        raise CalibrationDataError("stub: the settings are what is under test")
+
+    monkeypatch.setattr(calibrate_module, "calibrate", stub)
+    code, answer = run_cli("calibrate", str(EXAMPLE), "-o", str(tmp_path / "out.yaml"), *argv)
+    assert code == 2 and seen["budget"] == budget, (answer, seen)
+    said = capsys.readouterr().err
+    assert ("at most 60 s a leg" in said) == (argv == ["--refine-steps", "3"]), said

@@ -54,7 +54,9 @@ def add_parser(sub: Any, common: argparse.ArgumentParser) -> None:
         p.add_argument(f"--{flag}-error", type=float, metavar="E", help=f"error bound of {what} (overrides the file's)")
     p.add_argument("--refine-steps", type=int, default=0, metavar="N",
                    help="boundary-first refinement steps after the Newton iteration (default 0)")
-    p.add_argument("--budget", type=float, metavar="S", help="time budget per leg [s] (a cut-short box is still certified)")
+    p.add_argument("--budget", type=float, metavar="S",
+                   help="time budget per leg [s] (a cut-short box is still certified; default none, "
+                        f"or {REFINE_BUDGET_S:g} s with --refine-steps)")
     p.add_argument("--pose-topic", default="measured_pose", help="bag: PoseStamped topic of the measuring device (default measured_pose)")
     p.add_argument("--legs-topic", default="legs", help="bag: JointState legs topic (default legs)")
     p.add_argument("--sync-tolerance", type=float, default=DEFAULT_SYNC_TOLERANCE_S, metavar="S",
@@ -97,6 +99,10 @@ def _load(args: argparse.Namespace):
                          angle=args.angle_error)
 
 
+REFINE_BUDGET_S = 60.0
+"""Each leg's budget when ``--refine-steps`` is given without ``--budget``:
+§V's refinement of a leg can run for minutes, without a word between legs."""
+
 _NAMES = ("a_x", "a_y", "a_z", "b_x", "b_y", "b_z", "l")
 _HEADER = " " * 18 + " ".join(f"{n:>8}" for n in _NAMES) + "   iterations, time"
 """The per-leg table's header: the certified radius of each parameter [µm]."""
@@ -131,7 +137,13 @@ def run(args: argparse.Namespace, out=None) -> int:
         path = args.initial or getattr(args, "robot", None)
         robot = load_robot(path) if path is not None else default_robot()
         m = _load(args)
-        settings = NewtonSettings(refine_steps=args.refine_steps, budget_s=args.budget)
+        budget = args.budget
+        if budget is None and args.refine_steps > 0:  # refinement can run for minutes a leg: bounded by default
+            budget = REFINE_BUDGET_S
+            if not args.no_progress:
+                print(f"refinement: {args.refine_steps} steps, at most {budget:g} s a leg (--budget to change)",
+                      file=sys.stderr, flush=True)
+        settings = NewtonSettings(refine_steps=args.refine_steps, budget_s=budget)
 
         def progress(i, o):
             if not args.no_progress:
