@@ -343,9 +343,9 @@ class DKSolver:
             return SolveAllResult((), True, 0, time.perf_counter() - t0, 0, why)
         filt = self.filters(rhs, above_base=above_base, joint_limits=joint_limits)
         domain = self.form.search_domain(rhs)
-        out = branch_and_prune(self.form, rhs, domain, filt=filt, settings=self.settings,
-                               deadline=_search_deadline(t0, budget))
-        self._prove_unproved(rhs, out, _search_deadline(t0, budget))
+        deadline = _search_deadline(t0, budget)
+        out = branch_and_prune(self.form, rhs, domain, filt=filt, settings=self.settings, deadline=deadline)
+        self._prove_unproved(rhs, out, deadline)
         kept, straddle = [], 0
         for f in out.found:
             v = filt.evaluate(f.existence) if filt.size else None
@@ -371,7 +371,6 @@ class DKSolver:
         unresolved = out.n_unresolved + len(out.unproved) + straddle + out.ambiguous
         timed_out = not complete and out.timed_out
         return SolveAllResult(tuple(sols), complete, unresolved, time.perf_counter() - t0, out.boxes, reason, timed_out)
-
 
     def _prove_unproved(self, rhs: Interval, out, deadline: float) -> None:
         """The search's unproved cubes that hold exactly one solution of every

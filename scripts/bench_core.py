@@ -37,7 +37,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
-import os
 import subprocess
 import sys
 import time
@@ -50,6 +49,7 @@ from gough_dk_ros.existence import newton
 from gough_dk_ros.robot import PLANAR_66_POSE, planar_66_instance
 from gough_dk_ros.search import SearchSettings
 from gough_dk_ros.solver import DKSolver
+from gough_dk_ros.textio import output_problem
 
 IBEX = {
     "as first written": {"ball_5": (1.3e-3, 1.6e-3), "ball_20": 2.1e-3, "ball_50": 11.0e-3, "solve_all": 1.67},
@@ -301,14 +301,9 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     if args.samples < 1 or args.reps < 1:
         ap.error("--samples and --reps must be at least 1")
-    if args.plot is not None:  # before the work: a bad path or a missing matplotlib would lose the run
-        folder = os.path.dirname(os.path.abspath(args.plot)) if args.plot else ""
-        if not args.plot.lower().endswith(".png") or not os.path.isdir(folder) or not os.access(folder, os.W_OK):
-            ap.error(f"--plot {args.plot!r}: expected a .png path in an existing, writable folder")
-        try:
-            import matplotlib  # noqa: F401
-        except ImportError:
-            ap.error("--plot needs matplotlib (pip install matplotlib)")
+    why = output_problem(args.plot, "--plot", endings=(".png",), needs="matplotlib")  # before the work
+    if why is not None:
+        ap.error(why)
     rng = np.random.default_rng(0)
     paths = {"compiled": True, "numpy": False} if kernel._kernel is not None else {"numpy": False}
     print(f"fast path: {kernel.status()}", file=sys.stderr)

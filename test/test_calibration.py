@@ -334,8 +334,7 @@ def test_the_calibrated_file_localises_and_tracks_with_default_parameters(tmp_pa
     default parameters: solve_all at the first sample (platform above the
     base, joint limits) proves exactly one pose, by continuation over the
     file's tolerances, and a replay of the true robot's trajectory is unique
-    throughout, but for a sample cut short by its budget, with the truth
-    inside every bound."""
+    throughout, with the truth inside every bound."""
     from gough_dk_ros.ros.bags import replay, write_sim_bag
     from gough_dk_ros.ros.sim_legs import LegSimulator, SimConfig
     from gough_dk_ros.tracker import TrackerConfig
@@ -353,9 +352,11 @@ def test_the_calibrated_file_localises_and_tracks_with_default_parameters(tmp_pa
     assert sol.certificate.existence_proof.value == "continuation"
     assert np.all((sol.position_bounds[:, 0] <= home.position) & (home.position <= sol.position_bounds[:, 1]))
     write_sim_bag(tmp_path / "bag", LegSimulator(truth, SimConfig(rate_hz=200.0), 1_700_000_000_000_000_000), 1.0)
-    summary = replay(tmp_path / "bag", robot=cal, progress=False)
-    # a sample whose certify ran out of the 4 ms budget on a busy machine is ridden out, not a stop
-    assert summary.counts["unique"] >= 196 and set(summary.counts) <= {"unique", "undecided"}, summary.format()
+    # the default parameters but the 4 ms budget (about 2 ms a sample here): the verdicts are under
+    # test, not the time, which a busy machine stretches (bench_core measures it)
+    params = {"time_budget_s": 1.0}
+    summary = replay(tmp_path / "bag", robot=cal, params=params, progress=False)
+    assert summary.counts == {"unique": 200}, summary.format()
     assert summary.episodes == () and summary.truth_inside is True, summary.format()
 
 

@@ -160,16 +160,12 @@ int64_t hull_groups(const double *lo, const double *hi, int64_t n, int d, int64_
         for (int64_t k = 0; k < g; k++) /* merge the boxes' sets as their groups merged */
             join(up, w->ids[k], w->ids[find(gup, k)]);
     }
-    for (int64_t i = 0; i < n; i++)
-        w->owner[i] = i; /* labels follow the parent links to each box's root */
     /* number the groups in order of first appearance (hits reused as the ranks) */
     for (int64_t g = 0; g < n; g++)
         w->hits[g] = -1;
     int64_t groups = 0;
     for (int64_t i = 0; i < n; i++) {
-        int64_t r = w->owner[i];
-        while (w->parent[r] != r)
-            r = w->parent[r];
+        int64_t r = find(up, i);
         if (w->hits[r] < 0)
             w->hits[r] = groups++;
         labels[i] = w->hits[r];

@@ -14,7 +14,6 @@
 /* Workspace of hull_groups for n boxes in d dimensions. */
 typedef struct {
     double *glo, *ghi;  /* (n, d) group hulls */
-    unsigned char *alive; /* (n,) */
     int64_t *parent, *owner, *hits, *live, *ids; /* (n,) each (hulls.c says what for) */
 } HullWork;
 

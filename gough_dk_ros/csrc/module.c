@@ -504,13 +504,12 @@ static PyObject *py_hull_groups(PyObject *self, PyObject *const *args, Py_ssize_
     HullWork w;
     w.glo = PyMem_RawMalloc(sizeof(double) * (size_t)cells);
     w.ghi = PyMem_RawMalloc(sizeof(double) * (size_t)cells);
-    w.alive = PyMem_RawMalloc((size_t)n);
     w.parent = PyMem_RawMalloc(sizeof(int64_t) * (size_t)n);
     w.owner = PyMem_RawMalloc(sizeof(int64_t) * (size_t)n);
     w.hits = PyMem_RawMalloc(sizeof(int64_t) * (size_t)n);
     w.live = PyMem_RawMalloc(sizeof(int64_t) * (size_t)n);
     w.ids = PyMem_RawMalloc(sizeof(int64_t) * (size_t)n);
-    if (w.glo && w.ghi && w.alive && w.parent && w.owner && w.hits && w.live && w.ids) {
+    if (w.glo && w.ghi && w.parent && w.owner && w.hits && w.live && w.ids) {
         int64_t g;
         Py_BEGIN_ALLOW_THREADS
         g = hull_groups(l.buf, h.buf, (int64_t)n, d, lab.buf, &w);
@@ -521,7 +520,6 @@ static PyObject *py_hull_groups(PyObject *self, PyObject *const *args, Py_ssize_
     }
     PyMem_RawFree(w.glo);
     PyMem_RawFree(w.ghi);
-    PyMem_RawFree(w.alive);
     PyMem_RawFree(w.parent);
     PyMem_RawFree(w.owner);
     PyMem_RawFree(w.hits);

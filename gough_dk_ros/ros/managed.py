@@ -37,7 +37,6 @@ class ManagedDKNode(_Core, LifecycleNode):
     def __init__(self, node_name: str = NODE_NAME, **kwargs):
         super().__init__(node_name, **kwargs)
         self._active = False
-        self._configured = False
         try:
             self._declare()
         except BaseException:
@@ -57,7 +56,6 @@ class ManagedDKNode(_Core, LifecycleNode):
             self.get_logger().error(f"configure refused: invalid parameter: {exc}")
             self._teardown()
             return TransitionCallbackReturn.FAILURE
-        self._configured = True
         if self.realtime_status is None:  # once per process, as dk_node does at start
             self.apply_realtime()
         self.get_logger().info(f"configured: robot {self.robot.name!r}, input {self.input_mode}")
@@ -80,16 +78,14 @@ class ManagedDKNode(_Core, LifecycleNode):
 
     def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
         self._teardown()
-        self._configured = False
         return super().on_cleanup(state)
 
     def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
         if self._active:
             self._publish_stop(True)
             self._active = False
-        if self._configured:
+        if self._built:  # configured
             self._teardown()
-            self._configured = False
         return super().on_shutdown(state)
 
 

@@ -403,13 +403,12 @@ class _Core:
         self._msg_marker = Marker()
         self._writer = ad.PoseWriter(self.frame_id)
 
-        def pub(msg_type, topic, qos):
-            built.append(("pub", self._publisher(msg_type, topic, qos)))
-            return built[-1][1]
-
         def made(kind, entity):
             built.append((kind, entity))
             return entity
+
+        def pub(msg_type, topic, qos):
+            return made("pub", self._publisher(msg_type, topic, qos))
 
         self.pub_pose = pub(PoseStamped, "pose", 10)
         self.pub_bounds = pub(PoseWithCovarianceStamped, "pose_with_bounds", 10)
