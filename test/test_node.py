@@ -187,7 +187,9 @@ def test_bad_messages_are_dropped_and_impossible_readings_latch(ros) -> None:
     """A malformed sample is dropped (no stop for it alone), a stream of
     them publishes a soft stop after the grace time, and a reading no pose
     can produce latches a hard stop, with the reason in /diagnostics."""
-    rig = Rig(*ros, {**BASE, "max_uncertified_s": 0.2})
+    # slow velocity bounds: the recovery ball grows with the time the stop lasted, and on a
+    # busy machine a 0.5 m/s ball reached another assembly mode (undecided, latched)
+    rig = Rig(*ros, {**BASE, "max_uncertified_s": 0.2, "max_linear_velocity": 0.02, "max_angular_velocity": 0.05})
     rig.send_pose(TRUTH)
     assert rig.wait_pose(1) and rig.wait_stop(False)
     L = inverse_kinematics(ROBOT, moving(1)).copy()
