@@ -3,7 +3,7 @@
 The metadata, packages and console scripts (``gough-dk``, ``dk_node``, ``dk_managed_node``,
 ``sim_legs``) come from ``pyproject.toml``. This file adds:
 
-- the compiled kernel, ``gough_dk_ros._kernel`` (C99, ``gough_dk_ros/csrc``),
+- the compiled kernel, ``gough_dk_ros.native._kernel`` (C99, ``gough_dk_ros/native/csrc``),
   built by pip and by colcon alike. Its flags are part of the proof: no
   fused multiply-add contraction and no value-changing optimisation
   (``csrc/rounding.h``), and no ``-march``, so one build runs on every CPU of
@@ -24,6 +24,7 @@ from setuptools.dist import Distribution
 KERNEL_FLAGS = ["-std=c99", "-O2", "-ffp-contract=off", "-fno-fast-math", "-fno-unsafe-math-optimizations"]
 
 PACKAGE = "gough_dk_ros"
+CSRC = f"{PACKAGE}/native/csrc"  # the compiled path's one room: gough_dk_ros.native
 
 
 class _Distribution(Distribution):
@@ -45,10 +46,9 @@ setup(
     distclass=_Distribution,
     ext_modules=[
         Extension(
-            f"{PACKAGE}._kernel",
-            sources=[f"{PACKAGE}/csrc/module.c", f"{PACKAGE}/csrc/fastpath.c", f"{PACKAGE}/csrc/contract.c", f"{PACKAGE}/csrc/hulls.c",
-                     f"{PACKAGE}/csrc/search.c", f"{PACKAGE}/csrc/regions.c"],
-            depends=sorted(glob(f"{PACKAGE}/csrc/*.h")),
+            f"{PACKAGE}.native._kernel",
+            sources=[f"{CSRC}/{name}.c" for name in ("module", "fastpath", "contractors", "hulls", "search", "regions")],
+            depends=sorted(glob(f"{CSRC}/*.h")),
             extra_compile_args=KERNEL_FLAGS,
             optional=True,
         )

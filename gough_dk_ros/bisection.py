@@ -20,7 +20,7 @@ __all__ = ["choose_variable", "bisect"]
 
 def choose_variable(form: Formulation, lo: np.ndarray, hi: np.ndarray, depth: np.ndarray, rounds: int) -> np.ndarray:
     """Index (N,) of the variable to split in each box (N, 9); compiled
-    when the extension is built (``csrc/fastpath.c``)."""
+    when the extension is built (``native/csrc/fastpath.c``)."""
     ext = native.extension()
     if ext is not None:
         return _choose_compiled(ext, form, lo, hi, depth, rounds)

@@ -16,7 +16,7 @@
 Each projection is a set inclusion: a point of the box that satisfies the
 equation for some right-hand side in ``rhs`` stays in the contracted box.
 
-:func:`hc4` runs compiled (``csrc/contract.c``, the twin of :func:`_hc4`,
+:func:`hc4` runs compiled (``native/csrc/contractors.c``, the twin of :func:`_hc4`,
 operation for operation) when the extension is built
 (:mod:`~gough_dk_ros.native`); this module is its executable specification.
 """
@@ -90,7 +90,7 @@ def hc4(
 
 
 def _hc4_compiled(ext, form, r: Interval, lo, hi, passes, tol, deadline=math.inf):
-    """:func:`_hc4` in the extension (``csrc/contract.c``), on copies;
+    """:func:`_hc4` in the extension (``native/csrc/contractors.c``), on copies;
     ``r`` the right-hand sides of all the equations (``form.hc4_rhs``)."""
     coef, alo, ahi, unit = _hc4_system(form)
     lo = np.array(lo, dtype=float, order="C")
@@ -289,7 +289,7 @@ def shared_table(form: Formulation, rows) -> tuple[np.ndarray, np.ndarray, np.nd
 
 
 def _shared_compiled(ext, form: Formulation, rows, lo, hi):
-    """:func:`_shared_numpy` in the extension (``csrc/contract.c``), on copies."""
+    """:func:`_shared_numpy` in the extension (``native/csrc/contractors.c``), on copies."""
     r = rows[3]
     idx, alo, ahi = shared_table(form, rows)
     lo = np.array(lo, dtype=float, order="C")

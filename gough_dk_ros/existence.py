@@ -180,7 +180,7 @@ def gauss_seidel(form: Formulation, rhs: Interval, lo: np.ndarray, hi: np.ndarra
     ``0`` is not in ``A_ii`` (a row whose ``A_ii`` holds 0 is skipped).
     Outward rounding throughout (Lemmas 1–3). Returns contracted
     ``(lo, hi)``: an empty box (``lo > hi``) holds no solution; nothing is
-    claimed about existence. Compiled twin: ``csrc/search.c``,
+    claimed about existence. Compiled twin: ``native/csrc/search.c``,
     ``gauss_seidel``.
     """
     lo, hi = np.array(lo, dtype=float), np.array(hi, dtype=float)

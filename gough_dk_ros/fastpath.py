@@ -16,10 +16,10 @@ ball. :func:`certify_fast_path` is that path, step by step:
    search;
 5. for ``unique``, the solution's enclosures (:func:`solution_of`).
 
-This module is the executable specification. ``gough_dk_ros/csrc/fastpath.c``
+This module is the executable specification. ``gough_dk_ros/native/csrc/fastpath.c``
 holds its compiled twin (one C function per Python function, same names,
-same rounding lemmas), built as the extension ``gough_dk_ros._kernel``;
-:mod:`gough_dk_ros.kernel` binds it, and a cross-check test keeps the two
+same rounding lemmas), built as the extension ``gough_dk_ros.native._kernel``;
+:mod:`gough_dk_ros.native.fastpath` binds it, and a cross-check test keeps the two
 equal on thousands of random cases.
 """
 
@@ -94,7 +94,7 @@ def solution_of(form: Formulation, f: Found) -> Solution:
     box's midpoint), the position and rotation enclosures of every pose in
     the existence box (:meth:`Formulation.pose_enclosure`) and the
     orientation bound around the estimate. Compiled when the extension is
-    built (``csrc/fastpath.c``, ``solution_of``, which hands the cases its
+    built (``native/csrc/fastpath.c``, ``solution_of``, which hands the cases its
     pose enclosure cannot take back to :func:`_solution_numpy`)."""
     ext = native.extension()
     if ext is not None:

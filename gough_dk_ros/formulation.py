@@ -63,7 +63,7 @@ import numpy as np
 from . import rounding as rd
 from .errors import InputError, ModelError
 from .interval import Interval, stack
-from .kinematics import Pose, frame_from_points, matrix_to_quat
+from .kinematics import Pose, _cross, frame_from_points, matrix_to_quat, platform_points_in_base, quat_to_matrix, rotation_enclosure
 
 __all__ = ["Formulation", "choose_reference_points", "PAIRS"]
 
@@ -458,16 +458,12 @@ class Formulation:
 
     # -- poses ---------------------------------------------------------
     def pose_to_x(self, pose: Pose) -> np.ndarray:
-        from .kinematics import platform_points_in_base
-
         return platform_points_in_base(self.ref_points, pose).ravel()
 
     def x_box_of_pose(self, pose: Pose, lin: float, ang: float) -> Interval:
         """Box of B-point coordinates enclosing every pose within ``lin``
         metres and ``ang`` radians of ``pose``: a rotation by at most ``ang``
         moves ``R b`` by at most ``2 sin(ang/2)|b| <= ang |b|``."""
-        from .kinematics import rotation_enclosure
-
         rot = rotation_enclosure(pose.orientation)
         centre = self.ref_points @ rot.T + pose.position  # rows b_k^T R^T
         # ref_spread: a 3-2-1 platform's true triangle differs from the nominal
@@ -481,8 +477,6 @@ class Formulation:
         b = np.asarray(x, float).reshape(3, 3)
         r = frame_from_points(*b) @ self.platform_frame_float.T
         q = matrix_to_quat(r)
-        from .kinematics import quat_to_matrix
-
         p = b[0] - quat_to_matrix(q) @ self.ref_points[0]
         return Pose(p, q)
 
@@ -516,8 +510,6 @@ class Formulation:
         lin, eta, kappa = self.pose_coef
         unit = Interval._raw(-np.ones(3), np.ones(3), True)
         rows = lin @ b  # g_1, g_2 without the eta part, and p without kappa g_3
-        from .kinematics import _cross
-
         # g_m = R f_m are unit vectors: each component in [-1, 1]; an empty
         # intersection means no rigid triangle in the box, and [-1, 1] still
         # encloses "none"

@@ -18,7 +18,7 @@ grouping above must make. O(n k) comparisons for n boxes and k groups,
 where a k-d tree over the components would compare about 30 candidate
 pairs per box on Grandon et al.'s example.
 
-:func:`hull_groups` runs compiled (``csrc/hulls.c``, the same steps in the
+:func:`hull_groups` runs compiled (``native/csrc/hulls.c``, the same steps in the
 same order) when the extension is built; :func:`_hull_groups` is its
 specification.
 """

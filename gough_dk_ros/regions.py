@@ -236,7 +236,7 @@ def tighten_region(form: Formulation, rhs: Interval, box: Interval, deadline: fl
     nor 49,000 boxes of 1 mm did better than 1.45."""
     lo, hi = contract(form, rhs, box.lo[None], box.hi[None], None, 20, 1e-3, deadline)
     ext = native.extension()
-    if ext is not None:  # the steps compiled (csrc/regions.c, tighten_steps)
+    if ext is not None:  # the steps compiled (native/csrc/regions.c, tighten_steps)
         lo, hi = np.ascontiguousarray(lo[0]), np.ascontiguousarray(hi[0])
         left = deadline - time.perf_counter() if deadline != np.inf else 1e300
         ext.tighten_steps(native.constants(form), _f(rhs.lo), _f(rhs.hi), lo, hi, _TIGHTEN_STEPS, max(left, 0.0))
@@ -280,7 +280,7 @@ def continuation_proof(form: Formulation, rhs: Interval, box: Interval) -> bool:
     point = _point_member(form)
     t = rhs.mid()
     ext = native.extension()
-    if ext is not None:  # compiled (csrc/regions.c, continuation_proof)
+    if ext is not None:  # compiled (native/csrc/regions.c, continuation_proof)
         return bool(ext.continuation_proof(native.constants(form), native.constants(point), _f(t), _f(box.lo), _f(box.hi)))
     if not _regular(form, box):
         return False

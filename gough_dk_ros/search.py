@@ -24,7 +24,7 @@ point search each round takes a batch of boxes and applies, vectorised:
    than ``min_width`` is left unresolved, and so the search is incomplete.
 
 When the extension is built (:mod:`~gough_dk_ros.native`), a 2B point
-search is one call of ``csrc/search.c`` (``point_search``), which runs the
+search is one call of ``native/csrc/search.c`` (``point_search``), which runs the
 same phases on the same boxes in the same order; :func:`prune` with
 :class:`PointEnds` is its numpy reference, and runs for 3B, for the regions
 and with ``GOUGH_DK_KERNEL=0``. The two agree on the verdicts, the
@@ -379,7 +379,7 @@ def _probe_numpy(form, target, lo, hi, iters: int):
 
 
 def _probe_compiled(ext, form, target, lo, hi, iters: int, deadline: float = np.inf):
-    """:func:`_probe_numpy` in the extension (``csrc/fastpath.c``,
+    """:func:`_probe_numpy` in the extension (``native/csrc/fastpath.c``,
     ``newton_probe``; Gaussian elimination where numpy calls LAPACK, so the
     points agree to the float noise of the solve). A box reached after
     ``deadline`` is not probed."""
@@ -403,7 +403,7 @@ robot at ±0.1 mm the spread, 2.8 mm, is within 10 % of the sampled one)."""
 def _krawczyk_batch(form: Formulation, rhs: Interval, lo: np.ndarray, hi: np.ndarray, deadline: float = np.inf):
     """Returns contracted ``(lo, hi)`` and a mask of boxes proved to hold
     exactly one solution (with their ``K(X)``). Compiled when the extension
-    is built (``csrc/fastpath.c``, ``krawczyk_batch``, which leaves the boxes
+    is built (``native/csrc/fastpath.c``, ``krawczyk_batch``, which leaves the boxes
     it reaches after ``deadline`` as they are)."""
     ext = native.extension()
     if ext is not None:
@@ -520,7 +520,7 @@ class Ends:
         return 0.0
 
 
-_GS_STEPS = 6  # Gauss-Seidel steps on a box after 2B (csrc/search.c GS_ITERS), while each
+_GS_STEPS = 6  # Gauss-Seidel steps on a box after 2B (native/csrc/search.c GS_ITERS), while each
 _GS_PROGRESS = 0.7  # shrinks it to at most this share of its width (GS_PROGRESS)
 
 _ROUND_S_PER_BOX = 2e-5
@@ -749,7 +749,7 @@ def branch_and_prune(
     return ends.out
 
 
-# The compiled point search (csrc/search.h): its buffers, and its known rows.
+# The compiled point search (native/csrc/search.h): its buffers, and its known rows.
 _STACK_BOXES = 1 << 18  # the open batches (pages are touched only as the stack grows)
 _STACK_BATCHES = 1 << 14
 _KNOWN_ROWS = 256  # found solutions and unprovable cubes (a Gough platform has at most 40 real solutions)
@@ -815,7 +815,7 @@ def _compiled_tables(form) -> tuple:
 
 def _branch_and_prune_compiled(ext, form, rhs, domain, found, filt, s: SearchSettings, deadline) -> SearchOutcome:
     """:func:`branch_and_prune` in one call of the extension
-    (``csrc/search.c``, ``point_search``): the same steps as
+    (``native/csrc/search.c``, ``point_search``): the same steps as
     :func:`prune` with :class:`PointEnds`, box by box, in the same order.
     The verdicts, the solutions and the box counts are the numpy loop's
     (but for float noise in the probes' points). 2B only (3B runs the

@@ -14,7 +14,7 @@ import time
 
 import numpy as np
 
-from . import kernel, native
+from . import native
 from . import rounding as rd
 from .contractors import LinearFilter
 from .errors import InputError
@@ -22,6 +22,7 @@ from .fastpath import Decision, certify_fast_path, leg_out_of_range, solution_of
 from .formulation import Formulation, check_lengths
 from .interval import Interval
 from .kinematics import Pose, cos_enclosure, make_pose
+from .native.fastpath import CompiledFastPath, compiled_fast_path
 from .results import CertifyResult, Proof, RegionStatus, RegionsResult, SolutionRegion, SolveAllResult, Verdict
 from .robot import Robot, default_robot
 from .regions import DEFAULT_REGION_PRECISION, Region, continuation_proof, prove_isolated, solution_regions, tighten_region
@@ -82,11 +83,11 @@ class DKSolver:
         self._compiled = None
         self._reference = compiled is False  # the searches too run numpy
         if compiled is None:
-            self._compiled = kernel.compiled_fast_path(self.form, self._krawczyk_steps)
+            self._compiled = compiled_fast_path(self.form, self._krawczyk_steps)
         elif compiled:
-            if kernel._kernel is None:
-                raise RuntimeError(kernel.status())
-            self._compiled = kernel.CompiledFastPath(self.form, self._krawczyk_steps)
+            if native._kernel is None:
+                raise RuntimeError(native.status())
+            self._compiled = CompiledFastPath(self.form, self._krawczyk_steps)
 
     @property
     def compiled(self) -> bool:

@@ -44,7 +44,7 @@ import time
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from gough_dk_ros import Verdict, default_robot, inverse_kinematics, kernel, make_pose
+from gough_dk_ros import Verdict, default_robot, inverse_kinematics, make_pose, native
 from gough_dk_ros.existence import newton
 from gough_dk_ros.robot import PLANAR_66_POSE, planar_66_instance
 from gough_dk_ros.search import SearchSettings
@@ -142,8 +142,8 @@ def bench_trajectory(solvers: dict, home, n: int, rng) -> dict:
             if solver.compiled:
                 _, c, _ = _timed(lambda: solver._compiled.newton(target, x0))
                 inp = np.concatenate((r, robot.sensor_error, centre.position, centre.orientation, (lin, ang)))
-                buf = np.empty(kernel._N_OUT)
-                _, kc, _ = _timed(lambda: kernel._kernel.certify_fast_path(solver._compiled.constants, inp, buf))
+                buf = np.empty(native.fastpath._N_OUT)
+                _, kc, _ = _timed(lambda: native._kernel.certify_fast_path(solver._compiled.constants, inp, buf))
                 kcpu.append(kc)
             else:
                 _, c, _ = _timed(lambda: newton(form, target, x0))
@@ -305,8 +305,8 @@ def main(argv=None) -> int:
     if why is not None:
         ap.error(why)
     rng = np.random.default_rng(0)
-    paths = {"compiled": True, "numpy": False} if kernel._kernel is not None else {"numpy": False}
-    print(f"fast path: {kernel.status()}", file=sys.stderr)
+    paths = {"compiled": True, "numpy": False} if native._kernel is not None else {"numpy": False}
+    print(f"fast path: {native.status()}", file=sys.stderr)
 
     # The default robot's home pose is symmetric, and some of its assembly
     # modes there cannot be certified with ±5 um sensors (solve_all says

@@ -71,7 +71,7 @@ def test_ament_index_finds_the_package_and_its_executables(install):
         "from ament_index_python import get_package_prefix, get_package_share_directory; "
         f"print(get_package_prefix('{PACKAGE}')); print(get_package_share_directory('{PACKAGE}')); "
         "import gough_dk_ros, msg_adapters; print(gough_dk_ros.__file__); print(msg_adapters.__file__); "
-        "from gough_dk_ros import _kernel, kernel; print(_kernel.__file__); assert kernel._kernel is not None, kernel.status()"
+        "from gough_dk_ros import native; print(native._kernel.__file__); assert native._kernel is not None, native.status()"
     )
     p = _sourced(install, f'"{sys.executable}" -c "{code}"', stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     out, err = p.communicate(timeout=60)

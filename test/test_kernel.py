@@ -36,7 +36,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
-from gough_dk_ros import InputError, Pose, Verdict, default_robot, inverse_kinematics, kernel, make_pose, native
+from gough_dk_ros import InputError, Pose, Verdict, default_robot, inverse_kinematics, make_pose, native
 from gough_dk_ros.bisection import _choose_compiled, _choose_numpy
 from gough_dk_ros.contractors import _hc4, _hc4_compiled, _shared_compiled, _shared_numpy
 from gough_dk_ros.search import (
@@ -55,7 +55,7 @@ from gough_dk_ros.trilateration import solve_321
 
 pytestmark = pytest.mark.numerics  # the second pass runs it on the numpy path too
 
-built = pytest.mark.skipif(kernel._kernel is None, reason="the compiled kernel is not built")
+built = pytest.mark.skipif(native._kernel is None, reason="the compiled kernel is not built")
 
 TOL = 2.0**-40
 """Largest difference (m, or unitless for rotations) between the compiled
@@ -69,7 +69,7 @@ themselves are each rounded outward."""
 
 def test_the_kernel_is_built() -> None:
     """The README install builds it; CI must not silently run without it."""
-    assert kernel._kernel is not None, kernel.status()
+    assert native._kernel is not None, native.status()
 
 
 @built
@@ -77,7 +77,7 @@ def test_built_extension_has_no_fused_multiply_add() -> None:
     objdump = shutil.which("objdump")
     if objdump is None:
         pytest.skip("objdump is not installed")
-    so = kernel._kernel.__file__
+    so = native._kernel.__file__
     asm = subprocess.run([objdump, "-d", so], capture_output=True, text=True, check=True).stdout
     # the disassembly is real: the kernel's functions and its float arithmetic are there
     assert "<certify_fast_path>:" in asm and "<newton>:" in asm
@@ -94,7 +94,7 @@ def test_outward_steps_equal_nextafter_bit_for_bit() -> None:
             1.0, -1.0, np.nextafter(1.0, 0), big, -big, np.inf, -np.inf, 1e-300, -1e300, 0.1, -0.1]
     x = np.concatenate([edge, np.random.default_rng(0).standard_normal(2000) * 10.0 ** np.random.default_rng(1).uniform(-320, 300, 2000)])
     up, down = np.empty_like(x), np.empty_like(x)
-    kernel._kernel.outward(x, up, down)
+    native._kernel.outward(x, up, down)
     with np.errstate(over="ignore"):
         assert (up.view(np.int64) == np.nextafter(x, np.inf).view(np.int64)).all()
         assert (down.view(np.int64) == np.nextafter(x, -np.inf).view(np.int64)).all()
@@ -103,7 +103,7 @@ def test_outward_steps_equal_nextafter_bit_for_bit() -> None:
 @built
 def test_layout_is_filled_by_name() -> None:
     s = DKSolver(default_robot(), compiled=True)
-    names = [e[0] for e in kernel._LAYOUT["constants"]]
+    names = [e[0] for e in native._LAYOUT["constants"]]
     assert len(names) == len(set(names)) and s._compiled.constants.size == native._N_CONST
 
 
@@ -111,14 +111,14 @@ def test_layout_is_filled_by_name() -> None:
 def test_bad_buffers_are_refused() -> None:
     s = DKSolver(default_robot(), compiled=True)
     with pytest.raises(ValueError, match="outputs"):
-        kernel._kernel.certify_fast_path(s._compiled.constants, np.zeros(21), np.zeros(3))
+        native._kernel.certify_fast_path(s._compiled.constants, np.zeros(21), np.zeros(3))
     with pytest.raises(ValueError, match="inputs"):
-        kernel._kernel.certify_fast_path(s._compiled.constants, np.zeros(21, np.float32), np.zeros(400))
+        native._kernel.certify_fast_path(s._compiled.constants, np.zeros(21, np.float32), np.zeros(400))
     with pytest.raises(TypeError):
-        kernel._kernel.certify_fast_path(s._compiled.constants, np.zeros(21))
+        native._kernel.certify_fast_path(s._compiled.constants, np.zeros(21))
     # the batch calls: wrong shapes, a wrong flag type, a count out of range
     k, t, box, x, conv = s._compiled.constants, np.zeros(9), np.zeros((2, 9)), np.zeros((2, 9)), np.zeros(2, np.uint8)
-    probe = kernel._kernel.newton_probe
+    probe = native._kernel.newton_probe
     with pytest.raises(ValueError, match="newton_probe"):
         probe(k, t, box, np.zeros((3, 9)), 6, x, conv, 1.0)
     with pytest.raises(ValueError, match="iters"):
@@ -128,9 +128,9 @@ def test_bad_buffers_are_refused() -> None:
     with pytest.raises(ValueError, match="target"):
         probe(k, np.zeros(3), box, box, 6, x, conv, 1.0)
     with pytest.raises(ValueError, match="krawczyk_batch"):
-        kernel._kernel.krawczyk_batch(k, t, t, box, box, x, x, np.zeros(3, np.uint8), 1.0)
+        native._kernel.krawczyk_batch(k, t, t, box, box, x, x, np.zeros(3, np.uint8), 1.0)
     with pytest.raises(ValueError, match="choose_variable"):
-        kernel._kernel.choose_variable(k, box, box, np.zeros(2), 0, np.zeros(2))
+        native._kernel.choose_variable(k, box, box, np.zeros(2), 0, np.zeros(2))
     probe(k, t, box, box, 6, x, conv, 1.0)  # and the right call runs
 
 
@@ -573,7 +573,7 @@ def _same_outcome(a, b, what) -> None:
 @built
 @pytest.mark.skipif(native.disabled(), reason="the compiled search is turned off (GOUGH_DK_KERNEL=0)")
 def test_compiled_point_search_matches_the_numpy_loop_on_random_balls() -> None:
-    """search.branch_and_prune, compiled (csrc/search.c) against the numpy
+    """search.branch_and_prune, compiled (native/csrc/search.c) against the numpy
     loop (prune with PointEnds): on a thousand certify searches of every
     robot, and solve_all on three, the same solutions, unresolved boxes and
     time-outs; the box counts are equal too (the two run the same phases in
@@ -682,7 +682,7 @@ def _interval_robots(rng):
 
 @built
 def test_compiled_region_steps_match_the_numpy_reference() -> None:
-    """csrc/regions.c against regions.py on robots of uncertain geometry:
+    """native/csrc/regions.c against regions.py on robots of uncertain geometry:
     quadratic Krawczyk and the tightening keep an exact solution of a
     member (Fractions, anchors at their lower ends) and agree with numpy to
     the float noise of C; the continuation proof gives the same answer but
@@ -736,8 +736,8 @@ def test_compiled_region_steps_match_the_numpy_reference() -> None:
 def test_missing_extension_warns_once_and_runs_numpy() -> None:
     code = """
 import sys, warnings
-sys.modules["gough_dk_ros._kernel"] = None  # as if it had not been built
-from gough_dk_ros import default_robot, inverse_kinematics, make_pose, kernel
+sys.modules["gough_dk_ros.native._kernel"] = None  # as if it had not been built
+from gough_dk_ros import default_robot, inverse_kinematics, make_pose, native
 from gough_dk_ros.solver import DKSolver
 
 with warnings.catch_warnings(record=True) as w:
@@ -745,7 +745,7 @@ with warnings.catch_warnings(record=True) as w:
     a, b = DKSolver(), DKSolver()
 assert not a.compiled and not b.compiled
 assert len([x for x in w if "compiled kernel is not built" in str(x.message)]) == 1, [str(x.message) for x in w]
-assert kernel.status().startswith("numpy reference"), kernel.status()
+assert native.status().startswith("numpy reference"), native.status()
 pose = make_pose([0, 0, 0.52])
 res = a.certify(inverse_kinematics(a.robot, pose), center=pose, linear_radius=1e-3, angular_radius=1e-3)
 assert res.status.value == "unique"
@@ -756,10 +756,10 @@ print("ok")
 
 
 def test_environment_variable_selects_the_numpy_reference(monkeypatch) -> None:
-    monkeypatch.setenv(kernel.ENV_VAR, "0")
-    assert not DKSolver().compiled and "GOUGH_DK_KERNEL=0" in kernel.status()
-    monkeypatch.setenv(kernel.ENV_VAR, "1")
-    assert DKSolver().compiled == (kernel._kernel is not None)
+    monkeypatch.setenv(native.ENV_VAR, "0")
+    assert not DKSolver().compiled and "GOUGH_DK_KERNEL=0" in native.status()
+    monkeypatch.setenv(native.ENV_VAR, "1")
+    assert DKSolver().compiled == (native._kernel is not None)
 
 
 @built
@@ -798,7 +798,7 @@ def test_the_kernel_refuses_what_certify_refuses(reading, error, leg, q, px) -> 
     assert a == b or (a is Verdict.UNDECIDED or b is Verdict.UNDECIDED), outcomes  # a search may time out either way
 
 
-_SOLVERS = (DKSolver(default_robot(), compiled=kernel._kernel is not None), DKSolver(default_robot(), compiled=False))
+_SOLVERS = (DKSolver(default_robot(), compiled=native._kernel is not None), DKSolver(default_robot(), compiled=False))
 
 
 @pytest.mark.parametrize("solver", _SOLVERS, ids=["default", "numpy"])

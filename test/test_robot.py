@@ -30,6 +30,7 @@ from gough_dk_ros.robot import (
     planar_66_instance,
     random_planar_robot,
     to_dict,
+    robot_from_dict,
 )
 
 HOME_HEIGHT = 0.512414  # documented in data/default_robot.yaml
@@ -118,7 +119,7 @@ def test_default_robot_home_pose() -> None:
     ids=["default", "planar_66", "random"],
 )
 def test_dict_round_trip(robot: Robot) -> None:
-    again = Robot.from_dict(to_dict(robot))
+    again = robot_from_dict(to_dict(robot))
     assert again == robot
     assert hash(again) == hash(robot)
     for name in ARRAY_FIELDS:
@@ -148,14 +149,14 @@ def test_per_leg_forms_equal_broadcast_forms() -> None:
     long = valid_dict()
     long["leg_length_range"] = [[0.45, 0.60]] * 6
     long["sensor_error"] = [5.0e-6] * 6
-    assert Robot.from_dict(short) == Robot.from_dict(long)
+    assert robot_from_dict(short) == robot_from_dict(long)
 
 
 def test_arrays_are_read_only_copies() -> None:
     base = np.array(valid_dict()["base_points"])
     d = valid_dict()
     d["base_points"] = base
-    robot = Robot.from_dict(d)
+    robot = robot_from_dict(d)
     base[0, 0] = 99.0  # the caller's array is not shared
     assert robot.base_points[0, 0] != 99.0
     for r in (robot, default_robot()):
@@ -190,7 +191,7 @@ def test_base_joint_axes_are_normalised() -> None:
     d = valid_dict()
     d["base_joint_axes"] = [[0.0, 0.0, 2.0]] * 5 + [[3.0, 0.0, 4.0]]
     d["base_joint_max_angle"] = 1.0
-    r = Robot.from_dict(d)
+    r = robot_from_dict(d)
     assert r.base_joint_axes is not None
     np.testing.assert_allclose(np.linalg.norm(r.base_joint_axes, axis=1), 1.0, rtol=1e-15)
     np.testing.assert_allclose(r.base_joint_axes[5], [0.6, 0.0, 0.8])
@@ -204,7 +205,7 @@ def test_missing_required_key(key: str) -> None:
     d = valid_dict()
     del d[key]
     with raises_on(key) as exc:
-        Robot.from_dict(d)
+        robot_from_dict(d)
     assert exc.value.field == key
     assert "missing" in str(exc.value)
 
@@ -213,7 +214,7 @@ def test_unknown_key() -> None:
     d = valid_dict()
     d["sensor_eror"] = 1.0e-6
     with raises_on("sensor_eror") as exc:
-        Robot.from_dict(d)
+        robot_from_dict(d)
     assert "unknown key" in str(exc.value)
 
 
@@ -250,7 +251,7 @@ def test_wrong_counts_and_shapes(key: str, value: Any) -> None:
     if key == "base_joint_axes":
         d["base_joint_max_angle"] = 0.9
     with raises_on(key):
-        Robot.from_dict(d)
+        robot_from_dict(d)
 
 
 @pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
@@ -274,7 +275,7 @@ def test_non_finite_values(key: str, index: tuple[int, ...], bad: float) -> None
     d["base_joint_max_angle"] = 0.9
     _set(d, key, index, bad)
     with raises_on(key):
-        Robot.from_dict(d)
+        robot_from_dict(d)
 
 
 @pytest.mark.parametrize(
@@ -291,7 +292,7 @@ def test_bad_leg_length_range(value: Any, text: str) -> None:
     d = valid_dict()
     d["leg_length_range"] = value
     with raises_on("leg_length_range") as exc:
-        Robot.from_dict(d)
+        robot_from_dict(d)
     assert text in str(exc.value)
 
 
@@ -300,14 +301,14 @@ def test_negative_sensor_error(value: Any) -> None:
     d = valid_dict()
     d["sensor_error"] = value
     with raises_on("sensor_error") as exc:
-        Robot.from_dict(d)
+        robot_from_dict(d)
     assert ">= 0" in str(exc.value)
 
 
 def test_zero_sensor_error_is_allowed() -> None:
     d = valid_dict()
     d["sensor_error"] = 0.0
-    np.testing.assert_array_equal(Robot.from_dict(d).sensor_error, 0.0)
+    np.testing.assert_array_equal(robot_from_dict(d).sensor_error, 0.0)
 
 
 @pytest.mark.parametrize("bad", ["0.1", True, False, None, [0.1]])
@@ -335,14 +336,14 @@ def test_non_numeric_entries(key: str, index: tuple[int, ...] | None, bad: Any) 
         index = (3,)
     _set(d, key, index, bad)
     with raises_on(key):
-        Robot.from_dict(d)
+        robot_from_dict(d)
 
 
 def test_a_number_given_as_text_gets_a_hint() -> None:
     d = valid_dict()
     d["sensor_error"] = "5e-6"
     with raises_on("sensor_error") as exc:
-        Robot.from_dict(d)
+        robot_from_dict(d)
     assert "quoted number" in str(exc.value)
 
 
@@ -386,7 +387,7 @@ def test_a_huge_joint_axis_component_is_not_normalised_to_zero() -> None:
     d = valid_dict()
     d["base_joint_axes"] = [[0.0, 0.0, 1.0]] * 5 + [[0.0, 1.0e308, 1.0]]
     d["base_joint_max_angle"] = 0.3
-    axes = Robot.from_dict(d).base_joint_axes
+    axes = robot_from_dict(d).base_joint_axes
     assert np.allclose(np.linalg.norm(axes, axis=1), 1.0) and axes[5, 1] == pytest.approx(1.0)
 
 
@@ -395,7 +396,7 @@ def test_bad_name(name: Any) -> None:
     d = valid_dict()
     d["name"] = name
     with raises_on("name"):
-        Robot.from_dict(d)
+        robot_from_dict(d)
 
 
 @pytest.mark.parametrize("tol", [0.0, -1.0e-9])
@@ -403,14 +404,14 @@ def test_bad_planarity_tolerance(tol: float) -> None:
     d = valid_dict()
     d["planarity_tolerance"] = tol
     with raises_on("planarity_tolerance"):
-        Robot.from_dict(d)
+        robot_from_dict(d)
 
 
 def test_collinear_platform() -> None:
     d = valid_dict()
     d["platform_points"] = [[0.02 * i - 0.05, 0.01 * i, 0.0] for i in range(6)]
     with raises_on("platform_points") as exc:
-        Robot.from_dict(d)
+        robot_from_dict(d)
     assert "collinear" in str(exc.value) and "relative tolerance" in str(exc.value)
 
 
@@ -420,7 +421,7 @@ def test_nearly_collinear_platform() -> None:
     pts[3][1] = 1e-9  # a 1 nm bump over a 10 cm line
     d["platform_points"] = pts
     with raises_on("platform_points") as exc:
-        Robot.from_dict(d)
+        robot_from_dict(d)
     assert "collinear" in str(exc.value)
 
 
@@ -430,7 +431,7 @@ def test_duplicate_legs(i: int, j: int) -> None:
     d["base_points"][j] = list(d["base_points"][i])
     d["platform_points"][j] = list(d["platform_points"][i])
     with raises_on("base_points") as exc:
-        Robot.from_dict(d)
+        robot_from_dict(d)
     assert f"legs {min(i, j)} and {max(i, j)}" in str(exc.value)
 
 
@@ -439,7 +440,7 @@ def test_shared_joints_are_legal() -> None:
     d = valid_dict()
     d["base_points"][1] = list(d["base_points"][0])
     d["platform_points"][3] = list(d["platform_points"][2])
-    Robot.from_dict(d)
+    robot_from_dict(d)
 
 
 def test_non_planar_platform_reports_distance_and_tolerance() -> None:
@@ -447,21 +448,21 @@ def test_non_planar_platform_reports_distance_and_tolerance() -> None:
     d["platform_points"][2][2] = 1.0e-4
     d["planarity_tolerance"] = 2.5e-7
     with raises_on("platform_points") as exc:
-        Robot.from_dict(d)
+        robot_from_dict(d)
     message = str(exc.value)
     assert "not planar" in message
     assert "2.5e-07 m" in message  # the tolerance used
     assert "point 2" in message
     # The same platform passes with a tolerance above its measured distance.
     d["planarity_tolerance"] = 1.0e-4
-    Robot.from_dict(d)
+    robot_from_dict(d)
 
 
 def test_tilted_planar_platform_is_accepted() -> None:
     d = valid_dict()
     tilt = rot_zyx(0.3, -0.2, 0.1)
     d["platform_points"] = (np.array(d["platform_points"]) @ tilt.T + [0.0, 0.0, 0.05]).tolist()
-    Robot.from_dict(d)
+    robot_from_dict(d)
 
 
 @pytest.mark.parametrize(
@@ -484,7 +485,7 @@ def test_bad_base_joints(changes: dict[str, Any], field: str, text: str) -> None
     d.update(changes)
     d = {k: v for k, v in d.items() if v is not None}
     with raises_on(field) as exc:
-        Robot.from_dict(d)
+        robot_from_dict(d)
     assert text in str(exc.value)
 
 
@@ -492,12 +493,12 @@ def test_max_angle_pi_is_allowed() -> None:
     d = valid_dict()
     d["base_joint_axes"] = [[0.0, 0.0, 1.0]] * 6
     d["base_joint_max_angle"] = math.pi
-    assert Robot.from_dict(d).base_joint_max_angle == math.pi
+    assert robot_from_dict(d).base_joint_max_angle == math.pi
 
 
 def test_from_dict_rejects_non_mapping() -> None:
     with raises_on("robot"):
-        Robot.from_dict([1, 2, 3])  # type: ignore[arg-type]
+        robot_from_dict([1, 2, 3])  # type: ignore[arg-type]
 
 
 # --------------------------------------------------------------------------- #
@@ -688,7 +689,7 @@ def test_interval_entry_contains_the_decimal_interval(
     d = valid_dict()
     d["leg_offsets"] = [0.0] * 6
     _set(d, key, index, [float(lo), float(hi)])
-    r = Robot.from_dict(d)
+    r = robot_from_dict(d)
     nominal, tol = getattr(r, key)[index], getattr(r, TOLERANCE_OF[key])[index]
     assert encloses(nominal, tol, Fraction(lo), Fraction(hi))
     ulp = Fraction(float(np.spacing(max(abs(float(lo)), abs(float(hi))))))
@@ -703,7 +704,7 @@ def test_plus_minus_entry_contains_the_decimal_interval(form: str, v: str, h: st
     text = form.format(v=v, h=h)
     d["base_points"][4][0] = text
     d["leg_offsets"] = [0.0, text, 0.0, 0.0, 0.0, 0.0]
-    r = Robot.from_dict(d)
+    r = robot_from_dict(d)
     lo, hi = Fraction(v) - Fraction(h), Fraction(v) + Fraction(h)
     assert r.base_points[4, 0] == float(v) and r.leg_offsets[1] == float(v)
     assert encloses(r.base_points[4, 0], r.base_tolerance[4, 0], lo, hi)
@@ -725,7 +726,7 @@ def test_yaml_decimal_text_is_enclosed(lo: Any, width: Any, v: Any, h: Any, extr
     d["leg_offsets"] = [yaml.safe_load(f"'{v:f} +- {h:f}'")] + [0.0] * 5
     d["base_tolerance"] = extra
     d["leg_offset_tolerance"] = extra
-    r = Robot.from_dict(d)
+    r = robot_from_dict(d)
     e = Fraction(extra)
     assert encloses(r.base_points[3, 1], r.base_tolerance[3, 1], Fraction(lo) - e, Fraction(hi) + e)
     assert encloses(r.leg_offsets[0], r.leg_offset_tolerance[0], Fraction(v) - Fraction(h) - e,
@@ -739,7 +740,7 @@ def test_tolerance_keys_broadcast_and_add() -> None:
     d["base_tolerance"] = 0.001
     d["platform_tolerance"] = [[1e-4, 2e-4, 3e-4]] * 6
     d["leg_offset_tolerance"] = [1e-5] * 6
-    r = Robot.from_dict(d)
+    r = robot_from_dict(d)
     assert encloses(r.base_points[3, 1], r.base_tolerance[3, 1],
                     Fraction("0.1") - Fraction(0.001), Fraction("0.3") + Fraction(0.001))
     mask = np.ones((6, 3), bool)
@@ -760,7 +761,7 @@ def test_distance_entry_contains_the_decimal_interval(entry: Any, lo: str, hi: s
     rows: list[Any] = [[1.489, 1.49], [1.256, 1.257], [1.799, 1.8]]
     rows[0] = entry
     d["platform_distances"] = dict(zip(("b1b2", "b1b3", "b2b3"), rows)) if as_mapping else rows
-    r = Robot.from_dict(d)
+    r = robot_from_dict(d)
     assert r.platform_distances is not None
     got_lo, got_hi = r.platform_distances[0]
     assert Fraction(got_lo) <= Fraction(lo) and Fraction(hi) <= Fraction(got_hi)
@@ -789,7 +790,7 @@ def test_canonical_triangle_rejects_non_triangles(sides: tuple[float, float, flo
 def test_321_three_point_form_expands_to_the_attachment_pattern() -> None:
     d = valid_321_dict()
     d["platform_points"][2] = [[0.189, 0.191], "1.24 ± 0.001", 0.0]
-    r = Robot.from_dict(d)
+    r = robot_from_dict(d)
     three = np.array([[0.0, 0.0, 0.0], [1.49, 0.0, 0.0], [0.19, 1.24, 0.0]])
     np.testing.assert_allclose(r.platform_points, three[list(ATTACHMENT_321)], atol=1e-15)
     assert r.platform_tolerance[5, 0] > 0.0 and r.platform_tolerance[5, 1] > 0.0
@@ -800,7 +801,7 @@ def test_321_three_point_form_expands_to_the_attachment_pattern() -> None:
 
 
 def test_321_distance_form_builds_the_canonical_triangle() -> None:
-    r = Robot.from_dict(valid_321_distances_dict())
+    r = robot_from_dict(valid_321_distances_dict())
     assert r.platform_distances is not None
     mid = r.platform_distances.mean(axis=1)
     np.testing.assert_array_equal(r.platform_points, canonical_triangle(*mid)[list(ATTACHMENT_321)])
@@ -822,7 +823,7 @@ def _uncertain_robots() -> list[Robot]:
     d["base_points"][4] = [[2.099, 2.1], "0.9005 ± 0.0005", 0.1]
     d["platform_points"][1] = [[1.489, 1.490], 0.0, 0.0]
     d["leg_offsets"] = ["0.001 ± 0.0001"] + [0.0] * 5
-    three_points = Robot.from_dict(d)
+    three_points = robot_from_dict(d)
     dist = np.array([[1.0, 1.0], [1.2, 1.2], [1.5, 1.5]])  # zero-width distances
     exact = Robot(three_points.base_points, None, three_points.leg_range,  # type: ignore[arg-type]
                   three_points.sensor_error, architecture="3-2-1", platform_distances=dist)
@@ -831,7 +832,7 @@ def _uncertain_robots() -> list[Robot]:
 
 @pytest.mark.parametrize("robot", _uncertain_robots(), ids=["gough", "321_points", "321_distances", "321_exact"])
 def test_uncertain_round_trip(robot: Robot, tmp_path: Path) -> None:
-    again = Robot.from_dict(to_dict(robot))
+    again = robot_from_dict(to_dict(robot))
     assert again == robot and hash(again) == hash(robot)
     for name in (*ARRAY_FIELDS, "base_tolerance", "platform_tolerance", "leg_offset_tolerance"):
         np.testing.assert_array_equal(getattr(again, name), getattr(robot, name))
@@ -845,10 +846,10 @@ def test_uncertain_round_trip(robot: Robot, tmp_path: Path) -> None:
 def test_one_ulp_distance_comes_back_as_an_enclosure() -> None:
     lo = 1.2
     dist = np.array([[1.0, 1.0], [lo, float(np.nextafter(lo, np.inf))], [1.5, 1.5]])
-    base = Robot.from_dict(valid_321_dict()).base_points
+    base = robot_from_dict(valid_321_dict()).base_points
     r = Robot(base, None, [[0.5, 1.5]] * 6, [0.005] * 6,  # type: ignore[arg-type]
               architecture="3-2-1", platform_distances=dist)
-    again = Robot.from_dict(to_dict(r))
+    again = robot_from_dict(to_dict(r))
     assert again.platform_distances is not None
     assert again.platform_distances[1, 0] <= dist[1, 0] and dist[1, 1] <= again.platform_distances[1, 1]
 
@@ -936,7 +937,7 @@ def test_bad_tolerance(key: str, value: Any, text: str) -> None:
     d = valid_dict()
     d[key] = value
     with raises_on(key) as exc:
-        Robot.from_dict(d)
+        robot_from_dict(d)
     assert text in str(exc.value)
 
 
@@ -973,7 +974,7 @@ def test_bad_entry_names_the_index(value: Any, text: str) -> None:
     d = valid_dict()
     d["base_points"][4][1] = value
     with raises_on("base_points") as exc:
-        Robot.from_dict(d)
+        robot_from_dict(d)
     assert text in str(exc.value) and "entry [4][1]" in str(exc.value)
 
 
@@ -996,7 +997,7 @@ def test_bad_platform_distances(value: Any, text: str) -> None:
     d = valid_321_distances_dict()
     d["platform_distances"] = value
     with raises_on("platform_distances") as exc:
-        Robot.from_dict(d)
+        robot_from_dict(d)
     assert text in str(exc.value)
 
 
@@ -1005,7 +1006,7 @@ def test_unknown_architecture(arch: Any) -> None:
     d = valid_dict()
     d["architecture"] = arch
     with raises_on("architecture") as exc:
-        Robot.from_dict(d)
+        robot_from_dict(d)
     assert "'gough', '3-2-1'" in str(exc.value)
 
 
@@ -1023,7 +1024,7 @@ def test_321_base_frame_is_enforced(index: tuple[int, int], value: Any, field: s
     d = valid_321_dict()
     _set(d, "base_points", index, value)
     with raises_on(field) as exc:
-        Robot.from_dict(d)
+        robot_from_dict(d)
     message = str(exc.value)
     assert "the 3-2-1 base frame is A1, A2, A3" in message and label in message
 
@@ -1034,18 +1035,18 @@ def test_321_base_tolerance_key_on_the_frame_is_rejected() -> None:
     tol[2][2] = 1e-4
     d["base_tolerance"] = tol
     with raises_on("base_tolerance") as exc:
-        Robot.from_dict(d)
+        robot_from_dict(d)
     assert "z_A3" in str(exc.value)
     tol[2][2], tol[2][1] = 0.0, 1e-4  # y_A3 is free
     d["base_tolerance"] = tol
-    assert Robot.from_dict(d).base_tolerance[2, 1] == 1e-4
+    assert robot_from_dict(d).base_tolerance[2, 1] == 1e-4
 
 
 def test_platform_distances_need_a_321_robot() -> None:
     d = valid_dict()
     d["platform_distances"] = [[1.0, 1.0], [1.0, 1.0], [1.0, 1.0]]
     with raises_on("platform_distances") as exc:
-        Robot.from_dict(d)
+        robot_from_dict(d)
     assert "only a 3-2-1 robot" in str(exc.value)
 
 
@@ -1054,7 +1055,7 @@ def test_platform_tolerance_with_platform_distances(tol: Any) -> None:
     d = valid_321_distances_dict()
     d["platform_tolerance"] = tol
     with raises_on("platform_tolerance") as exc:
-        Robot.from_dict(d)
+        robot_from_dict(d)
     assert "must be zero with platform_distances" in str(exc.value)
 
 
@@ -1062,7 +1063,7 @@ def test_321_yaml_platform_points_are_three_points() -> None:
     d = valid_321_dict()
     d["platform_points"] = to_dict(default_robot())["platform_points"]
     with raises_on("platform_points") as exc:
-        Robot.from_dict(d)
+        robot_from_dict(d)
     assert "3 points b1, b2, b3" in str(exc.value)
 
 
@@ -1072,7 +1073,7 @@ def test_321_yaml_platform_points_are_three_points() -> None:
      ((0, 1, 2, 3, 4, 5), "platform_points")],
 )
 def test_321_wrong_attachment_pattern(rows: tuple[int, ...], field: str) -> None:
-    r = Robot.from_dict(valid_321_dict())
+    r = robot_from_dict(valid_321_dict())
     points = np.vstack([r.platform_points[[0, 3, 5]], [[0.5, 0.5, 0.0]] * 3])
     with raises_on(field) as exc:
         Robot(r.base_points, points[list(rows)], r.leg_range, r.sensor_error, architecture="3-2-1")
@@ -1088,7 +1089,7 @@ def test_321_collinear_platform() -> None:
     d = valid_321_dict()
     d["platform_points"] = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.5, 0.0, 0.0]]
     with raises_on("platform_points") as exc:
-        Robot.from_dict(d)
+        robot_from_dict(d)
     assert "collinear" in str(exc.value)
 
 
@@ -1109,7 +1110,7 @@ def test_platform_points_required_without_distances() -> None:
     d = valid_321_dict()
     del d["platform_points"]
     with raises_on("platform_points") as exc:
-        Robot.from_dict(d)
+        robot_from_dict(d)
     assert "missing" in str(exc.value) and "platform_distances" in str(exc.value)
 
 
@@ -1120,7 +1121,7 @@ def test_readme_yaml_example_is_grandon_321() -> None:
     d = yaml.safe_load(block)
     d.update(leg_length_range=[0.5, 1.5], sensor_error=0.005, name="grandon_321",
              leg_offsets=[0.0] * 6)
-    assert Robot.from_dict(d) == grandon_321()
+    assert robot_from_dict(d) == grandon_321()
 
 
 @pytest.mark.parametrize("key, value", [
@@ -1136,5 +1137,5 @@ def test_numbers_beyond_any_robot_are_refused_by_name(key, value) -> None:
     d = valid_dict()
     d[key] = value
     with raises_on(key) as exc:
-        Robot.from_dict(d)
+        robot_from_dict(d)
     assert "within ±1000" in str(exc.value)

@@ -26,6 +26,7 @@ import numpy as np
 from .. import rounding as rd
 from ..interval import Interval
 from ..robot import Robot, to_dict
+from ..robot.model import _plane_distances
 from .measurements import CalibrationDataError, Measurements
 from .newton import LegOutcome, NewtonSettings, calibrate_leg
 
@@ -96,8 +97,6 @@ class CalibrationResult:
             leg_range[i] = [rd.down1(lo_reading + o.box.lo[6]), rd.up1(hi_reading + o.box.hi[6])]
             if not leg_range[i][0] > 0:
                 leg_range[i][0] = min(1e-9, leg_range[i][1] / 2)
-        from ..robot.model import _plane_distances
-
         planarity = max(r0.planarity_tolerance, rd.up1(float(np.max(_plane_distances(plat))) * (1 + 1e-6)))
         return replace(
             r0, name=name or f"{r0.name}_calibrated", base_points=base, base_tolerance=base_tol,

@@ -7,7 +7,7 @@
 """
 
 from .catalogue import GRANDON_321_READINGS, PLANAR_66_POSE, default_robot, grandon_321, planar_66_instance, random_planar_robot
-from .files import load_robot, to_dict
+from .files import load_robot, robot_from_dict, to_dict
 from .model import ARCHITECTURES, ATTACHMENT_321, COLLINEARITY_RTOL, DUPLICATE_RTOL, Robot, canonical_triangle
 
 __all__ = [
@@ -21,7 +21,7 @@ __all__ = [
     "canonical_triangle",
     "default_robot",
     "grandon_321",
-    "load_robot",
+    "load_robot", "robot_from_dict",
     "planar_66_instance",
     "random_planar_robot",
     "to_dict",

@@ -339,7 +339,7 @@ def robot_from_dict(data: Mapping[str, Any], *, source: str = "<dict>") -> Robot
 
 
 def to_dict(robot: Robot) -> dict[str, Any]:
-    """Plain-data form of ``robot`` with the YAML keys; inverse of :meth:`Robot.from_dict`.
+    """Plain-data form of ``robot`` with the YAML keys; inverse of :func:`robot_from_dict`.
 
     Parameters
     ----------
@@ -356,7 +356,7 @@ def to_dict(robot: Robot) -> dict[str, Any]:
         next to the nominal coordinates. A 3-2-1 platform is written as its
         3 points b1, b2, b3, or as ``platform_distances`` (without
         ``platform_points``) when it has them: each ``[lo, hi]`` one ulp
-        inside, which the outward reading of :meth:`Robot.from_dict` maps
+        inside, which the outward reading of :func:`robot_from_dict` maps
         back exactly (an interval one ulp wide comes back one ulp wider).
     """
     three = robot.architecture == "3-2-1"
@@ -402,7 +402,7 @@ def _parse_yaml(text: str, source: str) -> Robot:
             "robot_file",
             f"top level of {source} must be a mapping of robot keys, got {type(data).__name__}",
         )
-    return Robot.from_dict(data, source=source)
+    return robot_from_dict(data, source=source)
 
 
 def load_robot(path: str | os.PathLike[str]) -> Robot:
@@ -411,7 +411,7 @@ def load_robot(path: str | os.PathLike[str]) -> Robot:
     Parameters
     ----------
     path : str or os.PathLike
-        The YAML file; keys as in :meth:`Robot.from_dict`, read by the
+        The YAML file; keys as in :func:`robot_from_dict`, read by the
         project's YAML 1.2 reader (:mod:`gough_dk_ros.yaml12`).
 
     Returns
@@ -425,7 +425,7 @@ def load_robot(path: str | os.PathLike[str]) -> Robot:
         ``field == "robot_file"`` when the file is missing or unreadable, is
         not valid YAML (line and column given), is empty or its top level is
         not a mapping; otherwise the offending key, as in
-        :meth:`Robot.from_dict`.
+        :func:`robot_from_dict`.
     """
     source = os.fspath(path)
     try:

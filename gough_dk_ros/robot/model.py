@@ -15,7 +15,7 @@ triangle, so both are checked here, at the boundary, with named tolerances.
 
 Every validation failure raises :class:`~gough_dk_ros.errors.ModelError`
 whose ``field`` is the offending key: the dataclass field for a
-:class:`Robot` built in code, the YAML key for :func:`Robot.from_dict` and
+:class:`Robot` built in code, the YAML key for :func:`~gough_dk_ros.robot.files.robot_from_dict` and
 :func:`load_robot` (``leg_range`` is spelled ``leg_length_range`` in YAML),
 and ``robot_file`` for file-level problems.
 
@@ -650,12 +650,3 @@ class Robot:
     def __hash__(self) -> int:
         """Hash consistent with :meth:`__eq__` (the arrays are read-only)."""
         return hash(self._key())
-
-    @classmethod
-    def from_dict(cls, data: Mapping[str, Any], *, source: str = "<dict>") -> Robot:
-        """Build a robot from a mapping with the YAML keys (the parsed robot
-        file): :func:`gough_dk_ros.robot.files.robot_from_dict`, which
-        documents the keys and the outward reading of their entries."""
-        from .files import robot_from_dict
-
-        return robot_from_dict(data, source=source)

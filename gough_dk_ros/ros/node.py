@@ -84,7 +84,7 @@ from visualization_msgs.msg import Marker
 
 import msg_adapters as ad
 
-from .. import kernel
+from .. import native
 from ..errors import GoughDKError, InputError
 from ..kinematics import Pose, make_pose
 from ..robot import Robot, default_robot, load_robot
@@ -596,7 +596,7 @@ class _Core:
         try:
             self._collect()
             extra: dict[str, object] = {
-                "fast_path": kernel.status(),
+                "fast_path": native.status(),
                 "input_mode": self.input_mode,
                 "robot": self.robot.name,
                 "relocalisation": "initial_pose" if self.initial_pose is not None else "solve_all",

@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import rounding as rd
 from ..interval import Interval, matmul, stack
 from ..kinematics import _cross, rpy_rotation_enclosure
 
@@ -159,8 +160,6 @@ def _cross_tensor(a: Interval, b: Interval) -> Interval:
 
 
 def _row_sums(k: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    from .. import rounding as rd
-
     return rd.sum_bounds(k, k, axis=-1)
 
 

@@ -1,6 +1,6 @@
 /*
  * The compiled twin of gough_dk_ros/fastpath.py: flat structs of doubles in,
- * flat structs out, nothing allocated. gough_dk_ros/kernel.py fills the
+ * flat structs out, nothing allocated. gough_dk_ros/native/fastpath.py fills the
  * constants of one robot once (by the names below, read back from the
  * module's layout()), then calls certify_fast_path once per sample.
  */

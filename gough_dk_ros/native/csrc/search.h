@@ -12,7 +12,7 @@
 #ifndef GOUGH_DK_SEARCH_H
 #define GOUGH_DK_SEARCH_H
 
-#include "contract.h"
+#include "contractors.h"
 #include "fastpath.h"
 
 /* One box on the stack: lo[9], hi[9], depth, tried (the width at its last

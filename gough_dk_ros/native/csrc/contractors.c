@@ -11,7 +11,7 @@
  * test and empties the box, as in the reference.
  */
 #define _POSIX_C_SOURCE 199309L /* clock_gettime under -std=c99 */
-#include "contract.h"
+#include "contractors.h"
 
 #include "clock.h"
 #include "interval.h"

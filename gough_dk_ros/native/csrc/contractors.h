@@ -4,8 +4,8 @@
  * lower and 9 upper bounds (row-major (N, 9) float64 arrays), contracted in
  * place; an empty box comes out as lo = +inf, hi = -inf.
  */
-#ifndef GOUGH_DK_CONTRACT_H
-#define GOUGH_DK_CONTRACT_H
+#ifndef GOUGH_DK_CONTRACTORS_H
+#define GOUGH_DK_CONTRACTORS_H
 
 /* The equations of contractors.hc4: sum_c (sum_k coef[e][k] x_{3k+c} -
  * a_ec)^2 in rhs_e, for e < m (Formulation.hc4_coef, hc4_anchor_iv and

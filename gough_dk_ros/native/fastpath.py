@@ -1,24 +1,24 @@
-"""Binding of the compiled fast path (``gough_dk_ros._kernel``).
+"""Binding of the compiled fast path (``gough_dk_ros.native._kernel``).
 
 The kernel's ``certify_fast_path`` is the C99 twin of
-:func:`gough_dk_ros.fastpath.certify_fast_path` (``csrc/fastpath.c``). One
+:func:`gough_dk_ros.fastpath.certify_fast_path` (``native/csrc/fastpath.c``). One
 call per sample takes three flat float64 arrays: the robot's constants
 (packed once, by the names of the kernel's own layout), the sample's inputs,
 and the outputs. Loading the extension and the switch to the numpy
-reference (``GOUGH_DK_KERNEL=0``) live in :mod:`gough_dk_ros.native`.
+reference (``GOUGH_DK_KERNEL=0``) live in the package, :mod:`gough_dk_ros.native`.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from .fastpath import Decision, FastPath, certify_fast_path
-from .formulation import Formulation
-from .interval import Interval
-from .kinematics import Pose, make_pose
-from .native import _LAYOUT, ENV_VAR, _kernel, _slices, available, disabled, pack_constants, status, warn_missing
-from .results import Certificate, Proof, Solution
-from .search import Found
+from ..fastpath import Decision, FastPath, certify_fast_path
+from ..formulation import Formulation
+from ..interval import Interval
+from ..kinematics import Pose, make_pose
+from . import _LAYOUT, ENV_VAR, _kernel, _slices, available, disabled, pack_constants, status, warn_missing
+from ..results import Certificate, Proof, Solution
+from ..search import Found
 
 __all__ = ["ENV_VAR", "available", "status", "CompiledFastPath", "compiled_fast_path"]
 

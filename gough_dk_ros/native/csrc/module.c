@@ -1,14 +1,14 @@
 /*
- * gough_dk_ros._kernel: the Python binding of fastpath.c. Arguments are
+ * gough_dk_ros.native._kernel: the Python binding of the compiled twins. Arguments are
  * C-contiguous float64 buffers (numpy arrays) of at least the layout's size;
  * the binding checks that, calls one C function and returns an int. Nothing
- * is allocated per call. gough_dk_ros/kernel.py is the only caller.
+ * is allocated per call. gough_dk_ros/native/ and the reference modules are the callers.
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
 #include <stddef.h>
 
-#include "contract.h"
+#include "contractors.h"
 #include "fastpath.h"
 #include "hulls.h"
 #include "regions.h"
@@ -630,7 +630,7 @@ static PyMethodDef methods[] = {
 };
 
 static struct PyModuleDef module = {
-    PyModuleDef_HEAD_INIT, "_kernel", "The compiled fast path of certify (see gough_dk_ros/kernel.py).", -1, methods,
+    PyModuleDef_HEAD_INIT, "_kernel", "The compiled twins of the numpy references (see gough_dk_ros/native/__init__.py).", -1, methods,
 };
 
 PyMODINIT_FUNC PyInit__kernel(void)

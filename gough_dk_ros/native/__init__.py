@@ -1,12 +1,23 @@
-"""The compiled extension ``gough_dk_ros._kernel``, and the switch to the
-numpy reference.
+"""The compiled path, in one room: the extension ``gough_dk_ros.native._kernel``,
+its loader and the switch to the numpy reference.
 
-The extension (C99, ``gough_dk_ros/csrc/``) holds the compiled twins of the
-fast path of certify (:mod:`gough_dk_ros.kernel`) and of the search's
-contractors (:mod:`gough_dk_ros.contractors`). ``setup.py`` builds it at
-install with ``-O2 -ffp-contract=off -fno-fast-math`` and no ``-march``: the
-build flags are part of the proof (no fused multiply-add, no reassociation;
-see ``csrc/rounding.h``).
+- ``csrc/``: the C99 sources. Each ``X.c`` is the compiled twin of the numpy
+  reference ``gough_dk_ros/X.py``, with the same function names and the same
+  rounding lemmas (``csrc/rounding.h``, cited at each use): ``fastpath.c``
+  (certify's small-ball path), ``contractors.c`` (HC4, the shared linear
+  filter), ``search.c`` (the whole point search), ``regions.c`` (uncertain
+  geometry's tightening and continuation proof), ``hulls.c`` (the grouping
+  of leaves); ``module.c`` is the Python binding.
+- this module: loading the extension, :func:`status`, the switch, and the
+  robot's constants packed by the kernel's own layout;
+- :mod:`gough_dk_ros.native.fastpath`: the binding of the compiled fast
+  path. The other twins are called from their reference modules, beside the
+  numpy code they mirror.
+
+``setup.py`` builds the extension at install with ``-O2 -ffp-contract=off
+-fno-fast-math`` and no ``-march``: the build flags are part of the proof
+(no fused multiply-add, no reassociation; ``test/test_kernel.py``
+disassembles the built binary to check it).
 
 When it is missing (no compiler at install time) the package runs the numpy
 reference and says so: a one-time :class:`RuntimeWarning` and
@@ -24,8 +35,8 @@ import warnings
 
 import numpy as np
 
-from .formulation import Formulation
-from .kinematics import _ROT_ROWS
+from ..formulation import Formulation
+from ..kinematics import _ROT_ROWS
 
 try:
     from . import _kernel

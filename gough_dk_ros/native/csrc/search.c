@@ -1,7 +1,7 @@
 /*
  * The point search, compiled (search.h): the twin of search.prune with
  * search.PointEnds. Each function names the Python function it mirrors in
- * brackets. Every bound comes from the contractors of contract.c and the
+ * brackets. Every bound comes from the contractors of contractors.c and the
  * operators of fastpath.c (parts.h), which cite their lemmas; what this file
  * adds is the order of the work and float choices (where to probe, what to
  * split, how large a cube to cut around an unprovable point), none of which
