@@ -1,5 +1,6 @@
 """Reading YAML input files and writing JSON answers, shared by the
-file-driven subcommands (``calibrate``, ``check-workspace``).
+subcommands of ``gough-dk`` (the JSON-lines filters, ``calibrate``,
+``check-workspace``, ``replay`` and ``play``), and their exit statuses.
 
 Every problem becomes the caller's error class with a message that names the
 file (and, from the callers, the key or record)."""
@@ -9,11 +10,21 @@ from __future__ import annotations
 import json
 import math
 import os
-from typing import Any, TextIO
+from typing import Any, Callable, TextIO
 
 from . import yaml12
 
-__all__ = ["PLOT_FORMATS", "answer", "finite_number", "output_problem", "read_yaml"]
+__all__ = ["PROG", "EXIT_OK", "EXIT_BAD_LINE", "EXIT_USAGE", "PLOT_FORMATS", "answer", "finite_number", "output_problem",
+           "read_yaml"]
+
+PROG = "gough-dk"
+
+EXIT_OK = 0
+"""Every line was answered (or the command did its work)."""
+EXIT_BAD_LINE = 1
+"""At least one line got an ``{"error": ...}`` answer (or stdout was closed)."""
+EXIT_USAGE = 2
+"""Bad command line or robot file (argparse's own usage status)."""
 
 
 def read_yaml(path: str | os.PathLike[str], error: type[Exception]) -> tuple[Any, str]:
@@ -72,16 +83,17 @@ def output_problem(path: str | None, option: str, *, endings: tuple[str, ...] = 
     return None
 
 
-def finite_number(value: Any, where: str, error: type[Exception]) -> float:
-    """``value`` as a finite float (not a boolean), else ``error`` naming ``where``."""
+def finite_number(value: Any, where: str, error: type[Exception], describe: Callable[[Any], str] = repr) -> float:
+    """``value`` as a finite float (not a boolean), else ``error`` naming
+    ``where`` and spelling the value with ``describe``."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise error(f"{where}: expected a number, got {value!r}")
+        raise error(f"{where}: expected a number, got {describe(value)}")
     try:
         x = float(value)
     except OverflowError:
-        raise error(f"{where}: number too large") from None
+        raise error(f"{where}: number too large: {describe(value)}") from None
     if not math.isfinite(x):
-        raise error(f"{where}: expected a finite number, got {value!r}")
+        raise error(f"{where}: expected a finite number, got {describe(value)}")
     return x
 
 

@@ -26,7 +26,7 @@ from std_msgs.msg import Bool
 from gough_dk_ros import cli, default_robot
 from gough_dk_ros.ros.bagio import open_reader
 from gough_dk_ros.ros.bags import BagError, BagWriter, load_params, play, replay, write_sim_bag
-from gough_dk_ros.ros.sim_legs import HOME_POSE, FaultConfig, LegSimulator, SimConfig, sample_messages
+from gough_dk_ros.ros.simulator import HOME_POSE, FaultConfig, LegSimulator, SimConfig, sample_messages
 from gough_dk_ros.solver import DKSolver
 from gough_dk_ros.tracker import Measurement, Tracker, TrackerConfig
 

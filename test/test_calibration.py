@@ -336,7 +336,7 @@ def test_the_calibrated_file_localises_and_tracks_with_default_parameters(tmp_pa
     file's tolerances, and a replay of the true robot's trajectory is unique
     throughout, with the truth inside every bound."""
     from gough_dk_ros.ros.bags import replay, write_sim_bag
-    from gough_dk_ros.ros.sim_legs import LegSimulator, SimConfig
+    from gough_dk_ros.ros.simulator import LegSimulator, SimConfig
     from gough_dk_ros.tracker import TrackerConfig
 
     out = tmp_path / "calibrated.yaml"
@@ -362,7 +362,7 @@ def test_the_calibrated_file_localises_and_tracks_with_default_parameters(tmp_pa
 
 def test_yaml_csv_and_bag_inputs_give_the_same_records(tmp_path) -> None:
     from gough_dk_ros.ros.bagio import BagWriter
-    from gough_dk_ros.ros.sim_legs import sample_messages
+    from gough_dk_ros.ros.simulator import sample_messages
 
     m = load_measurements(EXAMPLE)
     csv_path = tmp_path / "m.csv"
@@ -460,7 +460,7 @@ def test_bad_arguments_get_a_clear_error(argv, needle, tmp_path) -> None:
 
 def test_bag_problems_name_the_bag(tmp_path) -> None:
     from gough_dk_ros.ros.bagio import BagWriter
-    from gough_dk_ros.ros.sim_legs import sample_messages
+    from gough_dk_ros.ros.simulator import sample_messages
 
     bag = tmp_path / "bag"
     with BagWriter(bag) as w:

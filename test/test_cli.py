@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 import yaml
 
-from gough_dk_ros import cli
+from gough_dk_ros import cli, jsonlines
 from gough_dk_ros.cli import main
 from gough_dk_ros.kinematics import inverse_kinematics, make_pose
 from gough_dk_ros.robot import default_robot, to_dict
@@ -161,10 +161,10 @@ BAD_LINES = {
     "2 position": ("ik", '{"position": [0, 1], "orientation": [0, 0, 0, 1]}', "position: expected an array of 3 numbers, got 2"),
     "3 orientation": ("certify", cert(center={"position": [0, 0, 0.5], "orientation": [0, 0, 1]}), "center.orientation: expected an array of 4"),
     # NaN / Infinity (Python's json accepts the literals) and overflow
-    "NaN": ("certify", cert(lengths=DROP)[:-1] + ', "lengths": [0.52, NaN, 0.52, 0.52, 0.52, 0.52]}', "lengths[1]: must be a finite number, got NaN"),
-    "Infinity": ("certify", cert(linear_radius=DROP)[:-1] + ', "linear_radius": Infinity}', "linear_radius: must be a finite number, got Infinity"),
-    "-Infinity": ("ik", '{"position": [0, 0, -Infinity], "orientation": [0, 0, 0, 1]}', "position[2]: must be a finite number, got -Infinity"),
-    "overflow": ("ik", '{"position": [0, 0, 1e999], "orientation": [0, 0, 0, 1]}', "position[2]: must be a finite number"),
+    "NaN": ("certify", cert(lengths=DROP)[:-1] + ', "lengths": [0.52, NaN, 0.52, 0.52, 0.52, 0.52]}', "lengths[1]: expected a finite number, got NaN"),
+    "Infinity": ("certify", cert(linear_radius=DROP)[:-1] + ', "linear_radius": Infinity}', "linear_radius: expected a finite number, got Infinity"),
+    "-Infinity": ("ik", '{"position": [0, 0, -Infinity], "orientation": [0, 0, 0, 1]}', "position[2]: expected a finite number, got -Infinity"),
+    "overflow": ("ik", '{"position": [0, 0, 1e999], "orientation": [0, 0, 0, 1]}', "position[2]: expected a finite number"),
     # negative radii, budget, errors
     "negative linear": ("certify", cert(linear_radius=-0.001), "linear_radius: must be >= 0"),
     "negative angular": ("certify", cert(angular_radius=-0.1), "angular_radius: must be >= 0"),
@@ -207,7 +207,7 @@ def test_valid_answers_of_the_fallback_lines():
 
 def test_internal_error_is_reported_on_its_line(monkeypatch):
     calls = []
-    real = cli.inverse_kinematics
+    real = jsonlines.inverse_kinematics
 
     def flaky(robot, pose):
         calls.append(pose)
@@ -215,7 +215,7 @@ def test_internal_error_is_reported_on_its_line(monkeypatch):
             raise ZeroDivisionError("boom")
         return real(robot, pose)
 
-    monkeypatch.setattr(cli, "inverse_kinematics", flaky)
+    monkeypatch.setattr(jsonlines, "inverse_kinematics", flaky)
     code, out = run(["ik"], [HOME, HOME])
     assert code == 1
     assert out[0] == {"error": "internal error: ZeroDivisionError: boom"}

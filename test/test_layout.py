@@ -74,7 +74,7 @@ def test_the_graph_sees_imports() -> None:
     assert "gough_dk_ros.interval" in g["gough_dk_ros.search"]
     assert "gough_dk_ros.native" in g["gough_dk_ros.contractors"]
     assert "gough_dk_ros.fastpath" in g["gough_dk_ros.native.fastpath"]
-    assert "gough_dk_ros.ros.sim_legs" in g["gough_dk_ros.ros.bags"]  # a deferred import counts
+    assert "gough_dk_ros.ros.simulator" in g["gough_dk_ros.ros.bags"]  # a deferred import counts
     assert _cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == ["a", "b", "c", "a"]
 
 

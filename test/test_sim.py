@@ -15,7 +15,7 @@ import pytest
 
 from gough_dk_ros import InputError, default_robot, inverse_kinematics, make_pose
 from gough_dk_ros.kinematics import rotation_angle
-from gough_dk_ros.ros.sim_legs import (
+from gough_dk_ros.ros.simulator import (
     DEFAULT_LEG_NAMES,
     HOME_POSE,
     Fault,
@@ -304,8 +304,9 @@ def test_singularity_sweep_stops_before_or_at_the_singular_orientation():
 # --------------------------------------------------------------------------- #
 # The module and the node
 # --------------------------------------------------------------------------- #
-def test_the_generator_does_not_import_rclpy():
-    code = "import sys, gough_dk_ros.ros.sim_legs as s; s.LegSimulator().sample_at(0.1); assert 'rclpy' not in sys.modules"
+def test_the_generator_and_the_node_module_do_not_import_rclpy():
+    code = ("import sys, gough_dk_ros.ros.simulator as s, gough_dk_ros.ros.sim_legs; s.LegSimulator().sample_at(0.1); "
+            "assert 'rclpy' not in sys.modules")
     subprocess.run([sys.executable, "-c", code], check=True)
 
 

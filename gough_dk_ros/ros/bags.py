@@ -37,7 +37,7 @@ from .bagio import STORAGES, BagError, BagWriter, matching, open_reader, select,
 
 if TYPE_CHECKING:
     from ..robot import Robot
-    from .sim_legs import LegSimulator
+    from .simulator import LegSimulator
 
 __all__ = [
     "BagError",
@@ -72,7 +72,7 @@ def write_sim_bag(
     """Write ``duration_s`` seconds of ``sim``'s samples to a bag, without
     DDS: the same ``/legs`` and ``/ground_truth`` messages ``sim_legs``
     publishes, at each sample's stamp. Returns the number of samples."""
-    from .sim_legs import DEFAULT_LEG_NAMES, sample_messages
+    from .simulator import DEFAULT_LEG_NAMES, sample_messages
 
     names = DEFAULT_LEG_NAMES if leg_names is None else leg_names
     n = 0
