@@ -329,6 +329,43 @@ def test_replay_with_resets_lists_every_episode(tmp_path, capsys):
     assert text.count("episode:") == 2 and "came back by reset" in text and "running at the end" in text
 
 
+
+def test_the_replay_plot_labels_each_stop_once_and_keeps_legends_off_the_data(tmp_path, monkeypatch):
+    """The verdict panel has a labelled row for the latched stop; stops
+    closer than LABEL_SPACING of the run share one label, and no two labels
+    overprint; every legend lies right of its panel."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from gough_dk_ros.ros import bags
+
+    config = SimConfig(rate_hz=200.0, faults=FaultConfig(nan_start_s=0.3, nan_samples=20, jump_start_s=0.7, jump_m=0.0045))
+    write_sim_bag(tmp_path / "in", LegSimulator(ROBOT, config, START_NS), 1.0)
+    res = replay(tmp_path / "in", params=PARAMS, progress=False, reset_after_s=0.0)
+
+    def stop_labels(fig):
+        return [c for c in fig.axes[1].texts if c.get_color() == "red"]
+
+    fig = bags.replay_figure(res.records, summary=res)
+    fig.canvas.draw()
+    ax = fig.axes[1]
+    assert [t.get_text() for t in ax.get_yticklabels()][0] == "stop latched"
+    labels = stop_labels(fig)
+    assert [t.get_text() for t in labels] == ["invalid_input", "no_solution"]
+    boxes = [t.get_window_extent() for t in labels]
+    assert not boxes[0].overlaps(boxes[1])
+    for a in fig.axes:
+        if a.get_legend() is not None:
+            assert a.get_legend().get_window_extent().x0 >= a.get_window_extent().x1
+    plt.close(fig)
+    assert bags._stop_labels([0.1, 0.105, 0.11, 0.5], ["a", "a", "b", "c"], 1.0) == [(0.1, "3 stops: a, b"), (0.5, "c")]
+    monkeypatch.setattr(bags, "LABEL_SPACING", 0.5)  # 0.38 s apart in a 1 s run: one label
+    fig = bags.replay_figure(res.records, summary=res)
+    assert [t.get_text() for t in stop_labels(fig)] == ["2 stops: invalid_input, no_solution"]
+    plt.close(fig)
+
 def _params_args(tmp_path) -> list[str]:
     p = tmp_path / "params.yaml"
     p.write_text(f"gough_dk:\n  ros__parameters:\n    initial_pose: {HOME}\n    time_budget_s: 1.0\n")

@@ -12,6 +12,7 @@ import os
 import threading
 from decimal import Decimal, getcontext
 from fractions import Fraction as Fr
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -320,6 +321,45 @@ def test_the_command_proves_plots_and_finds_witnesses(tmp_path) -> None:
     g.write_text(yaml.safe_dump({**GOOD, "workspace": {**GOOD["workspace"], "yaw": [80, 100]}}))
     code, out = run_cli("check-workspace", str(g), "--no-progress", "--no-reach", "--section", "y,yaw", "--plot", str(tmp_path / "b.png"))
     assert code == 1 and out["status"] == SINGULAR and out["witness"]["sign_q1"] == -out["witness"]["sign_q2"]
+
+
+
+def test_the_section_plot_marks_q1_the_unreachable_pose_and_its_fixed_coordinates() -> None:
+    """The plot says where the section is (the four other coordinates, in
+    the axes' units) and marks, on the section, the pose that proves a
+    workspace unreachable and the witness's q1; its legend sits below the
+    axes, covering no box."""
+    pytest.importorskip("matplotlib")
+    import matplotlib.pyplot as plt
+
+    from gough_dk_ros.workspace.command import section_figure
+    from gough_dk_ros.workspace.files import load_workspace
+
+    config = Path(cli.__file__).resolve().parents[1] / "config"
+    wf = load_workspace(config / "workspace_example.yaml")
+    res = check_workspace(default_robot(), wf.workspace, keep_leaves=True)
+    assert res.reachable is False and res.unreachable_pose is not None
+    fig = section_figure(res, wf.workspace, ("x", "y"))
+    ax = fig.axes[0]
+    title, labels = ax.get_title(), [t.get_text() for t in ax.get_legend().get_texts()]
+    z = wf.workspace.centre[2] * 1e3
+    assert "not reachable" in title and f"z = {z:.4g} mm" in title and "yaw = 0 deg" in title and "x =" not in title
+    assert "unreachable pose (projected)" in labels and not any(t.startswith("q1") for t in labels)
+    (line,) = [l for l in ax.get_lines() if l.get_label().startswith("unreachable")]
+    assert np.allclose(line.get_xydata()[0], res.unreachable_pose[:2] * 1e3)
+    assert ax.get_legend().get_bbox_to_anchor().y1 < ax.get_window_extent().y0 + 1  # below the axes
+    plt.close(fig)
+    sing = load_workspace(config / "workspace_singular.yaml")
+    res = check_workspace(default_robot(), sing.workspace, reach=False, keep_leaves=True)
+    assert res.status == SINGULAR
+    fig = section_figure(res, sing.workspace, ("y", "yaw"))
+    ax = fig.axes[0]
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert "q1 (the other sign; projected)" in labels and "singular witness q2" in labels
+    (q1,) = [l for l in ax.get_lines() if l.get_label().startswith("q1")]
+    assert np.allclose(q1.get_xydata()[0], [res.witness.q1[1] * 1e3, np.degrees(res.witness.q1[5])])
+    assert "reachable" not in ax.get_title() and "witness box q2" in ax.get_title()  # --no-reach: nothing said of it
+    plt.close(fig)
 
 
 BAD = {

@@ -487,10 +487,49 @@ def plot_records(
     summary: ReplaySummary | None = None,
     truth: Mapping[int, Any] | None = None,
 ) -> None:
-    """Draw the replay to a PNG (matplotlib, Agg backend: no display needed):
-    enclosure size, verdicts (with each stop's reason), solve time against
-    the real-time budget, and, when the bag has ground truth, the position
-    error beside the certified half-width."""
+    """Write :func:`replay_figure` to a PNG (matplotlib, Agg backend: no
+    display needed)."""
+    import matplotlib.pyplot as plt
+
+    fig = replay_figure(records, summary=summary, truth=truth)
+    fig.savefig(os.fspath(path), dpi=100)
+    plt.close(fig)
+
+
+LABEL_SPACING = 0.03
+"""Stops closer than this fraction of the replay's length share one label
+in the verdict panel (one line each, one label for the group)."""
+
+
+def _stop_labels(starts: Sequence[float], reasons: Sequence[str], span: float) -> list[tuple[float, str]]:
+    """``(time, text)`` of the stop labels: the stops in order, grouped while
+    each starts within :data:`LABEL_SPACING` of the group's first; a group
+    of one keeps its reason, a larger one says how many and which reasons."""
+    out: list[tuple[float, list[str]]] = []
+    gap = LABEL_SPACING * max(span, 1e-9)
+    for t, r in sorted(zip(starts, reasons)):
+        if out and t - out[-1][0] < gap:
+            out[-1][1].append(r)
+        else:
+            out.append((t, [r]))
+    texts = []
+    for t, rs in out:
+        kinds = sorted(set(rs), key=rs.index)
+        texts.append((t, rs[0] if len(rs) == 1 else f"{len(rs)} stops: {', '.join(kinds)}"))
+    return texts
+
+
+def replay_figure(
+    records: Sequence[ReplayRecord],
+    *,
+    summary: ReplaySummary | None = None,
+    truth: Mapping[int, Any] | None = None,
+):
+    """The replay as a figure: enclosure size, verdicts (a row for the
+    latched stop, each stop's reason, close stops under one label), solve
+    time against the real-time budget, and, when the bag has ground truth,
+    the position error beside the certified half-width. Legends sit right
+    of the panels, where they cover no data."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -513,45 +552,52 @@ def plot_records(
     labels = sorted({r.label for r in records}, key=lambda s: (s != "unique", s))
     row = {lab: i for i, lab in enumerate(labels)}
     n_panels = 4 if errors is not None else 3
-    fig, ax = plt.subplots(n_panels, 1, sharex=True, figsize=(10, 2.5 * n_panels + 0.5))
+    fig, ax = plt.subplots(n_panels, 1, sharex=True, figsize=(12, 2.5 * n_panels + 0.5))
     if summary is not None:
         n = summary.samples
         title = (f"{os.path.basename(os.path.normpath(summary.bag))}: {n} samples, "
                  f"{100.0 * summary.counts.get('unique', 0) / n if n else 0:.1f} % unique, {summary.stops} stop(s)")
+        if summary.stopped_at_end:
+            title += f"; latched at the end: {summary.stop_reason_at_end}"
         fig.suptitle(title)
+    outside = dict(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, fontsize=8)
     ax[0].plot(t, half * 1e6, ".", ms=2, label="position half-width [um]")
     ax[0].plot(t, rot * 1e6, ".", ms=2, label="orientation bound [urad]")
+    if np.isnan(half).all():
+        ax[0].text(0.5, 0.5, "no certified pose", transform=ax[0].transAxes, ha="center", fontsize=9)
     ax[0].set_yscale("log")
     ax[0].set_ylabel("enclosure")
-    ax[0].legend(loc="upper right", fontsize=8)
+    ax[0].legend(**outside)
     ax[1].scatter(t, [row[r.label] for r in records], s=4, c=[0 if r.label == "unique" else 1 for r in records], cmap="RdYlGn_r", vmin=0, vmax=1)
     stop_t = [ti for ti, r in zip(t, records) if r.stop]
-    if stop_t:
-        ax[1].plot(stop_t, [-0.6] * len(stop_t), "|", color="red", ms=6, label="stop latched")
-        ax[1].legend(loc="upper right", fontsize=8)
-    for e in (summary.episodes if summary is not None else ()):
+    ax[1].plot(stop_t, [-1] * len(stop_t), "|", color="red", ms=6)
+    episodes = summary.episodes if summary is not None else ()
+    for e in episodes:
         ax[1].axvline(e.start_s, color="red", lw=0.8, alpha=0.6)
-        ax[1].annotate(e.reason, (e.start_s, len(labels) - 0.6), fontsize=7, color="red", rotation=90, va="top")
-    ax[1].set_yticks(range(len(labels)), labels)
-    ax[1].set_ylim(-1, len(labels))
+    for start, text in _stop_labels([e.start_s for e in episodes], [e.reason for e in episodes], float(t[-1] - t[0])):
+        ax[1].annotate(text, (start, len(labels) + 1.4), fontsize=7, color="red", rotation=90, va="top",
+                       xytext=(2, 0), textcoords="offset points")
+    ax[1].set_yticks([-1, *range(len(labels))], ["stop latched", *labels])
+    ax[1].set_ylim(-1.6, len(labels) + 1.5)  # the top rows hold the stops' labels, above the verdicts
     ax[1].set_ylabel("verdict")
     solve = np.array([r.solve_time_s for r in records])
     ax[2].plot(t[solve > 0], solve[solve > 0] * 1e3, ".", ms=2, label="solve time")
     if summary is not None and summary.time_budget_s:
         ax[2].axhline(summary.time_budget_s * 1e3, color="red", ls="--", lw=1, label=f"budget {summary.time_budget_s * 1e3:g} ms")
+    if not (solve > 0).any():
+        ax[2].text(0.5, 0.5, "the core was never called (no valid sample)", transform=ax[2].transAxes, ha="center", fontsize=9)
     ax[2].set_yscale("log")
     ax[2].set_ylabel("solve time [ms]")
-    ax[2].legend(loc="upper right", fontsize=8)
+    ax[2].legend(**outside)
     if errors is not None:
-        ax[3].plot(t, errors * 1e6, ".", ms=2, label="error against ground_truth (largest axis) [um]")
-        ax[3].plot(t, half * 1e6, ".", ms=1, alpha=0.5, label="certified half-width [um]")
+        ax[3].plot(t, errors * 1e6, ".", ms=2, label="error against\nground_truth\n(largest axis) [um]")
+        ax[3].plot(t, half * 1e6, ".", ms=1, alpha=0.5, label="certified\nhalf-width [um]")
         ax[3].set_yscale("log")
         ax[3].set_ylabel("position")
-        ax[3].legend(loc="upper right", fontsize=8)
+        ax[3].legend(**outside)
     ax[-1].set_xlabel("time [s]")
     fig.tight_layout()
-    fig.savefig(os.fspath(path), dpi=100)
-    plt.close(fig)
+    return fig
 
 
 # --------------------------------------------------------------------------- #

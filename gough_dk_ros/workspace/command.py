@@ -141,9 +141,20 @@ def run(args: argparse.Namespace, out=None) -> int:
 
 
 def plot_section(path: str, result, workspace, axes: tuple[str, str]) -> None:
+    """Write :func:`section_figure` to ``path``."""
+    import matplotlib.pyplot as plt
+
+    fig = section_figure(result, workspace, axes)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def section_figure(result, workspace, axes: tuple[str, str]):
     """The leaves that meet the section through the workspace centre, or
     through the witness box's centre (the other four coordinates at those
-    values), coloured by verdict, as in the paper's figures."""
+    values, written under the title), coloured by verdict, as in the paper's
+    figures; with the witness's ``q1`` and the certified unreachable pose
+    marked where there are ones (each projected on the section)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -156,25 +167,33 @@ def plot_section(path: str, result, workspace, axes: tuple[str, str]) -> None:
     others = [k for k in range(6) if k not in (i, j)]
     colours = {"proved": ("tab:green", "proved regular"), "witness": ("tab:red", "singular witness q2"),
                "undecided": ("0.45", "unresolved"), "pending": ("0.85", "not explored (stopped at the witness)")}
-    scale = [1e3 if k < 3 else 180 / np.pi for k in (i, j)]
-    fig, ax = plt.subplots(figsize=(5.5, 5))
+    scale = [1e3 if k < 3 else 180 / np.pi for k in range(6)]
+    unit = lambda k: "mm" if k < 3 else "deg"  # noqa: E731
+    fig, ax = plt.subplots(figsize=(5.5, 5.4))
     seen = set()
-    leaves = list(result.leaves)
-    for kind, lo, hi in leaves:
+    for kind, lo, hi in result.leaves:
         if not all(lo[k] <= centre[k] <= hi[k] for k in others):
             continue
         colour, label = colours[kind]
-        ax.add_patch(Rectangle((lo[i] * scale[0], lo[j] * scale[1]), (hi[i] - lo[i]) * scale[0], (hi[j] - lo[j]) * scale[1],
+        ax.add_patch(Rectangle((lo[i] * scale[i], lo[j] * scale[j]), (hi[i] - lo[i]) * scale[i], (hi[j] - lo[j]) * scale[j],
                                facecolor=colour, edgecolor="k", lw=0.3, alpha=0.8, label=None if kind in seen else label))
         seen.add(kind)
-    ax.set_xlim(workspace.lo[i] * scale[0], workspace.hi[i] * scale[0])
-    ax.set_ylim(workspace.lo[j] * scale[1], workspace.hi[j] * scale[1])
-    unit = lambda k: "mm" if k < 3 else "deg"  # noqa: E731
+    marks = []
+    if w is not None:
+        marks.append((w.q1, dict(marker="o", color="tab:blue", label="q1 (the other sign; projected)")))
+    if result.unreachable_pose is not None:
+        marks.append((result.unreachable_pose, dict(marker="X", color="tab:purple", label="unreachable pose (projected)")))
+    for q, style in marks:
+        ax.plot([q[i] * scale[i]], [q[j] * scale[j]], ls="none", ms=9, mec="k", clip_on=False, zorder=5, **style)
+    ax.set_xlim(workspace.lo[i] * scale[i], workspace.hi[i] * scale[i])
+    ax.set_ylim(workspace.lo[j] * scale[j], workspace.hi[j] * scale[j])
     ax.set_xlabel(f"{axes[0]} ({unit(i)})")
     ax.set_ylabel(f"{axes[1]} ({unit(j)})")
-    ax.set_title(f"{result.status}: section through the {'workspace centre' if w is None else 'witness box q2'}", fontsize=9)
-    if seen:
-        ax.legend(fontsize=7, loc="upper right")
+    fixed = ", ".join(f"{SECTIONS[k]} = {centre[k] * scale[k]:.4g} {unit(k)}" for k in others)
+    where = "workspace centre" if w is None else "witness box q2"
+    reach = {True: ", reachable", False: ", not reachable"}.get(result.reachable, "")  # None: not checked, or undecided
+    ax.set_title(f"{result.status}{reach}: section through the {where}\n{fixed}", fontsize=8)
+    if seen or marks:  # below the axes, so that it covers no box
+        ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2, frameon=False)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    return fig
