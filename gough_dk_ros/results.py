@@ -19,7 +19,9 @@ __all__ = [
 
 
 class Verdict(enum.Enum):
-    """What :func:`~gough_dk_ros.certify` proved about the ball."""
+    """What :func:`~gough_dk_ros.certify` proved about the ball (position
+    within ``linear_radius``, rotation within ``angular_radius`` of the
+    centre; not the box that encloses it)."""
 
     UNIQUE = "unique"  #: exactly one solution in the ball, for every length in the error box
     MULTIPLE = "multiple"  #: at least two disjoint certified solutions in the ball

@@ -18,7 +18,7 @@ from . import native
 from . import rounding as rd
 from .contractors import LinearFilter
 from .errors import InputError
-from .fastpath import Decision, certify_fast_path, leg_out_of_range, solution_of
+from .fastpath import Ball, Decision, ball_relation, certify_fast_path, leg_out_of_range, solution_of
 from .formulation import Formulation, check_lengths
 from .interval import Interval
 from .kinematics import Pose, cos_enclosure, make_pose
@@ -137,11 +137,14 @@ class DKSolver:
         """Prove how many poses within the ball around ``center`` match the
         readings, for every length vector in the error box (Merlet §4.1).
 
-        The ball (``linear_radius`` m on the position, ``angular_radius`` rad
-        on the orientation) is enclosed in a box of reference-point
-        coordinates: a rotation by at most ``a`` moves ``R b`` by at most
-        ``a |b|``. Every verdict is about that box, which contains the ball,
-        so "multiple" and "unique" are conservative for stopping.
+        The ball: the position within ``linear_radius`` m of the centre's
+        (Euclidean) and the rotation within ``angular_radius`` rad of its.
+        It is enclosed in a box of reference-point coordinates (a rotation by
+        at most ``a`` moves ``R b`` by at most ``a |b|``), where the search
+        runs; each certified solution is then placed against the ball itself
+        (:func:`~gough_dk_ros.fastpath.ball_relation`), so that the verdict
+        is about the ball: a solution in the box but outside the ball counts
+        for nothing, one that straddles its boundary leaves it undecided.
 
         Method: Newton from ``center``, then Kantorovich, inflation and
         Krawczyk around the estimate; when the uniqueness region does not
@@ -169,7 +172,7 @@ class DKSolver:
                 fp = certify_fast_path(self.form, r, e, center, lin, ang, self._krawczyk_steps)
 
         def done(status, found, reason, proofs, boxes=0, complete=True, timed_out=False):
-            sols = tuple(solution_of(self.form, f) for f in found)
+            sols = tuple(solution_of(self.form, f, rhs) for f in found)
             return CertifyResult(status, sols, reason, tuple(proofs), time.perf_counter() - t0, boxes, complete, timed_out)
 
         if fp.decision is Decision.LEG_RANGE:
@@ -190,34 +193,49 @@ class DKSolver:
         if fp.decision is Decision.BOUNDARY:
             return done(Verdict.UNDECIDED, [], "the solution lies on the boundary of the ball", proofs, complete=False)
         with np.errstate(all="ignore"):
-            return self._search(t0, budget, rhs, box, pre, proofs, done)
+            return self._search(t0, budget, rhs, box, (center, lin, ang), pre, proofs, done)
+
+    def _in_ball(self, found: Found, rhs: Interval, box: Interval, ball: tuple[Pose, float, float]) -> Ball:
+        """Where a certified solution lies against the ball itself (not its box)."""
+        if found.existence.intersect(box).is_empty().any():
+            return Ball.OUTSIDE  # outside the ball's box
+        return ball_relation(self.form, solution_of(self.form, found, rhs), *ball)
 
     @_quiet
-    def _search(self, t0, budget, rhs, box, pre, proofs, done) -> CertifyResult:
-        """certify's branch-and-prune over the ball, when the fast path did not decide."""
+    def _search(self, t0, budget, rhs, box, ball, pre, proofs, done) -> CertifyResult:
+        """certify's branch-and-prune over the ball's box, when the fast path
+        did not decide; then each certified solution against the ball."""
         deadline = _search_deadline(t0, budget)
         out = branch_and_prune(self.form, rhs, box, found=pre, settings=self.settings, deadline=deadline)
         proofs.append(Proof.BRANCH_AND_PRUNE)
-        inside, straddle = [], 0
-        for f in out.found:
-            if f.existence.subset(box).all():
-                inside.append(f)
-            elif not f.existence.intersect(box).is_empty().any():
-                straddle += 1
+        rel = [self._in_ball(f, rhs, box, ball) for f in out.found]
+        inside = [f for f, w in zip(out.found, rel) if w is Ball.INSIDE]
+        straddle = rel.count(Ball.BOUNDARY)
         complete = out.complete and straddle == 0
         if len(inside) >= 2:
             return done(Verdict.MULTIPLE, inside, f"{len(inside)} disjoint certified solutions in the ball", proofs, out.boxes, complete)
         if complete and len(inside) == 1:
             return done(Verdict.UNIQUE, inside, "one certified solution; the rest of the ball is excluded", proofs, out.boxes)
         if complete:
-            return done(Verdict.NONE, [], "every box of the ball was excluded", proofs, out.boxes)
-        f, late = self._by_continuation(rhs, box, out, inside, straddle, deadline)
+            reason = "every box of the ball was excluded"
+            if out.found:
+                reason = f"{len(out.found)} certified solution(s) near the ball, all outside it; the rest excluded"
+            return done(Verdict.NONE, [], reason, proofs, out.boxes)
+        # continuation needs the ball's box free of other solutions, wherever they lie against the ball
+        touching = [f for f in out.found if not f.existence.intersect(box).is_empty().any()]
+        f, late = self._by_continuation(rhs, box, out, touching, straddle, deadline)
         if f is not None:
-            return done(
-                Verdict.UNIQUE, [f], "one solution region: regular Jacobian on it for every geometry and length, "
-                "the rest of the ball excluded, one member certified (continuation)",
-                proofs + [Proof.CONTINUATION], out.boxes,
-            )
+            w = self._in_ball(f, rhs, box, ball)
+            proofs = proofs + [Proof.CONTINUATION]
+            if w is Ball.INSIDE:
+                return done(
+                    Verdict.UNIQUE, [f], "one solution region: regular Jacobian on it for every geometry and length, "
+                    "the rest of the ball excluded, one member certified (continuation)", proofs, out.boxes,
+                )
+            if w is Ball.OUTSIDE:
+                return done(Verdict.NONE, [], "the one solution region near the ball lies outside it (continuation)",
+                            proofs, out.boxes)
+            straddle += 1
         timed_out = out.timed_out or late
         if timed_out:  # also a continuation proof the budget left no time for: time alone, not the robot
             reason = f"time budget of {budget:g} s exhausted ({out.boxes} boxes)"
@@ -356,7 +374,7 @@ class DKSolver:
                 continue
             else:
                 straddle += 1
-        sols = sorted((solution_of(self.form, f) for f in kept), key=lambda s: tuple(-s.pose.position[::-1]))
+        sols = sorted((solution_of(self.form, f, rhs) for f in kept), key=lambda s: tuple(-s.pose.position[::-1]))
         complete = out.complete and straddle == 0
         if complete:
             reason = "all boxes resolved"

@@ -26,7 +26,10 @@ One sample goes through :meth:`Tracker.process`:
    half-width) and ``o`` (orientation bound) of its certified enclosure add
    the distance from the estimate to any pose in that enclosure, which
    matters under uncertain geometry (a solution region). Then
-   :meth:`DKSolver.certify` decides; ``unique`` publishes.
+   :meth:`DKSolver.certify` decides about the ball itself, not the box that
+   encloses it: a certified pose outside the ball is a jump faster than the
+   velocity bounds (``none``, a fault), one whose enclosure straddles the
+   ball's boundary is ``undecided``; ``unique`` publishes.
 
 **Hard and soft stops.** What the tracker cannot certify falls in one of
 two kinds:

@@ -141,7 +141,10 @@ class PoseWriter:
     def __init__(self, frame_id: str):
         if "\x00" in frame_id:
             raise ValueError(f"frame_id {frame_id!r} holds a NUL character")
-        fid = frame_id.encode("utf-8") + b"\x00"
+        try:
+            fid = frame_id.encode("utf-8") + b"\x00"
+        except UnicodeEncodeError:
+            raise ValueError(f"frame_id {frame_id!r} is not UTF-8 text (a lone surrogate)") from None
         head = CDR_LE_HEADER + b"\x00" * 8 + _U32.pack(len(fid)) + fid
         self._pose_at = _align(len(head), 8)
         head = head.ljust(self._pose_at, b"\x00")

@@ -323,7 +323,8 @@ def test_calibrate_then_certify_with_the_output_file(tmp_path) -> None:
     for _ in range(4):
         p = [rng.uniform(-0.02, 0.02), rng.uniform(-0.02, 0.02), 0.512 + rng.uniform(-0.02, 0.02)]
         pose = make_pose(p, [*(rng.uniform(-0.02, 0.02, 3)), 1.0])
-        res = solver.certify(inverse_kinematics(truth, pose), center=pose, linear_radius=0.005, angular_radius=0.01, budget_s=2.0)
+        # a ball that holds the calibrated file's solution region (about ±3.4 mm, 0.03 rad): unique for every geometry
+        res = solver.certify(inverse_kinematics(truth, pose), center=pose, linear_radius=0.01, angular_radius=0.06, budget_s=2.0)
         assert res.status == Verdict.UNIQUE, res.reason
         pb = np.asarray(res.position_bounds)
         assert np.all((pb[:, 0] <= pose.position) & (pose.position <= pb[:, 1]))

@@ -125,7 +125,7 @@ def test_truncated_and_random_bytes_are_adapter_errors() -> None:
 
 @settings(max_examples=200, deadline=None)
 @given(
-    frame=st.text(st.characters(blacklist_characters='\x00'), min_size=1, max_size=30),
+    frame=st.text(st.characters(blacklist_characters='\x00', blacklist_categories=("Cs",)), min_size=1, max_size=30),
     stamp=st.integers(0, 2**31 * 10**9 - 1),  # builtin_interfaces/Time holds int32 seconds
     dx=st.floats(-0.02, 0.02),
     dy=st.floats(-0.02, 0.02),
@@ -143,3 +143,11 @@ def test_the_writer_gives_rclpy_messages_of_the_verdict(frame, stamp, dx, dy, ya
         assert ps == want_ps
         assert pb.header == want_pb.header and pb.pose.pose == want_pb.pose.pose
         assert list(pb.pose.covariance) == list(want_pb.pose.covariance)
+
+
+def test_the_writer_refuses_a_frame_that_is_not_utf8_text() -> None:
+    """A ROS string is UTF-8: a NUL or a lone surrogate is refused when the
+    writer is built, with the reason (it was a UnicodeEncodeError)."""
+    for frame, why in (("a\x00b", "NUL"), ("\ud800", "surrogate")):
+        with pytest.raises(ValueError, match=why):
+            PoseWriter(frame)

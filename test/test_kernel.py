@@ -46,6 +46,7 @@ from gough_dk_ros.search import (
 from gough_dk_ros.existence import analyse, gauss_seidel, newton
 from gough_dk_ros.fastpath import Decision, _solution_numpy, certify_fast_path, solution_of
 from gough_dk_ros.interval import Interval
+from gough_dk_ros.kinematics import orientation_bound
 from gough_dk_ros.robot import (
     GRANDON_321_READINGS, PLANAR_66_POSE, Robot, canonical_triangle, grandon_321, planar_66_instance,
     random_planar_robot,
@@ -460,10 +461,10 @@ def test_compiled_newton_probe_matches_the_numpy_reference() -> None:
 def test_compiled_solution_matches_the_numpy_reference() -> None:
     """fastpath.solution_of (the result of a certified solution the search
     found): the same pose estimate, position bounds and orientation bound
-    within the float noise, on solutions of every robot, with the Newton
-    point inside and outside the existence box."""
+    within the float noise (the mean-value bound included), on solutions of
+    every robot, with the Newton point inside and outside the existence box."""
     rng = np.random.default_rng(37)
-    compared = 0
+    compared = tighter = 0
     for robot, home in _robots(rng):
         form = DKSolver(robot, compiled=False).form
         for _ in range(30):
@@ -477,13 +478,15 @@ def test_compiled_solution_matches_the_numpy_reference() -> None:
                 continue
             if rng.random() < 0.3:
                 f = dataclasses.replace(f, x=f.x + 1.0)  # the estimate then comes from the box's midpoint
-            got, want = solution_of(form, f), _solution_numpy(form, f)
+            got, want = solution_of(form, f, rhs), _solution_numpy(form, f, rhs)
             _close(got.pose.position, want.pose.position, "position")
             _close(got.pose.orientation, want.pose.orientation, "orientation")
             _close(got.position_bounds, want.position_bounds, "bounds")
             assert abs(got.orientation_bound - want.orientation_bound) <= TOL * (1 + want.orientation_bound)
             compared += 1
-    assert compared > 150, compared
+            pos, rot = form.pose_enclosure(f.existence)
+            tighter += want.orientation_bound < 0.9 * orientation_bound(want.pose.orientation, rot)
+    assert compared > 150 and tighter > 50, (compared, tighter)
 
 
 @built
@@ -830,7 +833,7 @@ def test_compiled_false_runs_the_numpy_reference_throughout(monkeypatch) -> None
     monkeypatch.setattr(native, "_kernel", _Untouchable())
     truth = make_pose(*PLANAR_66_POSE)
     lengths = inverse_kinematics(s.robot, truth)
-    res = s.certify(lengths, center=truth, linear_radius=0.05, angular_radius=0.0, budget_s=10)
+    res = s.certify(lengths, center=truth, linear_radius=0.05, angular_radius=0.01, budget_s=10)
     assert res.status is Verdict.UNIQUE and res.boxes >= 1  # the search ran (the fast path counts 0)
     assert len(s.solve_all(lengths, above_base=True, budget_s=60).solutions) == 4
     assert DKSolver(grandon_321(), compiled=False).solve_regions(GRANDON_321_READINGS, budget_s=60).regions

@@ -382,6 +382,7 @@ def test_parameters_are_validated_at_run_time(ros) -> None:
         ({"leg_names": ["a", "b"]}, "leg_names"),
         ({"initial_pose": [1.0, 2.0]}, "initial_pose"),
         ({"frame_id": ""}, "frame_id"),
+        ({"child_frame_id": "\ud800"}, "child_frame_id: .*surrogate"),
         ({"sync_tolerance_s": 5.0}, "sync_tolerance_s"),
         ({"input_mode": "per_leg_float64", "per_leg_topics": ["a", "b"]}, "per_leg_topics"),
     ],
@@ -592,7 +593,11 @@ def test_list_parameters_refuse_other_types(ros) -> None:
 def test_the_node_tracks_with_a_calibrated_robot_file(ros, tmp_path) -> None:
     """Certified end to end: `calibrate` writes interval geometry from the
     example measurements, the node loads it as `robot_file`, and the poses of
-    the true robot that produced the measurements stay inside the bounds."""
+    the true robot that produced the measurements stay inside the bounds.
+    It localises on the first sample by solve_all, as the README's recipe
+    does: the 5 mm ball around an initial_pose does not hold this file's
+    solution region (about ±3.4 mm around its estimate), so a relocalisation
+    there is undecided, for some geometries the pose lies outside it."""
     from gough_dk_ros.calibration import calibrate, load_measurements
     from gough_dk_ros.robot import load_robot
 
@@ -601,7 +606,7 @@ def test_the_node_tracks_with_a_calibrated_robot_file(ros, tmp_path) -> None:
     f = tmp_path / "calibrated.yaml"
     f.write_text(yaml.safe_dump(result.to_yaml_dict(), sort_keys=False))
     truth = load_robot(repo / "config" / "calibration_example_truth.yaml")
-    rig = Rig(*ros, {**BASE, "robot_file": str(f)})
+    rig = Rig(*ros, {**{k: v for k, v in BASE.items() if k != "initial_pose"}, "robot_file": str(f)})
     for k in range(4):
         rig.send(inverse_kinematics(truth, moving(k)))
         assert rig.wait_pose(k + 1), rig.dk.tracker.stats.last_message

@@ -156,11 +156,11 @@ def _true_lengths(base, plat, pose):
     return np.linalg.norm(pose.position + plat @ rot.T - base, axis=1)
 
 
-def _certify_drawn(tol, n, seed, tilt):
+def _certify_drawn(tol, n, seed, tilt, lin=5e-3, ang=0.02):
     """Draw ``n`` true geometries in ±``tol`` boxes and true poses, read the
     true lengths with ±5 µm noise and certify with the nominal-plus-tolerance
-    robot; assert the truth is in every unique enclosure. Returns the unique
-    results."""
+    robot in a ball of ``lin``, ``ang`` around the truth; assert the truth is
+    in every unique enclosure. Returns the unique results."""
     robot = _gough_with_tolerance(tol)
     s = DKSolver(robot)
     rng = np.random.default_rng(seed)
@@ -171,7 +171,7 @@ def _certify_drawn(tol, n, seed, tilt):
         q = np.r_[rng.normal(0, tilt, 3), 1.0]
         pose = make_pose(np.r_[rng.uniform(-0.01, 0.01, 2), 0.515], q / np.linalg.norm(q))
         reads = _true_lengths(base, plat, pose) + robot.sensor_error * rng.uniform(-1, 1, 6)
-        res = s.certify(reads, center=pose, linear_radius=5e-3, angular_radius=0.02)
+        res = s.certify(reads, center=pose, linear_radius=lin, angular_radius=ang)
         if res.status is not Verdict.UNIQUE:
             continue
         unique.append(res)
@@ -281,10 +281,12 @@ def test_gough_continuation_certify_is_sound() -> None:
     """±0.1 mm on every point: Krawczyk cannot prove existence over a region
     this wide, the continuation proof does (a regular Jacobian on the
     region's cube, the rest of the ball excluded, one member certified).
-    The true pose of drawn geometries lies in the enclosure."""
+    The true pose of drawn geometries lies in the enclosure. The ball holds
+    the region (about ±3.4 mm and 0.03 rad on this robot): unique is about
+    the ball, for every geometry."""
     from gough_dk_ros import Proof
 
-    unique = _certify_drawn(1e-4, 12, 33, 0.01)
+    unique = _certify_drawn(1e-4, 12, 33, 0.01, lin=0.01, ang=0.06)
     assert len(unique) >= 8 and all(Proof.CONTINUATION in r.proofs for r in unique)
 
 
@@ -394,9 +396,10 @@ def test_a_budget_that_ends_before_the_continuation_proof_is_a_time_out(monkeypa
     solver = DKSolver(robot)
     home = make_pose([0.0, 0.0, 0.512414])
     lengths = inverse_kinematics(robot, home)
-    assert solver.certify(lengths, center=home, linear_radius=5e-3, angular_radius=5e-3).status is Verdict.UNIQUE
+    ball = dict(linear_radius=0.01, angular_radius=0.06)  # it holds the region, for every geometry
+    assert solver.certify(lengths, center=home, **ball).status is Verdict.UNIQUE
     monkeypatch.setattr(solver_module, "branch_and_prune", late)
-    res = solver.certify(lengths, center=home, linear_radius=5e-3, angular_radius=5e-3, budget_s=0.02)
+    res = solver.certify(lengths, center=home, budget_s=0.02, **ball)
     assert res.status is Verdict.UNDECIDED and res.timed_out and "time budget" in res.reason, res.reason
 
 

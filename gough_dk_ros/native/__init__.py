@@ -138,7 +138,9 @@ def pack_constants(form: Formulation, krawczyk_steps: int) -> np.ndarray:
         "rot_rows": _ROT_ROWS, "frame_lo": form.platform_frame.lo, "frame_hi": form.platform_frame.hi,
         "frame_float": form.platform_frame_float, "pose_lin_lo": lin.lo, "pose_lin_hi": lin.hi,
         "pose_eta_lo": eta.lo, "pose_eta_hi": eta.hi, "pose_kappa_lo": kappa.lo, "pose_kappa_hi": kappa.hi,
-        "distance_form": float(form.distance_form), "krawczyk_steps": float(krawczyk_steps),
+        "distance_form": float(form.distance_form),
+        "ref_tol": np.asarray(robot.platform_tolerance, dtype=float)[list(form.refs)],
+        "krawczyk_steps": float(krawczyk_steps),
     }
     if set(values) != set(_C):
         raise RuntimeError(f"kernel layout mismatch: {sorted(set(values) ^ set(_C))}")

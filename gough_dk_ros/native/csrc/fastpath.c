@@ -17,7 +17,6 @@
 #include "parts.h" /* Analysis, and the exports at the end of this file */
 
 #define N 9 /* unknowns and equations (Merlet §4.2.1, eq. 3-5) */
-#define PI_DOUBLE 0x1.921fb54442d18p+1 /* math.pi: the double nearest pi */
 
 /* -------------------------------------------------------------------------
  * Float linear algebra (estimates only; numpy.linalg's role)
@@ -399,20 +398,27 @@ static void jacobian_enclosure(const KernelConstants *k, const double plo[27], c
         }
 }
 
+/* [Interval.sqr().sum(axis=-1)] |P_e|^2 of nine interval 3-vectors (Lemmas 1, 2). */
+static void squared_rows(const double plo[27], const double phi[27], double lo[N], double hi[N])
+{
+    double slo[27], shi[27];
+    for (int i = 0; i < 27; i++)
+        iv_sqr(plo[i], phi[i], &slo[i], &shi[i]);
+    for (int e = 0; e < N; e++)
+        rd_sum_bounds(&slo[e * 3], &shi[e * 3], 3, 1, &lo[e], &hi[e]);
+}
+
 /* C (g(x) - rhs) at a point x, the shared step of existence.analyse (cf)
  * and existence.krawczyk (cf=None): g by Lemmas 1 and 2, the product by
  * Lemma 3. Returns 0 on a non-finite intermediate. */
 static int c_times_f(const KernelConstants *k, const double rlo[N], const double rhi[N], const double x[N],
                      const double c[N * N], double plo[27], double phi[27], double cflo[N], double cfhi[N])
 {
-    double slo[27], shi[27], flo[N], fhi[N];
+    double flo[N], fhi[N];
     offsets_enclosure(k, x, x, plo, phi);
-    for (int i = 0; i < 27; i++)
-        iv_sqr(plo[i], phi[i], &slo[i], &shi[i]);
-    for (int e = 0; e < N; e++) {
-        rd_sum_bounds(&slo[e * 3], &shi[e * 3], 3, 1, &flo[e], &fhi[e]);
+    squared_rows(plo, phi, flo, fhi);
+    for (int e = 0; e < N; e++)
         iv_sub(flo[e], fhi[e], rlo[e], rhi[e], &flo[e], &fhi[e]);
-    }
     return matmul_point(c, flo, fhi, 9, 9, 1, cflo, cfhi);
 }
 
@@ -811,6 +817,84 @@ static double orientation_bound(const KernelConstants *k, const double q[4], con
     return rd_min(b, PI_DOUBLE);
 }
 
+/* [kinematics.cos_enclosure] cos(x) for a double 0 <= x <= pi: the Taylor
+ * series to degree 32 in interval arithmetic (Lemma 1), plus the Lagrange
+ * remainder |x|^34 / 34!; no libm accuracy is assumed. */
+static void cos_enclosure(double x, double *lo, double *hi)
+{
+    double x2lo, x2hi, tlo = 1.0, thi = 1.0, slo = 1.0, shi = 1.0, a, b;
+    iv_sqr(x, x, &x2lo, &x2hi);
+    for (int k = 1; k <= 16; k++) { /* terms (-1)^k x^(2k) / (2k)! */
+        double d = (double)((2 * k - 1) * (2 * k));
+        iv_mul(tlo, thi, x2lo, x2hi, &a, &b);
+        iv_div(a, b, d, d, &tlo, &thi);
+        if (k % 2)
+            iv_sub(slo, shi, tlo, thi, &slo, &shi);
+        else
+            iv_add(slo, shi, tlo, thi, &slo, &shi);
+    }
+    double rlo, rhi;
+    iv_mul(tlo, thi, x2lo, x2hi, &a, &b);
+    iv_div(a, b, 33.0 * 34.0, 33.0 * 34.0, &rlo, &rhi);
+    iv_add(slo, shi, -rhi, rhi, lo, hi);
+}
+
+/* [fastpath._half_angle_sin2] sin^2(x / 2) = (1 - cos x) / 2, 0 <= x <= pi. */
+static void half_angle_sin2(double x, double *lo, double *hi)
+{
+    double clo, chi;
+    cos_enclosure(x, &clo, &chi);
+    *lo = rd_down(rd_down(1.0 - chi) / 2.0);
+    *hi = rd_up(rd_up(1.0 - clo) / 2.0);
+}
+
+/* [fastpath.ball_relation] where the poses of a certified solution (its
+ * position bounds [plo, phi], its estimate's quaternion qs and orientation
+ * bound ob) lie against the ball of centre (c, qc) and radii lin, ang: the
+ * box's farthest and nearest points against lin (Lemmas 1, 2), and the
+ * angle theta_c between qc and qs, through ||R_c - R_q||_F^2 / 8 =
+ * sin^2(theta_c / 2), against ang - ob and ang + ob (the triangle
+ * inequality). BALL_INSIDE, BALL_OUTSIDE or BALL_BOUNDARY. */
+int ball_relation(const KernelConstants *k, const double plo[3], const double phi[3], const double qs[4], double ob,
+                  const double c[3], const double qc[4], double lin, double ang)
+{
+    double far2[3], near2[3], alo[9], ahi[9], blo[9], bhi[9], mig2[9], mag2[9], lo, hi;
+    for (int i = 0; i < 3; i++) {
+        double l = rd_down(plo[i] - c[i]), h = rd_up(phi[i] - c[i]);
+        double M = iv_mag(l, h), m = iv_mig(l, h);
+        far2[i] = rd_mul_up(M, M);
+        near2[i] = rd_mul_down(m, m);
+    }
+    double far = rd_upper_bound(far2, 3, 1), near;
+    rd_sum_bounds(near2, near2, 3, 1, &near, &hi);
+    rotation_enclosure(k, qc, alo, ahi);
+    rotation_enclosure(k, qs, blo, bhi);
+    for (int i = 0; i < 9; i++) {
+        double l, h;
+        iv_sub(alo[i], ahi[i], blo[i], bhi[i], &l, &h);
+        double m = iv_mig(l, h), M = iv_mag(l, h);
+        mig2[i] = rd_mul_down(m, m);
+        mag2[i] = rd_mul_up(M, M);
+    }
+    double f2lo;
+    rd_sum_bounds(mig2, mig2, 9, 1, &f2lo, &hi);
+    double s2lo = rd_down(f2lo / 8.0), s2hi = rd_up(rd_upper_bound(mag2, 9, 1) / 8.0);
+    double beyond = rd_up(ang + ob), within = rd_down(ang - ob);
+    if (near > rd_mul_up(lin, lin))
+        return BALL_OUTSIDE;
+    if (beyond < PI_DOUBLE) {
+        half_angle_sin2(beyond, &lo, &hi);
+        if (s2lo > hi)
+            return BALL_OUTSIDE;
+    }
+    if (far <= rd_mul_down(lin, lin) && within >= 0.0) {
+        half_angle_sin2(within, &lo, &hi);
+        if (s2hi <= lo)
+            return BALL_INSIDE;
+    }
+    return BALL_BOUNDARY;
+}
+
 /* -------------------------------------------------------------------------
  * [fastpath.certify_fast_path]
  * ---------------------------------------------------------------------- */
@@ -858,12 +942,259 @@ static int checked_centre(const KernelConstants *k, const KernelInputs *in, doub
     return 1;
 }
 
+/* [fastpath._cross_matrix] -[u]_x, the matrix of w -> w x u, of an
+ * interval 3-vector: each entry +-u_k exactly. */
+static void cross_matrix(const double ulo[3], const double uhi[3], double alo[9], double ahi[9])
+{
+    static const int table[6][4] = {{0, 1, 2, 1}, {0, 2, 1, -1}, {1, 0, 2, -1}, {1, 2, 0, 1}, {2, 0, 1, 1}, {2, 1, 0, -1}};
+    for (int i = 0; i < 9; i++)
+        alo[i] = ahi[i] = 0.0;
+    for (int t = 0; t < 6; t++) {
+        int i = table[t][0] * 3 + table[t][1], kk = table[t][2];
+        alo[i] = table[t][3] > 0 ? ulo[kk] : -uhi[kk];
+        ahi[i] = table[t][3] > 0 ? uhi[kk] : -ulo[kk];
+    }
+}
+
+/* [fastpath._norm_up] upper bound of the Euclidean norm of n magnitudes (Lemma 2). */
+static double norm_up(const double *mag, int n)
+{
+    double t[N * N];
+    for (int i = 0; i < n; i++)
+        t[i] = rd_mul_up(mag[i], mag[i]);
+    return rd_up(sqrt(rd_upper_bound(t, n, 1)));
+}
+
+/* A float left inverse P = (A^T A)^-1 A^T of a float 6 x 3 matrix (any P
+ * keeps mean_value_orientation sound: Delta = P A - I is enclosed). 0 when
+ * A^T A is singular. */
+static int left_inverse(const double a[18], double p[18])
+{
+    double g[9], inv[9];
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++) {
+            double t = 0.0;
+            for (int r = 0; r < 6; r++)
+                t += a[r * 3 + i] * a[r * 3 + j];
+            g[i * 3 + j] = t;
+        }
+    inv[0] = g[4] * g[8] - g[5] * g[7];
+    inv[1] = g[2] * g[7] - g[1] * g[8];
+    inv[2] = g[1] * g[5] - g[2] * g[4];
+    inv[3] = g[5] * g[6] - g[3] * g[8];
+    inv[4] = g[0] * g[8] - g[2] * g[6];
+    inv[5] = g[2] * g[3] - g[0] * g[5];
+    inv[6] = g[3] * g[7] - g[4] * g[6];
+    inv[7] = g[1] * g[6] - g[0] * g[7];
+    inv[8] = g[0] * g[4] - g[1] * g[3];
+    double det = g[0] * inv[0] + g[1] * inv[3] + g[2] * inv[6];
+    if (!(fabs(det) > 0.0) || !isfinite(det))
+        return 0;
+    for (int i = 0; i < 3; i++)
+        for (int r = 0; r < 6; r++) {
+            double t = 0.0;
+            for (int j = 0; j < 3; j++)
+                t += inv[i * 3 + j] * a[r * 3 + j];
+            p[i * 6 + r] = t / det;
+        }
+    return 1;
+}
+
+/* [fastpath.mean_value_pose] position enclosure [mlo, mhi] and orientation
+ * bound (around R(q)) of every solution in [elo, ehi] for right-hand sides
+ * in [rlo, rhi], from the mean-value form x* = x + C s + e, s in [rhs - g(x)
+ * - q(X - x), rhs - g(x)] (g is quadratic, q >= 0), |e| <= |I - C J(x)| |x*
+ * - x|; the rotation through a = P (u - u~, v - v~) + eps, whose norm is
+ * largest at a vertex of the six readings' box; the position p = x_1 - u1~
+ * + (x* - x)_1 + u1~ x a - (1 - cos t) n x (n x u1~), a linear function of
+ * s on each axis plus small terms (the docstring of the numpy twin gives
+ * the argument). Returns 0 where it does not apply. Lemmas 1-3 at every
+ * step. */
+static int mean_value_pose(const KernelConstants *k, const double rlo[N], const double rhi[N], const double x[N],
+                           const double elo[N], const double ehi[N], const double q[4], double prior, double mlo[3],
+                           double mhi[3], double *bound)
+{
+    double p[27], j[N * N], c[N * N], plo[27], phi[27], glo[N], ghi[N], slo[N], shi[N];
+    if (k->distance_form[0] != 0.0 || !(prior <= 1.0))
+        return 0;
+    offsets(k, x, p);
+    jacobian(k, p, j);
+    if (!inv9(j, c))
+        return 0;
+    /* s = rhs - g(x) - [0, q(X - x)] */
+    double dlo[N], dhi[N], dmid[N], drad[N], qlo[27], qhi[27], quad_lo[N], quad[N];
+    for (int i = 0; i < N; i++) {
+        dlo[i] = rd_down(elo[i] - x[i]);
+        dhi[i] = rd_up(ehi[i] - x[i]);
+        iv_midrad(dlo[i], dhi[i], &dmid[i], &drad[i]);
+    }
+    rd_matmul_bounds(k->coef, dmid, drad, 9, 3, 3, qlo, qhi);
+    squared_rows(qlo, qhi, quad_lo, quad);
+    offsets_enclosure(k, x, x, plo, phi);
+    squared_rows(plo, phi, glo, ghi);
+    for (int e = 0; e < N; e++) {
+        iv_sub(rlo[e], rhi[e], glo[e], ghi[e], &slo[e], &shi[e]);
+        slo[e] = rd_down(slo[e] - quad[e]);
+    }
+    /* |e| <= |I - C J(x)| |x* - x| */
+    double jlo[N * N], jhi[N * N], cjlo[N * N], cjhi[N * N], emag[N], t[N];
+    jacobian_enclosure(k, plo, phi, jlo, jhi);
+    if (!matmul_point(c, jlo, jhi, 9, 9, 9, cjlo, cjhi))
+        return 0;
+    for (int i = 0; i < N; i++) {
+        for (int jj = 0; jj < N; jj++) {
+            double d = i == jj ? 1.0 : 0.0, l, h;
+            iv_sub(d, d, cjlo[i * N + jj], cjhi[i * N + jj], &l, &h);
+            t[jj] = rd_mul_up(iv_mag(l, h), iv_mag(dlo[jj], dhi[jj]));
+        }
+        emag[i] = rd_upper_bound(t, N, 1);
+    }
+    /* the edges u~ = R(q) f_2, v~ = R(q) f_3, u1~ = R(q) b_1, and A: w -> (w x u~, w x v~) */
+    double rqlo[9], rqhi[9], flo[9], fhi[9], uvlo[6], uvhi[6], u1lo[3], u1hi[3], alo[18], ahi[18], amid[18], pinv[18];
+    double blo[9], bhi[9]; /* the true reference points: nominal +- their platform tolerance */
+    rotation_enclosure(k, q, rqlo, rqhi);
+    for (int i = 0; i < 9; i++) {
+        blo[i] = rd_down(k->ref_points[i] - k->ref_tol[i]);
+        bhi[i] = rd_up(k->ref_points[i] + k->ref_tol[i]);
+    }
+    for (int i = 0; i < 3; i++) {
+        iv_sub(blo[3 + i], bhi[3 + i], blo[i], bhi[i], &flo[i], &fhi[i]);
+        iv_sub(blo[6 + i], bhi[6 + i], blo[i], bhi[i], &flo[3 + i], &fhi[3 + i]);
+    }
+    matmul_general(rqlo, rqhi, flo, fhi, 3, 3, 1, 0, uvlo, uvhi);
+    matmul_general(rqlo, rqhi, flo + 3, fhi + 3, 3, 3, 1, 0, uvlo + 3, uvhi + 3);
+    matmul_general(rqlo, rqhi, blo, bhi, 3, 3, 1, 0, u1lo, u1hi);
+    cross_matrix(uvlo, uvhi, alo, ahi);
+    cross_matrix(uvlo + 3, uvhi + 3, alo + 9, ahi + 9);
+    for (int i = 0; i < 18; i++)
+        amid[i] = iv_mid(alo[i], ahi[i]);
+    if (!left_inverse(amid, pinv))
+        return 0;
+    double palo[9], pahi[9], mag[N * N];
+    if (!matmul_point(pinv, alo, ahi, 3, 6, 3, palo, pahi))
+        return 0;
+    for (int i = 0; i < 9; i++) {
+        double d = (i % 4) == 0 ? 1.0 : 0.0, l, h;
+        iv_sub(palo[i], pahi[i], d, d, &l, &h);
+        mag[i] = iv_mag(l, h);
+    }
+    double dn = norm_up(mag, 9);
+    for (int i = 0; i < 18; i++)
+        mag[i] = fabs(pinv[i]);
+    double pnorm = norm_up(mag, 18);
+    for (int i = 0; i < 6; i++)
+        mag[i] = iv_mag(uvlo[i], uvhi[i]);
+    double kterm = rd_up(pnorm * norm_up(mag, 6));
+    if (!(dn < 1.0))
+        return 0;
+    /* P L (3 x 9), c0 = P (L x - (u~, v~)), M = P L C */
+    double edges[54] = {0}, pllo[27], plhi[27], lxlo[6], lxhi[6], c0lo[3], c0hi[3], mmlo[27], mmhi[27];
+    for (int i = 0; i < 3; i++) {
+        edges[i * 9 + 3 + i] = edges[(3 + i) * 9 + 6 + i] = 1.0;
+        edges[i * 9 + i] = edges[(3 + i) * 9 + i] = -1.0;
+    }
+    if (!matmul_point(pinv, edges, edges, 3, 6, 9, pllo, plhi))
+        return 0;
+    for (int i = 0; i < 3; i++) {
+        iv_sub(x[3 + i], x[3 + i], x[i], x[i], &lxlo[i], &lxhi[i]);
+        iv_sub(x[6 + i], x[6 + i], x[i], x[i], &lxlo[3 + i], &lxhi[3 + i]);
+    }
+    for (int i = 0; i < 6; i++)
+        iv_sub(lxlo[i], lxhi[i], uvlo[i], uvhi[i], &lxlo[i], &lxhi[i]);
+    if (!matmul_point(pinv, lxlo, lxhi, 3, 6, 1, c0lo, c0hi))
+        return 0;
+    matmul_general(pllo, plhi, c, c, 3, 9, 9, 0, mmlo, mmhi);
+    double pe[3], fixlo[3], fixhi[3], collo[18], colhi[18], sm[N], sr[N];
+    for (int i = 0; i < 3; i++) {
+        for (int jj = 0; jj < N; jj++)
+            t[jj] = rd_mul_up(iv_mag(pllo[i * 9 + jj], plhi[i * 9 + jj]), emag[jj]);
+        pe[i] = rd_upper_bound(t, N, 1);
+    }
+    for (int i = 0; i < N; i++)
+        iv_midrad(slo[i], shi[i], &sm[i], &sr[i]);
+    for (int i = 0; i < 3; i++) {
+        double tl[N], th[N], al, ah, bl, bh;
+        for (int jj = 0; jj < 6; jj++)
+            iv_mul(mmlo[i * 9 + jj], mmhi[i * 9 + jj], sm[jj], sm[jj], &tl[jj], &th[jj]);
+        rd_sum_bounds(tl, th, 6, 1, &al, &ah);
+        for (int jj = 6; jj < N; jj++)
+            iv_mul(mmlo[i * 9 + jj], mmhi[i * 9 + jj], slo[jj], shi[jj], &tl[jj - 6], &th[jj - 6]);
+        rd_sum_bounds(tl, th, 3, 1, &bl, &bh);
+        iv_add(c0lo[i], c0hi[i], al, ah, &fixlo[i], &fixhi[i]);
+        iv_add(fixlo[i], fixhi[i], bl, bh, &fixlo[i], &fixhi[i]);
+        for (int jj = 0; jj < 6; jj++)
+            iv_mul(mmlo[i * 9 + jj], mmhi[i * 9 + jj], sr[jj], sr[jj], &collo[i * 6 + jj], &colhi[i * 6 + jj]);
+    }
+    /* the largest |P (u - u~, v - v~)| over the 64 vertices */
+    double z2 = 0.0;
+    for (int v = 0; v < 64; v++) {
+        double sq[3];
+        for (int i = 0; i < 3; i++) {
+            double tl[7], th[7], yl, yh;
+            for (int jj = 0; jj < 6; jj++) {
+                int plus = (v >> jj) & 1;
+                tl[jj] = plus ? collo[i * 6 + jj] : -colhi[i * 6 + jj];
+                th[jj] = plus ? colhi[i * 6 + jj] : -collo[i * 6 + jj];
+            }
+            tl[6] = rd_down(fixlo[i] - pe[i]);
+            th[6] = rd_up(fixhi[i] + pe[i]);
+            rd_sum_bounds(tl, th, 7, 1, &yl, &yh);
+            double m = iv_mag(yl, yh);
+            sq[i] = rd_mul_up(m, m);
+        }
+        z2 = rd_max(z2, rd_upper_bound(sq, 3, 1));
+    }
+    double z = rd_up(sqrt(z2)), b = prior, sin_t = INFINITY;
+    for (int it = 0; it < 3; it++) { /* each bound is a prior for the next */
+        double sig = rd_up(rd_up(z + rd_up(kterm * rd_up(b * b / 2.0))) / rd_down(1.0 - dn));
+        if (!(sig < 0.5))
+            return 0;
+        sin_t = rd_min(sin_t, sig);
+        b = rd_min(b, rd_up(sig / rd_down(sqrt(rd_down(1.0 - rd_up(sig * sig))))));
+    }
+    /* the position: (x_1 - u1~) + [u1~]_x c0 + G (C s + e) + [u1~]_x eps - h, G = E_1 + [u1~]_x P L */
+    double uxlo[9], uxhi[9], gl[27], gh[27], gclo[27], gchi[27], baselo[3], basehi[3], linlo[3], linhi[3], ucl[3], uch[3];
+    cross_matrix(u1lo, u1hi, uxlo, uxhi); /* -[u1~]_x: negate to [u1~]_x */
+    for (int i = 0; i < 9; i++) {
+        double l = -uxhi[i], h = -uxlo[i];
+        uxlo[i] = l;
+        uxhi[i] = h;
+    }
+    matmul_general(uxlo, uxhi, pllo, plhi, 3, 3, 9, 0, gl, gh);
+    for (int i = 0; i < 3; i++)
+        iv_add(1.0, 1.0, gl[i * 9 + i], gh[i * 9 + i], &gl[i * 9 + i], &gh[i * 9 + i]); /* + E_1 */
+    matmul_general(gl, gh, c, c, 3, 9, 9, 0, gclo, gchi);
+    matmul_general(gclo, gchi, slo, shi, 3, 9, 1, 0, linlo, linhi);
+    matmul_general(uxlo, uxhi, c0lo, c0hi, 3, 3, 1, 0, ucl, uch);
+    for (int i = 0; i < 3; i++) {
+        double l, h;
+        iv_sub(x[i], x[i], u1lo[i], u1hi[i], &l, &h);
+        iv_add(l, h, ucl[i], uch[i], &baselo[i], &basehi[i]);
+        mag[i] = iv_mag(u1lo[i], u1hi[i]);
+    }
+    double u1n = norm_up(mag, 3), half = rd_up(b * b / 2.0);
+    double eps = rd_up(rd_up(dn * sin_t) + rd_up(kterm * half)), tail = rd_up(u1n * rd_up(eps + half));
+    for (int i = 0; i < 3; i++) {
+        for (int jj = 0; jj < N; jj++)
+            t[jj] = rd_mul_up(iv_mag(gl[i * 9 + jj], gh[i * 9 + jj]), emag[jj]);
+        double small = rd_up(rd_upper_bound(t, N, 1) + tail), l, h;
+        iv_add(baselo[i], basehi[i], linlo[i], linhi[i], &l, &h);
+        mlo[i] = rd_down(l - small);
+        mhi[i] = rd_up(h + small);
+    }
+    *bound = rd_min(b, PI_DOUBLE);
+    return 1;
+}
+
 /* [fastpath.solution_of] The pose estimate at x when it lies in the
  * existence box [elo, ehi], else at the box's midpoint; the position
- * enclosure of every pose in the box and the orientation bound around the
- * estimate. Returns 0 when pose_enclosure hands the case back. */
-int solution_of(const KernelConstants *k, const double elo[N], const double ehi[N], const double x[N], double pos[3],
-                double quat[4], double plo[3], double phi[3], double *bound)
+ * enclosure of every pose in the box, and the orientation bound around the
+ * estimate: the smaller of orientation_bound and mean_value_pose's (whose
+ * position enclosure is intersected with the box's).
+ * Returns 0 when pose_enclosure hands the case back. */
+int solution_of(const KernelConstants *k, const double elo[N], const double ehi[N], const double x[N],
+                const double rlo[N], const double rhi[N], double pos[3], double quat[4], double plo[3], double phi[3],
+                double *bound)
 {
     double xs[N], rot_lo[9], rot_hi[9];
     int in_e = 1;
@@ -874,7 +1205,15 @@ int solution_of(const KernelConstants *k, const double elo[N], const double ehi[
     x_to_pose(k, xs, pos, quat);
     if (!pose_enclosure(k, elo, ehi, plo, phi, rot_lo, rot_hi))
         return 0;
-    *bound = orientation_bound(k, quat, rot_lo, rot_hi);
+    double frobenius = orientation_bound(k, quat, rot_lo, rot_hi), mlo[3], mhi[3], mv;
+    *bound = frobenius;
+    if (mean_value_pose(k, rlo, rhi, xs, elo, ehi, quat, frobenius, mlo, mhi, &mv)) {
+        *bound = rd_min(frobenius, mv);
+        for (int i = 0; i < 3; i++) { /* both enclose every solution: keep their intersection */
+            plo[i] = rd_max(plo[i], mlo[i]);
+            phi[i] = rd_min(phi[i], mhi[i]);
+        }
+    }
     return 1;
 }
 
@@ -923,15 +1262,19 @@ int certify_fast_path(const KernelConstants *k, const KernelInputs *in, KernelOu
     /* the uniqueness-region test */
     if (!subset(out->box_lo, out->box_hi, out->cube_lo, out->cube_hi))
         return KERNEL_SEARCH;
-    if (!subset(a.elo, a.ehi, out->box_lo, out->box_hi)) {
-        double ilo[N], ihi[N];
-        memcpy(ilo, a.elo, sizeof ilo);
-        memcpy(ihi, a.ehi, sizeof ihi);
-        return intersect(ilo, ihi, out->box_lo, out->box_hi) ? KERNEL_BOUNDARY : KERNEL_OUTSIDE;
-    }
-    if (!solution_of(k, a.elo, a.ehi, out->x, out->pose_position, out->pose_orientation, out->position_lo,
+    /* the ball's box lies in the uniqueness cube: the existence box holds the ball's only candidate */
+    double ilo[N], ihi[N];
+    memcpy(ilo, a.elo, sizeof ilo);
+    memcpy(ihi, a.ehi, sizeof ihi);
+    if (!intersect(ilo, ihi, out->box_lo, out->box_hi))
+        return KERNEL_OUTSIDE;
+    if (!solution_of(k, a.elo, a.ehi, out->x, rlo, rhi, out->pose_position, out->pose_orientation, out->position_lo,
                      out->position_hi, out->orientation_bound))
         return KERNEL_FALLBACK;
+    int where = ball_relation(k, out->position_lo, out->position_hi, out->pose_orientation, out->orientation_bound[0],
+                              in->position, q, in->linear_radius[0], in->angular_radius[0]);
+    if (where != BALL_INSIDE)
+        return where == BALL_OUTSIDE ? KERNEL_OUTSIDE : KERNEL_BOUNDARY;
     return KERNEL_UNIQUE;
 }
 

@@ -38,6 +38,7 @@
     X(pose_kappa_lo, 1)                                                                     \
     X(pose_kappa_hi, 1)                                                                     \
     X(distance_form, 1)    /* 1.0 for a 3-2-1 platform given by distances */                \
+    X(ref_tol, 9)          /* (3, 3) the reference points' platform tolerances */          \
     X(krawczyk_steps, 1)   /* DKSolver._krawczyk_steps */
 
 /* The inputs of one sample (fastpath.certify_fast_path's arguments). */
@@ -81,6 +82,8 @@ typedef struct { KERNEL_OUTPUTS(KERNEL_FIELD) } KernelOutputs;
 #undef KERNEL_FIELD
 
 /* Decisions: fastpath.Decision, then two the kernel hands back to Python. */
+#define PI_DOUBLE 0x1.921fb54442d18p+1 /* math.pi: the double nearest pi */
+
 enum {
     KERNEL_UNIQUE = 0,
     KERNEL_OUTSIDE = 1,
@@ -94,6 +97,15 @@ enum {
 
 enum { PROOF_NONE = 0, PROOF_KANTOROVICH = 1, PROOF_KRAWCZYK = 2, PROOF_INFLATION = 3 };
 
+/* fastpath.Ball: where a box of poses lies against certify's ball */
+enum { BALL_INSIDE = 0, BALL_OUTSIDE = 1, BALL_BOUNDARY = 2 };
+
+/* fastpath.ball_relation: a certified solution (position bounds plo, phi;
+ * estimate qs; orientation bound ob) against the ball of centre (c, qc) and
+ * radii lin, ang. */
+int ball_relation(const KernelConstants *k, const double plo[3], const double phi[3], const double qs[4], double ob,
+                  const double c[3], const double qc[4], double lin, double ang);
+
 /* The inputs are checked as DKSolver.certify checks them (finite readings
  * with reading + offset > 0, finite half-widths >= 0, a finite centre whose
  * quaternion has a norm of at least 1e-6; KERNEL_INVALID otherwise), and the
@@ -102,9 +114,11 @@ int certify_fast_path(const KernelConstants *k, const KernelInputs *in, KernelOu
 
 /* fastpath.solution_of: pose estimate (pos, quat), position bounds (plo,
  * phi) and orientation bound of the existence box [elo, ehi] with the Newton
- * point x; 0 when the numpy version must take the case. */
-int solution_of(const KernelConstants *k, const double elo[9], const double ehi[9], const double x[9], double pos[3],
-                double quat[4], double plo[3], double phi[3], double *bound);
+ * point x, for the right-hand sides [rlo, rhi]; 0 when the numpy version must
+ * take the case. */
+int solution_of(const KernelConstants *k, const double elo[9], const double ehi[9], const double x[9],
+                const double rlo[9], const double rhi[9], double pos[3], double quat[4], double plo[3], double phi[3],
+                double *bound);
 
 /* existence.newton: plain float Newton on g(x) = target from x (in place);
  * returns 1 when converged. */

@@ -422,26 +422,49 @@ static PyObject *py_newton_probe(PyObject *self, PyObject *const *args, Py_ssize
     Py_RETURN_NONE;
 }
 
-/* solution_of(constants, elo, ehi, x, out) -> bool: fastpath.solution_of;
- * out (14,) gets the pose position (3) and quaternion (4), the position
- * bounds lo (3) and hi (3), and the orientation bound. */
+/* solution_of(constants, elo, ehi, x, rlo, rhi, out) -> bool:
+ * fastpath.solution_of; out (14,) gets the pose position (3) and quaternion
+ * (4), the position bounds lo (3) and hi (3), and the orientation bound. */
 static PyObject *py_solution_of(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
 {
-    static const BufferSpec spec[5] = {
+    static const BufferSpec spec[7] = {
         {0, "constants", COUNT(KernelConstants), 0, 0}, {1, "elo", 9, 0, 0}, {2, "ehi", 9, 0, 0}, {3, "x", 9, 0, 0},
-        {4, "out", 14, 1, 0},
+        {4, "rlo", 9, 0, 0}, {5, "rhi", 9, 0, 0}, {6, "out", 14, 1, 0},
     };
-    Py_buffer b[5];
-    if (nargs != 5) {
-        PyErr_SetString(PyExc_TypeError, "solution_of(constants, elo, ehi, x, out)");
+    Py_buffer b[7];
+    if (nargs != 7) {
+        PyErr_SetString(PyExc_TypeError, "solution_of(constants, elo, ehi, x, rlo, rhi, out)");
         return NULL;
     }
-    if (!get_buffers(args, spec, 5, b))
+    if (!get_buffers(args, spec, 7, b))
         return NULL;
-    double *o = b[4].buf;
-    int ok = solution_of(b[0].buf, b[1].buf, b[2].buf, b[3].buf, o, o + 3, o + 7, o + 10, o + 13);
-    release_buffers(b, 5);
+    double *o = b[6].buf;
+    int ok = solution_of(b[0].buf, b[1].buf, b[2].buf, b[3].buf, b[4].buf, b[5].buf, o, o + 3, o + 7, o + 10, o + 13);
+    release_buffers(b, 7);
     return PyBool_FromLong(ok);
+}
+
+/* ball_relation(constants, plo, phi, q, ob, position, orientation, lin, ang) -> int:
+ * fastpath.ball_relation (0 inside, 1 outside, 2 boundary). */
+static PyObject *py_ball_relation(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    static const BufferSpec spec[6] = {
+        {0, "constants", COUNT(KernelConstants), 0, 0}, {1, "plo", 3, 0, 0}, {2, "phi", 3, 0, 0},
+        {3, "q", 4, 0, 0}, {5, "position", 3, 0, 0}, {6, "orientation", 4, 0, 0},
+    };
+    Py_buffer b[6];
+    if (nargs != 9) {
+        PyErr_SetString(PyExc_TypeError, "ball_relation(constants, plo, phi, q, ob, position, orientation, lin, ang)");
+        return NULL;
+    }
+    double ob = PyFloat_AsDouble(args[4]), lin = PyFloat_AsDouble(args[7]), ang = PyFloat_AsDouble(args[8]);
+    if (PyErr_Occurred() || !get_buffers(args, spec, 6, b))
+        return NULL;
+    if (!(isfinite(lin) && lin >= 0.0 && ang >= 0.0 && ang <= PI_DOUBLE && ob >= 0.0 && ob <= PI_DOUBLE))
+        return refuse(b, 6, "ball_relation: expected lin >= 0 finite, 0 <= ang <= pi and 0 <= ob <= pi");
+    int r = ball_relation(b[0].buf, b[1].buf, b[2].buf, b[3].buf, ob, b[4].buf, b[5].buf, lin, ang);
+    release_buffers(b, 6);
+    return PyLong_FromLong(r);
 }
 
 /* choose_variable(constants, lo, hi, depth, rounds, choice): bisection's
@@ -618,7 +641,9 @@ static PyMethodDef methods[] = {
     {"newton_probe", (PyCFunction)(void (*)(void))py_newton_probe, METH_FASTCALL,
      "newton_probe(constants, target, lo, hi, iters, x, conv, seconds)"},
     {"solution_of", (PyCFunction)(void (*)(void))py_solution_of, METH_FASTCALL,
-     "solution_of(constants, elo, ehi, x, out) -> bool"},
+     "solution_of(constants, elo, ehi, x, rlo, rhi, out) -> bool"},
+    {"ball_relation", (PyCFunction)(void (*)(void))py_ball_relation, METH_FASTCALL,
+     "ball_relation(constants, plo, phi, q, ob, position, orientation, lin, ang) -> int"},
     {"choose_variable", (PyCFunction)(void (*)(void))py_choose_variable, METH_FASTCALL,
      "choose_variable(constants, lo, hi, depth, rounds, choice)"},
     {"hull_groups", (PyCFunction)(void (*)(void))py_hull_groups, METH_FASTCALL,
