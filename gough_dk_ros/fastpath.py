@@ -130,6 +130,7 @@ def _solution_numpy(form: Formulation, f: Found, rhs: Interval) -> Solution:
 
 _LEGS = 6  # the right-hand sides that carry the readings' error; the other three are the rigid distances
 _SIGNS = np.array([[1.0 if k >> i & 1 else -1.0 for i in range(_LEGS)] for k in range(1 << _LEGS)])
+_SUM7 = (2 * 7 + 2) * rd.U  # Lemma 2's factor for a float sum of 7 terms (exact: an integer times a power of two)
 _EDGES = np.zeros((6, 9))  # (u, v) = (B2 - B1, B3 - B1) of the reference points x = (B1, B2, B3)
 for _i in range(3):
     _EDGES[_i, 3 + _i] = _EDGES[3 + _i, 6 + _i] = 1.0
@@ -149,6 +150,12 @@ def _cross_matrix(u: Interval) -> Interval:
 
 def _point(a: np.ndarray) -> Interval:
     return Interval._raw(a, a, True)
+
+
+def _right_point(a: Interval, c: np.ndarray) -> Interval:
+    """``a @ c`` for an interval ``a`` (m, 9) and a point ``c`` (9, 9), as
+    ``(c^T a^T)^T``: the point-times-interval product of Lemma 3."""
+    return (_point(np.ascontiguousarray(c.T)) @ a.T).T
 
 
 def _norm_up(mag: np.ndarray, axis=None) -> np.ndarray:
@@ -231,17 +238,20 @@ def mean_value_pose(form: Formulation, rhs: Interval, x: np.ndarray, existence: 
     pl = pp @ _point(_EDGES)  # (3, 9)
     lx = stack([xp[3:6] - xp[0:3], xp[6:9] - xp[0:3]]).reshape(6)  # L x, each difference rounded outward
     c0 = matvec(pp, lx - uv)
-    m = pl @ cp  # P L C (3, 9)
+    m = _right_point(pl, c)  # P L C (3, 9)
     pe = rd.upper_bound(rd.mul_up(pl.mag(), e_mag[None, :]), axis=-1)  # |P L e| (3,)
     sm, sr = s.midrad()
     fixed = c0 + matvec(m[:, :_LEGS], _point(sm[:_LEGS])) + matvec(m[:, _LEGS:], s[_LEGS:])
     col = m[:, :_LEGS] * _point(sr[:_LEGS])  # (3, 6): each reading's column times its radius
-    t_lo = np.where(_SIGNS[:, None, :] > 0, col.lo[None], -col.hi[None])  # (64, 3, 6)
-    t_hi = np.where(_SIGNS[:, None, :] > 0, col.hi[None], -col.lo[None])
-    lo = np.concatenate([t_lo, np.broadcast_to(rd.down(fixed.lo - pe), (64, 3))[..., None]], axis=-1)
-    hi = np.concatenate([t_hi, np.broadcast_to(rd.up(fixed.hi + pe), (64, 3))[..., None]], axis=-1)
-    ylo, yhi = rd.sum_bounds(lo, hi, axis=-1)  # (64, 3): P (u - u~, v - v~) at each vertex
-    z = float(np.max(_norm_up(np.maximum(np.abs(ylo), np.abs(yhi)), axis=-1)))
+    # P (u - u~, v - v~) at vertex v is fm + sum_j sign_vj cm_j within rad: the midpoints' float sum of 7
+    # terms is within (2n + 2) u of their absolute sum (Lemma 2), one bound for all 64 vertices
+    fm, fr = Interval._raw(rd.down(fixed.lo - pe), rd.up(fixed.hi + pe)).midrad()
+    cm, cr = col.midrad()
+    terms = np.column_stack([np.abs(fm), np.abs(cm)])  # (3, 7)
+    rad = rd.up(rd.upper_bound(np.column_stack([fr, cr]), axis=-1) + rd.up(rd.upper_bound(terms, axis=-1) * _SUM7))
+    ym = fm[None, :] + _SIGNS @ cm.T  # (64, 3)
+    a_up = rd.up(np.abs(ym) + rad[None, :])
+    z = float(rd.up(np.sqrt(np.max(rd.upper_bound(rd.mul_up(a_up, a_up), axis=-1)))))
     bound, sin_t = prior, math.inf
     for _ in range(3):  # each bound is a prior for the next
         sig = rd.up1(rd.up1(z + rd.up1(kterm * rd.up1(bound * bound / 2.0))) / rd.down1(1.0 - dn))
@@ -253,7 +263,7 @@ def mean_value_pose(form: Formulation, rhs: Interval, x: np.ndarray, existence: 
     ux = Interval._raw(-_cross_matrix(u1).hi, -_cross_matrix(u1).lo, True)  # [u1~]_x
     g = _point(_FIRST) + ux @ pl  # (3, 9)
     base = (xp[0:3] - u1) + matvec(ux, c0)
-    lin = matvec(g @ cp, s)
+    lin = matvec(_right_point(g, c), s)
     u1n = float(_norm_up(u1.mag()))
     half = rd.up1(bound * bound / 2.0)  # 1 - cos t
     eps = rd.up1(rd.up1(dn * sin_t) + rd.up1(kterm * half))

@@ -204,19 +204,28 @@ def rotation_enclosure(q: Sequence[float]) -> Interval:
 def cos_enclosure(x: float) -> Interval:
     """Interval enclosing ``cos(x)`` exactly for a double ``0 <= x <= pi``.
 
-    Taylor series to degree 32 in interval arithmetic, plus the Lagrange
-    remainder ``|x|^34 / 34!`` (below 1e-20 for ``x <= pi``): no libm
-    accuracy is assumed."""
+    The Taylor series in interval arithmetic, up to the first term below
+    ``COS_TERM_FLOOR`` (at most degree 32), plus the Lagrange remainder
+    ``|x|^(2k+2) / (2k+2)!`` of the series stopped after term ``k`` (below
+    1e-20): no libm accuracy is assumed. A small angle needs a few terms
+    (5 at 0.05 rad)."""
     if not (0.0 <= x <= math.pi):
         raise InputError(f"cos_enclosure: {x!r} is outside [0, pi]")
     x2 = Interval(x).sqr()
     term = Interval(1.0)
     total = Interval(1.0)
-    for k in range(1, 17):  # terms (-1)^k x^(2k) / (2k)!, k <= 16
+    k = 0
+    while k < 16 and not float(term.hi) < COS_TERM_FLOOR:  # terms (-1)^k x^(2k) / (2k)!, k <= 16
+        k += 1
         term = term * x2 / float((2 * k - 1) * (2 * k))
         total = total - term if k % 2 else total + term
-    rem = term * x2 / float(33 * 34)  # |x|^34 / 34! bounds the rest
+    rem = term * x2 / float((2 * k + 1) * (2 * k + 2))  # |x|^(2k+2) / (2k+2)! bounds the rest
     return total + Interval._raw(-rem.hi, rem.hi)
+
+
+COS_TERM_FLOOR = 2.0**-70
+"""cos_enclosure stops after the first term below this (about 8.5e-22): the
+remainder is then below it too, far under the rounding of the sum."""
 
 
 def orientation_bound(q: Sequence[float], rotations: Interval) -> float:

@@ -14,7 +14,7 @@ side by side:
 2. the kernel call alone on the same samples;
 3. ``certify`` for balls of ±5, ±20 and ±50 mm around the true pose (box of
    half-width r on every reference-point coordinate: ``linear_radius = r``,
-   ``angular_radius = 0``), the setting of the IBEX reference, and the
+   ``angular_radius`` 1 mrad, :data:`BOX_ANGLE`), near the setting of the IBEX reference, and the
    12 mm / 0.012 rad ball that a 20-30 ms input gap makes;
 4. ``solve_all`` with the platform above the base (compiled path);
 5. the first certify in a new process, import included;
@@ -72,7 +72,7 @@ HEXAPOD_NEWTON_S = 3.8e-6
 TARGETS = {"cpu_p50": 60e-6, "cpu_p99": 150e-6, "kernel_p50": 30e-6, "ratio": 10.0, "first": 50e-3,
            "gap_p50": 0.3e-3, "gap_p99": 1e-3, "default_20": 0.5e-3, "default_50": 1e-3, "planar_50": 0.5e-3,
            "solve_all_default": 0.1, "solve_all_planar": 0.04, "solve_all_planar_boxes": 125,
-           "uncertain_p50": 0.3e-3}
+           "uncertain_p50": 0.3e-3, "orientation": 1.3, "position": 1.15}
 """The targets of the fast path (trajectory, ±5 mm, first certify), of the
 search (the gap's ball, ±20 and ±50 mm, solve_all: a ball decided inside one
 1 ms period, boxes toward IBEX's cells) and of uncertain geometry."""
@@ -165,7 +165,12 @@ def bench_trajectory(solvers: dict, home, n: int, rng) -> dict:
     return out
 
 
-BALLS = {"ball_5": (5e-3, 0.0), "ball_20": (20e-3, 0.0), "ball_50": (50e-3, 0.0), "gap": GAP_BALL}
+BOX_ANGLE = 1e-3
+"""The angular radius of the ±r balls: certify decides the ball itself, which
+must hold the solution's rotation spread (about 0.4 mrad at 5 µm errors);
+IBEX's box has none, and 1 mrad widens the box by about 0.1 mm."""
+
+BALLS = {"ball_5": (5e-3, BOX_ANGLE), "ball_20": (20e-3, BOX_ANGLE), "ball_50": (50e-3, BOX_ANGLE), "gap": GAP_BALL}
 """The balls (linear, angular radius) centred at the truth."""
 
 
@@ -216,13 +221,19 @@ def bench_settings(robots: dict, reps: int) -> dict:
     return out
 
 
+UNCERTAIN_BALLS = {"small": (5e-3, 5e-3), "holding": (1e-2, 0.06)}
+"""The uncertain-geometry balls: 5 mm / 5 mrad, and one that holds the
+solution region (about ±3.4 mm and 0.03 rad at ±0.1 mm): the verdict is
+about the ball for every geometry, so only the second can be unique."""
+
+
 def bench_uncertain(reps: int) -> dict:
     """certify at home with ±0.1 mm on every base and platform coordinate,
-    a 5 mm / 5 mrad ball (compiled path when built)."""
+    in each of :data:`UNCERTAIN_BALLS` (compiled path when built)."""
     d = default_robot()
     tol = np.full((6, 3), 1e-4)
     solver = DKSolver(dataclasses.replace(d, base_tolerance=tol, platform_tolerance=tol))
-    return _certify_at(solver, make_pose([0.0, 0.0, 0.512414]), 5e-3, 5e-3, reps)
+    return {k: _certify_at(solver, make_pose([0.0, 0.0, 0.512414]), lin, ang, reps) for k, (lin, ang) in UNCERTAIN_BALLS.items()}
 
 
 def plot_radius(path: str, curves: dict) -> None:
@@ -249,6 +260,41 @@ def plot_radius(path: str, curves: dict) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def bench_tightness(solver: DKSolver, home, n: int, rng) -> dict:
+    """The enclosures against their members: the orientation bound over the
+    largest rotation of the 64 vertex solutions of the error box (5 µm) from
+    the estimate, and each axis's half-width over the largest deviation; the
+    box-only orientation bound (the rotation enclosure of the existence box)
+    beside it, for the 4x it had."""
+    import itertools
+
+    from gough_dk_ros.kinematics import orientation_bound, rotation_angle
+
+    form, ob, box_ob, axes = solver.form, [], [], []
+    for _ in range(n):
+        pose = make_pose(home.position + rng.uniform(-0.02, 0.02, 3),
+                         (Rotation.from_rotvec(rng.uniform(-0.05, 0.05, 3)) * Rotation.from_quat(home.orientation)).as_quat())
+        lengths, errors = inverse_kinematics(solver.robot, pose), np.full(6, 5e-6)
+        res = solver.certify(lengths, errors, center=pose, linear_radius=0.01, angular_radius=0.1, budget_s=5.0)
+        if res.status is not Verdict.UNIQUE:
+            continue
+        sol = res.solutions[0]
+        members = []
+        for signs in itertools.product([-1.0, 1.0], repeat=6):
+            x, ok = newton(form, form.rhs(lengths + np.array(signs) * errors, np.zeros(6)).mid(), form.pose_to_x(pose))
+            if ok:
+                members.append(form.x_to_pose(x))
+        spread = max(rotation_angle(m.orientation, sol.pose.orientation) for m in members)
+        dev = np.max(np.abs(np.array([m.position for m in members]) - sol.pose.position), axis=0)
+        lo, hi = sol.position_bounds.T
+        ob.append(sol.orientation_bound / spread)
+        box_ob.append(orientation_bound(sol.pose.orientation, form.pose_enclosure(sol.bpoints.reshape(9))[1]) / spread)
+        axes.append(np.maximum(hi - sol.pose.position, sol.pose.position - lo) / dev)
+    axes = np.array(axes)
+    return {"n": len(ob), "ob_max": max(ob), "ob_p50": float(np.median(ob)), "box_ob_p50": float(np.median(box_ob)),
+            "axes_max": axes.max(axis=0).tolist()}
 
 
 def bench_solve_all(solver: DKSolver, truth, reps: int) -> dict:
@@ -327,6 +373,8 @@ def main(argv=None) -> int:
         r["solve_all"] = bench_solve_all(next(iter(solvers.values())), solve_pose, 3)
         print(f"[{name}] radius curve ...", file=sys.stderr)
         r["radius"] = bench_radius(next(iter(solvers.values())), home, args.reps)
+        print(f"[{name}] tightness ...", file=sys.stderr)
+        r["tightness"] = bench_tightness(next(iter(solvers.values())), home, 10, rng)
         results[name] = r
     print("[search settings] ...", file=sys.stderr)
     results["settings"] = sweep = bench_settings(robots, max(3, args.reps // 2))
@@ -350,7 +398,8 @@ def main(argv=None) -> int:
                           f"p99 {us(results[n]['trajectory']['compiled']['kernel_cpu_p99']).strip()}" for n in robots) + ".")
 
     print("\n#### certify in a box of ±r around the truth, CPU p50 (IBEX 2.9.1 on planar_66, wall)\n")
-    print("The boxes of ±5, ±20 and ±50 mm have `angular_radius = 0` (IBEX's setting); the gap's ball is "
+    print(f"The balls of ±5, ±20 and ±50 mm have `angular_radius` {BOX_ANGLE * 1e3:g} mrad (IBEX's box has none; "
+          "the verdict is about the ball, which must hold the solution's rotation spread); the gap's ball is "
           f"{GAP_BALL[0] * 1e3:g} mm / {GAP_BALL[1]:g} rad, what a 20-30 ms gap in the samples makes.\n")
     print("| robot | path | ±5 mm | ±20 mm | ±50 mm | gap's ball |")
     print("|---|---|---|---|---|---|")
@@ -373,6 +422,17 @@ def main(argv=None) -> int:
     for variant in ("as first written", "--simpl=2"):
         print(f"| IBEX {variant} (planar_66) | | {IBEX[variant]['solve_all']:.3f} s | 4 | True "
               f"| {IBEX_CELLS[variant]['solve_all']} cells |")
+
+    print("\n#### how tight: the enclosures against the 64 vertex solutions of the error box (5 µm sensors)\n")
+    print("Ratios over 10 poses near home, each bound over the members' largest deviation from the estimate "
+          "(1 is exact; a bound below 1 would be unsound). The box-only orientation bound is the rotation "
+          "enclosure of the existence box, all the bound was before the mean-value form.\n")
+    print("| robot | orientation max | orientation p50 | box-only orientation p50 | x max | y max | z max |")
+    print("|---|---|---|---|---|---|---|")
+    for name in robots:
+        t = results[name]["tightness"]
+        print(f"| {name} | {t['ob_max']:.3f} | {t['ob_p50']:.3f} | {t['box_ob_p50']:.2f} | "
+              + " | ".join(f"{v:.3f}" for v in t["axes_max"]) + " |")
 
     print(f"\n#### certify against the ball's radius ({best} path, centred at the truth)\n")
     print("Linear radius r, angular radius 2r rad/m: the ball a gap of 2r ms makes at the tracker's default "
@@ -404,8 +464,12 @@ def main(argv=None) -> int:
         print(f"| {tag.replace(',', ', ')}{mark} | " + " | ".join(cells) + " |")
 
     print(f"\n#### uncertain geometry ({best} path)\n")
-    print(f"Default robot, ±0.1 mm on every base and platform coordinate, at home, 5 mm / 5 mrad ball: "
-          f"CPU p50 {ms(unc['cpu_p50']).strip()}, p99 {ms(unc['cpu_p99']).strip()}, {unc['status']}, {unc['boxes']} boxes.")
+    for key, (lin, ang) in UNCERTAIN_BALLS.items():
+        u = unc[key]
+        print(f"Default robot, ±0.1 mm on every base and platform coordinate, at home, {lin * 1e3:g} mm / {ang * 1e3:g} mrad "
+              f"ball: CPU p50 {ms(u['cpu_p50']).strip()}, p99 {ms(u['cpu_p99']).strip()}, {u['status']}, {u['boxes']} boxes.\n")
+    print("The verdict is about the ball for every geometry in the tolerances: the 5 mrad ball cannot hold the "
+          "region's rotations (up to about 0.012 rad among sampled geometries), so it is undecided.")
 
     checks = []
     for name in robots:
@@ -432,8 +496,13 @@ def main(argv=None) -> int:
         ("solve_all CPU <= 0.04 s (planar_66)", p66["solve_all"]["cpu"], TARGETS["solve_all_planar"], lambda v: f"{v:.3f} s"),
         ("solve_all boxes <= 125 (planar_66; IBEX --simpl=2: 83 cells)", p66["solve_all"]["boxes"],
          TARGETS["solve_all_planar_boxes"], lambda v: f"{v:.0f}"),
-        ("uncertain geometry ±0.1 mm, 5 mm ball, CPU p50 <= 0.3 ms (default)", unc["cpu_p50"], TARGETS["uncertain_p50"], ms),
+        ("uncertain geometry ±0.1 mm, 5 mm ball, CPU p50 <= 0.3 ms (default)", unc["small"]["cpu_p50"], TARGETS["uncertain_p50"], ms),
     ]
+    for name in robots:
+        t = results[name]["tightness"]
+        checks += [(f"orientation bound / vertex spread <= 1.3 ({name})", t["ob_max"], TARGETS["orientation"], lambda v: f"{v:.3f}"),
+                   (f"position half-width / vertex reach <= 1.15, every axis ({name})", max(t["axes_max"]),
+                    TARGETS["position"], lambda v: f"{v:.3f}")]
     print(f"\n#### targets ({best} path)\n")
     print("| target | measured | met |")
     print("|---|---|---|")

@@ -177,6 +177,12 @@ def coverage(rng, n: int) -> dict:
     return {"n": n, "inside": inside, "times": np.array(times), "rad_p50": np.nanmedian(np.array(rads), axis=0), "iters": iters}
 
 
+TRACK_BALL = (0.01, 0.06)
+"""The ball (m, rad) of the calibrated robot's certify: it must hold the solution
+region (about ±3.4 mm and 0.03 rad at ±0.1 mm of geometry), since the verdict
+is about the ball for every geometry."""
+
+
 def whole_robot(n_track: int, rng) -> dict:
     m = load_measurements(os.path.join(ROOT, "config", "calibration_example.yaml"))
     truth = load_robot(os.path.join(ROOT, "config", "calibration_example_truth.yaml"))
@@ -186,12 +192,12 @@ def whole_robot(n_track: int, rng) -> dict:
     cal = res.robot()
     solver = DKSolver(cal)
     verdicts, inside, times, hw = {}, 0, [], []
-    for k in range(n_track):  # a slow circle around home, one certify per pose, ball ±5 mm, ±0.01 rad
+    for k in range(n_track):  # a slow circle around home, one certify per pose in a ball that holds the region
         t = 2 * np.pi * k / n_track
         pose = make_pose([0.02 * np.cos(t), 0.02 * np.sin(t), 0.512 + 0.01 * np.sin(2 * t)], [0.02 * np.sin(t), 0.0, 0.0, 1.0])
         lengths = inverse_kinematics(truth, pose) + rng.uniform(-5e-6, 5e-6, 6)
         t0 = time.thread_time()
-        r = solver.certify(lengths, center=pose, linear_radius=0.005, angular_radius=0.01, budget_s=1.0)
+        r = solver.certify(lengths, center=pose, linear_radius=TRACK_BALL[0], angular_radius=TRACK_BALL[1], budget_s=1.0)
         times.append(time.thread_time() - t0)
         verdicts[r.status.value] = verdicts.get(r.status.value, 0) + 1
         if r.status is Verdict.UNIQUE:
@@ -295,7 +301,7 @@ def doc_section(doc, m: dict, failures: list[str], img: tuple[str, str] | None =
     tt = rob["times"]
     hw = "—" if rob["hw_max"] is None else ", ".join(f"{1e3 * v:.2f}" for v in rob["hw_max"])
     doc(f"Tracking with the calibrated robot file (interval geometry) along a circle of {rob['n']} poses (±2 cm, "
-        f"±0.02 rad), lengths of the true robot plus noise within ±5 µm, certify in a ±5 mm, ±0.01 rad ball: verdicts "
+        f"±0.02 rad), lengths of the true robot plus noise within ±5 µm, certify in a ±{TRACK_BALL[0] * 1e3:g} mm, ±{TRACK_BALL[1]:g} rad ball: verdicts "
         f"{rob['verdicts']}, true position inside the certified bounds in {rob['inside']} of "
         f"{rob['verdicts'].get('unique', 0)} unique verdicts; certify p50 {1e3 * np.median(tt):.1f} ms CPU; largest "
         f"position half-widths {hw} mm (the calibration's ±0.1 mm on a_z and l, which these poses cannot separate, "

@@ -547,6 +547,7 @@ static int analyse(const KernelConstants *k, const double rlo[N], const double r
     a->existence = 0;
     a->existence_proof = a->uniqueness_proof = PROOF_NONE;
     a->uniqueness_radius = 0.0;
+    a->has_c = 0;
     offsets(k, x, p);
     jacobian(k, p, jx);
     if (!inv9(jx, c))
@@ -561,6 +562,9 @@ static int analyse(const KernelConstants *k, const double rlo[N], const double r
         iv_sub(d, d, m0lo[i], m0hi[i], &l, &h);
         r0[i] = iv_mag(l, h);
     }
+    memcpy(a->c, c, sizeof a->c);
+    memcpy(a->r0, r0, sizeof a->r0);
+    a->has_c = 1;
     double t_star, t_uniq;
     if (kantorovich(k, c, r0, cflo, cfhi, &t_star, &t_uniq)) {
         for (int i = 0; i < N; i++) {
@@ -817,14 +821,19 @@ static double orientation_bound(const KernelConstants *k, const double q[4], con
     return rd_min(b, PI_DOUBLE);
 }
 
+#define COS_TERM_FLOOR 0x1p-70 /* kinematics.COS_TERM_FLOOR */
+
 /* [kinematics.cos_enclosure] cos(x) for a double 0 <= x <= pi: the Taylor
- * series to degree 32 in interval arithmetic (Lemma 1), plus the Lagrange
- * remainder |x|^34 / 34!; no libm accuracy is assumed. */
+ * series in interval arithmetic (Lemma 1) up to the first term below
+ * COS_TERM_FLOOR (at most degree 32), plus the Lagrange remainder |x|^(2k+2)
+ * / (2k+2)! of the series stopped after term k; no libm accuracy is assumed. */
 static void cos_enclosure(double x, double *lo, double *hi)
 {
     double x2lo, x2hi, tlo = 1.0, thi = 1.0, slo = 1.0, shi = 1.0, a, b;
+    int k = 0;
     iv_sqr(x, x, &x2lo, &x2hi);
-    for (int k = 1; k <= 16; k++) { /* terms (-1)^k x^(2k) / (2k)! */
+    while (k < 16 && !(thi < COS_TERM_FLOOR)) { /* terms (-1)^k x^(2k) / (2k)! */
+        k++;
         double d = (double)((2 * k - 1) * (2 * k));
         iv_mul(tlo, thi, x2lo, x2hi, &a, &b);
         iv_div(a, b, d, d, &tlo, &thi);
@@ -833,9 +842,9 @@ static void cos_enclosure(double x, double *lo, double *hi)
         else
             iv_add(slo, shi, tlo, thi, &slo, &shi);
     }
-    double rlo, rhi;
+    double rlo, rhi, d = (double)((2 * k + 1) * (2 * k + 2));
     iv_mul(tlo, thi, x2lo, x2hi, &a, &b);
-    iv_div(a, b, 33.0 * 34.0, 33.0 * 34.0, &rlo, &rhi);
+    iv_div(a, b, d, d, &rlo, &rhi);
     iv_add(slo, shi, -rhi, rhi, lo, hi);
 }
 
@@ -1000,6 +1009,29 @@ static int left_inverse(const double a[18], double p[18])
     return 1;
 }
 
+/* [fastpath._right_point] [alo, ahi] (m x 9) times the point matrix c (9 x
+ * 9), as (c^T a^T)^T: the point-times-interval product of Lemma 3. */
+static int right_point(const double *alo, const double *ahi, const double c[N * N], int m, double *lo, double *hi)
+{
+    double ct[N * N], atlo[3 * N], athi[3 * N], rlo[3 * N], rhi[3 * N];
+    for (int i = 0; i < N; i++)
+        for (int j = 0; j < N; j++)
+            ct[i * N + j] = c[j * N + i];
+    for (int i = 0; i < m; i++)
+        for (int j = 0; j < N; j++) {
+            atlo[j * m + i] = alo[i * N + j];
+            athi[j * m + i] = ahi[i * N + j];
+        }
+    if (!matmul_point(ct, atlo, athi, N, N, m, rlo, rhi))
+        return 0;
+    for (int i = 0; i < m; i++)
+        for (int j = 0; j < N; j++) {
+            lo[i * N + j] = rlo[j * m + i];
+            hi[i * N + j] = rhi[j * m + i];
+        }
+    return 1;
+}
+
 /* [fastpath.mean_value_pose] position enclosure [mlo, mhi] and orientation
  * bound (around R(q)) of every solution in [elo, ehi] for right-hand sides
  * in [rlo, rhi], from the mean-value form x* = x + C s + e, s in [rhs - g(x)
@@ -1011,16 +1043,23 @@ static int left_inverse(const double a[18], double p[18])
  * the argument). Returns 0 where it does not apply. Lemmas 1-3 at every
  * step. */
 static int mean_value_pose(const KernelConstants *k, const double rlo[N], const double rhi[N], const double x[N],
-                           const double elo[N], const double ehi[N], const double q[4], double prior, double mlo[3],
-                           double mhi[3], double *bound)
+                           const double elo[N], const double ehi[N], const double q[4], double prior,
+                           const Analysis *at_x, double mlo[3], double mhi[3], double *bound)
 {
-    double p[27], j[N * N], c[N * N], plo[27], phi[27], glo[N], ghi[N], slo[N], shi[N];
+    double p[27], j[N * N], cbuf[N * N], r0buf[N * N], plo[27], phi[27], glo[N], ghi[N], slo[N], shi[N];
+    const double *c = cbuf, *r0 = r0buf;
     if (k->distance_form[0] != 0.0 || !(prior <= 1.0))
         return 0;
-    offsets(k, x, p);
-    jacobian(k, p, j);
-    if (!inv9(j, c))
-        return 0;
+    if (at_x != NULL && at_x->has_c) { /* analyse's C and |I - C J(x)| at this x: the same bits */
+        c = at_x->c;
+        r0 = at_x->r0;
+    } else {
+        offsets(k, x, p);
+        jacobian(k, p, j);
+        if (!inv9(j, cbuf))
+            return 0;
+        at_x = NULL;
+    }
     /* s = rhs - g(x) - [0, q(X - x)] */
     double dlo[N], dhi[N], dmid[N], drad[N], qlo[27], qhi[27], quad_lo[N], quad[N];
     for (int i = 0; i < N; i++) {
@@ -1037,16 +1076,21 @@ static int mean_value_pose(const KernelConstants *k, const double rlo[N], const 
         slo[e] = rd_down(slo[e] - quad[e]);
     }
     /* |e| <= |I - C J(x)| |x* - x| */
-    double jlo[N * N], jhi[N * N], cjlo[N * N], cjhi[N * N], emag[N], t[N];
-    jacobian_enclosure(k, plo, phi, jlo, jhi);
-    if (!matmul_point(c, jlo, jhi, 9, 9, 9, cjlo, cjhi))
-        return 0;
-    for (int i = 0; i < N; i++) {
-        for (int jj = 0; jj < N; jj++) {
-            double d = i == jj ? 1.0 : 0.0, l, h;
-            iv_sub(d, d, cjlo[i * N + jj], cjhi[i * N + jj], &l, &h);
-            t[jj] = rd_mul_up(iv_mag(l, h), iv_mag(dlo[jj], dhi[jj]));
+    double emag[N], t[N];
+    if (at_x == NULL) {
+        double jlo[N * N], jhi[N * N], cjlo[N * N], cjhi[N * N];
+        jacobian_enclosure(k, plo, phi, jlo, jhi);
+        if (!matmul_point(c, jlo, jhi, 9, 9, 9, cjlo, cjhi))
+            return 0;
+        for (int i = 0; i < N * N; i++) {
+            double d = (i % (N + 1)) == 0 ? 1.0 : 0.0, l, h;
+            iv_sub(d, d, cjlo[i], cjhi[i], &l, &h);
+            r0buf[i] = iv_mag(l, h);
         }
+    }
+    for (int i = 0; i < N; i++) {
+        for (int jj = 0; jj < N; jj++)
+            t[jj] = rd_mul_up(r0[i * N + jj], iv_mag(dlo[jj], dhi[jj]));
         emag[i] = rd_upper_bound(t, N, 1);
     }
     /* the edges u~ = R(q) f_2, v~ = R(q) f_3, u1~ = R(q) b_1, and A: w -> (w x u~, w x v~) */
@@ -1103,7 +1147,8 @@ static int mean_value_pose(const KernelConstants *k, const double rlo[N], const 
         iv_sub(lxlo[i], lxhi[i], uvlo[i], uvhi[i], &lxlo[i], &lxhi[i]);
     if (!matmul_point(pinv, lxlo, lxhi, 3, 6, 1, c0lo, c0hi))
         return 0;
-    matmul_general(pllo, plhi, c, c, 3, 9, 9, 0, mmlo, mmhi);
+    if (!right_point(pllo, plhi, c, 3, mmlo, mmhi)) /* P L C */
+        return 0;
     double pe[3], fixlo[3], fixhi[3], collo[18], colhi[18], sm[N], sr[N];
     for (int i = 0; i < 3; i++) {
         for (int jj = 0; jj < N; jj++)
@@ -1125,22 +1170,28 @@ static int mean_value_pose(const KernelConstants *k, const double rlo[N], const 
         for (int jj = 0; jj < 6; jj++)
             iv_mul(mmlo[i * 9 + jj], mmhi[i * 9 + jj], sr[jj], sr[jj], &collo[i * 6 + jj], &colhi[i * 6 + jj]);
     }
-    /* the largest |P (u - u~, v - v~)| over the 64 vertices */
-    double z2 = 0.0;
+    /* the largest |P (u - u~, v - v~)| over the 64 vertices: at vertex v it is fm + sum_j sign_vj cm_j within
+     * rad, the midpoints' float sum of 7 terms within (2n + 2) u of their absolute sum (Lemma 2), one bound
+     * for all the vertices */
+    double fm[3], cm[18], rad[3], z2 = 0.0;
+    for (int i = 0; i < 3; i++) {
+        double r[7], ab[7];
+        iv_midrad(rd_down(fixlo[i] - pe[i]), rd_up(fixhi[i] + pe[i]), &fm[i], &r[0]);
+        ab[0] = fabs(fm[i]);
+        for (int jj = 0; jj < 6; jj++) {
+            iv_midrad(collo[i * 6 + jj], colhi[i * 6 + jj], &cm[i * 6 + jj], &r[1 + jj]);
+            ab[1 + jj] = fabs(cm[i * 6 + jj]);
+        }
+        rad[i] = rd_up(rd_upper_bound(r, 7, 1) + rd_up(rd_upper_bound(ab, 7, 1) * (16.0 * RD_U)));
+    }
     for (int v = 0; v < 64; v++) {
         double sq[3];
         for (int i = 0; i < 3; i++) {
-            double tl[7], th[7], yl, yh;
-            for (int jj = 0; jj < 6; jj++) {
-                int plus = (v >> jj) & 1;
-                tl[jj] = plus ? collo[i * 6 + jj] : -colhi[i * 6 + jj];
-                th[jj] = plus ? colhi[i * 6 + jj] : -collo[i * 6 + jj];
-            }
-            tl[6] = rd_down(fixlo[i] - pe[i]);
-            th[6] = rd_up(fixhi[i] + pe[i]);
-            rd_sum_bounds(tl, th, 7, 1, &yl, &yh);
-            double m = iv_mag(yl, yh);
-            sq[i] = rd_mul_up(m, m);
+            double y = fm[i];
+            for (int jj = 0; jj < 6; jj++)
+                y += ((v >> jj) & 1) ? cm[i * 6 + jj] : -cm[i * 6 + jj];
+            double a = rd_up(fabs(y) + rad[i]);
+            sq[i] = rd_mul_up(a, a);
         }
         z2 = rd_max(z2, rd_upper_bound(sq, 3, 1));
     }
@@ -1163,7 +1214,8 @@ static int mean_value_pose(const KernelConstants *k, const double rlo[N], const 
     matmul_general(uxlo, uxhi, pllo, plhi, 3, 3, 9, 0, gl, gh);
     for (int i = 0; i < 3; i++)
         iv_add(1.0, 1.0, gl[i * 9 + i], gh[i * 9 + i], &gl[i * 9 + i], &gh[i * 9 + i]); /* + E_1 */
-    matmul_general(gl, gh, c, c, 3, 9, 9, 0, gclo, gchi);
+    if (!right_point(gl, gh, c, 3, gclo, gchi)) /* G C */
+        return 0;
     matmul_general(gclo, gchi, slo, shi, 3, 9, 1, 0, linlo, linhi);
     matmul_general(uxlo, uxhi, c0lo, c0hi, 3, 3, 1, 0, ucl, uch);
     for (int i = 0; i < 3; i++) {
@@ -1190,11 +1242,12 @@ static int mean_value_pose(const KernelConstants *k, const double rlo[N], const 
  * existence box [elo, ehi], else at the box's midpoint; the position
  * enclosure of every pose in the box, and the orientation bound around the
  * estimate: the smaller of orientation_bound and mean_value_pose's (whose
- * position enclosure is intersected with the box's).
- * Returns 0 when pose_enclosure hands the case back. */
-int solution_of(const KernelConstants *k, const double elo[N], const double ehi[N], const double x[N],
-                const double rlo[N], const double rhi[N], double pos[3], double quat[4], double plo[3], double phi[3],
-                double *bound)
+ * position enclosure is intersected with the box's). at_x: analyse's
+ * result at x, whose C the mean-value form reuses when x is the estimate, or
+ * NULL. Returns 0 when pose_enclosure hands the case back. */
+static int solution_at(const KernelConstants *k, const double elo[N], const double ehi[N], const double x[N],
+                       const double rlo[N], const double rhi[N], const Analysis *at_x, double pos[3], double quat[4],
+                       double plo[3], double phi[3], double *bound)
 {
     double xs[N], rot_lo[9], rot_hi[9];
     int in_e = 1;
@@ -1207,7 +1260,7 @@ int solution_of(const KernelConstants *k, const double elo[N], const double ehi[
         return 0;
     double frobenius = orientation_bound(k, quat, rot_lo, rot_hi), mlo[3], mhi[3], mv;
     *bound = frobenius;
-    if (mean_value_pose(k, rlo, rhi, xs, elo, ehi, quat, frobenius, mlo, mhi, &mv)) {
+    if (mean_value_pose(k, rlo, rhi, xs, elo, ehi, quat, frobenius, in_e ? at_x : NULL, mlo, mhi, &mv)) {
         *bound = rd_min(frobenius, mv);
         for (int i = 0; i < 3; i++) { /* both enclose every solution: keep their intersection */
             plo[i] = rd_max(plo[i], mlo[i]);
@@ -1215,6 +1268,13 @@ int solution_of(const KernelConstants *k, const double elo[N], const double ehi[
         }
     }
     return 1;
+}
+
+int solution_of(const KernelConstants *k, const double elo[N], const double ehi[N], const double x[N],
+                const double rlo[N], const double rhi[N], double pos[3], double quat[4], double plo[3], double phi[3],
+                double *bound)
+{
+    return solution_at(k, elo, ehi, x, rlo, rhi, NULL, pos, quat, plo, phi, bound);
 }
 
 int certify_fast_path(const KernelConstants *k, const KernelInputs *in, KernelOutputs *out)
@@ -1268,7 +1328,7 @@ int certify_fast_path(const KernelConstants *k, const KernelInputs *in, KernelOu
     memcpy(ihi, a.ehi, sizeof ihi);
     if (!intersect(ilo, ihi, out->box_lo, out->box_hi))
         return KERNEL_OUTSIDE;
-    if (!solution_of(k, a.elo, a.ehi, out->x, rlo, rhi, out->pose_position, out->pose_orientation, out->position_lo,
+    if (!solution_at(k, a.elo, a.ehi, out->x, rlo, rhi, &a, out->pose_position, out->pose_orientation, out->position_lo,
                      out->position_hi, out->orientation_bound))
         return KERNEL_FALLBACK;
     int where = ball_relation(k, out->position_lo, out->position_hi, out->pose_orientation, out->orientation_bound[0],
