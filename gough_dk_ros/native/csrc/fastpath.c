@@ -422,22 +422,33 @@ static int c_times_f(const KernelConstants *k, const double rlo[N], const double
     return matmul_point(c, flo, fhi, 9, 9, 1, cflo, cfhi);
 }
 
-/* [existence.krawczyk] K(X) = m - C F(m) + (I - C J(X))(X - m): every
- * solution in X lies in K(X) (Neumaier 1990, Thm. 5.1.8). Lemma 3 for C J,
- * Lemma 2 for the spread, Lemma 1 for the rest. */
-static int krawczyk(const KernelConstants *k, const double blo[N], const double bhi[N], const double mid[N],
-                    const double c[N * N], const double cflo[N], const double cfhi[N], double klo[N], double khi[N])
+/* |I - C J| with J the Jacobian of the offsets' enclosure [plo, phi]: C J by
+ * Lemma 3, the difference by Lemma 1. Returns 0 on a non-finite intermediate. */
+static int identity_gap(const KernelConstants *k, const double c[N * N], const double plo[27], const double phi[27],
+                        double mag[N * N])
 {
-    double plo[27], phi[27], jlo[N * N], jhi[N * N], cjlo[N * N], cjhi[N * N], rmag[N * N], w[N], t[N];
-    offsets_enclosure(k, blo, bhi, plo, phi);
+    double jlo[N * N], jhi[N * N], cjlo[N * N], cjhi[N * N];
     jacobian_enclosure(k, plo, phi, jlo, jhi);
     if (!matmul_point(c, jlo, jhi, 9, 9, 9, cjlo, cjhi))
         return 0;
     for (int i = 0; i < N * N; i++) {
         double d = (i % (N + 1)) == 0 ? 1.0 : 0.0, l, h;
         iv_sub(d, d, cjlo[i], cjhi[i], &l, &h);
-        rmag[i] = iv_mag(l, h);
+        mag[i] = iv_mag(l, h);
     }
+    return 1;
+}
+
+/* [existence.krawczyk] K(X) = m - C F(m) + (I - C J(X))(X - m): every
+ * solution in X lies in K(X) (Neumaier 1990, Thm. 5.1.8). Lemma 3 for C J,
+ * Lemma 2 for the spread, Lemma 1 for the rest. */
+static int krawczyk(const KernelConstants *k, const double blo[N], const double bhi[N], const double mid[N],
+                    const double c[N * N], const double cflo[N], const double cfhi[N], double klo[N], double khi[N])
+{
+    double plo[27], phi[27], rmag[N * N], w[N], t[N];
+    offsets_enclosure(k, blo, bhi, plo, phi);
+    if (!identity_gap(k, c, plo, phi, rmag))
+        return 0;
     for (int j = 0; j < N; j++)
         w[j] = rd_max(rd_up(bhi[j] - mid[j]), rd_up(mid[j] - blo[j]));
     for (int i = 0; i < N; i++) {
@@ -1077,17 +1088,8 @@ static int mean_value_pose(const KernelConstants *k, const double rlo[N], const 
     }
     /* |e| <= |I - C J(x)| |x* - x| */
     double emag[N], t[N];
-    if (at_x == NULL) {
-        double jlo[N * N], jhi[N * N], cjlo[N * N], cjhi[N * N];
-        jacobian_enclosure(k, plo, phi, jlo, jhi);
-        if (!matmul_point(c, jlo, jhi, 9, 9, 9, cjlo, cjhi))
-            return 0;
-        for (int i = 0; i < N * N; i++) {
-            double d = (i % (N + 1)) == 0 ? 1.0 : 0.0, l, h;
-            iv_sub(d, d, cjlo[i], cjhi[i], &l, &h);
-            r0buf[i] = iv_mag(l, h);
-        }
-    }
+    if (at_x == NULL && !identity_gap(k, c, plo, phi, r0buf))
+        return 0;
     for (int i = 0; i < N; i++) {
         for (int jj = 0; jj < N; jj++)
             t[jj] = rd_mul_up(r0[i * N + jj], iv_mag(dlo[jj], dhi[jj]));
