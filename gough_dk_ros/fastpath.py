@@ -332,12 +332,12 @@ def _ball_relation_numpy(bounds: np.ndarray, q: np.ndarray, ob: float, center: P
     mig, mag = r.mig(), r.mag()
     s2_lo = rd.down1(float(rd.sum_bounds(rd.mul_down(mig, mig), rd.mul_down(mig, mig))[0]) / 8.0)
     s2_hi = rd.up1(float(rd.upper_bound(rd.mul_up(mag, mag))) / 8.0)  # sin^2(theta_c / 2)
-    beyond = rd.up1(ang + ob)
-    if near2 > rd.mul_up(lin, lin) or (beyond < math.pi and s2_lo > _half_angle_sin2(beyond)[1]):
-        return Ball.OUTSIDE
-    within = rd.down1(ang - ob)
+    within, beyond = rd.down1(ang - ob), rd.up1(ang + ob)
+    # inside first (the tracker's usual case, one cosine); inside and outside exclude each other
     if far2 <= rd.mul_down(lin, lin) and within >= 0.0 and s2_hi <= _half_angle_sin2(within)[0]:
         return Ball.INSIDE
+    if near2 > rd.mul_up(lin, lin) or (beyond < math.pi and s2_lo > _half_angle_sin2(beyond)[1]):
+        return Ball.OUTSIDE
     return Ball.BOUNDARY
 
 

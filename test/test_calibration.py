@@ -417,6 +417,7 @@ BAD_FILES = {
     "1e308 cell": ("m.csv", "CSVHEAD\n" + ",".join(["1e308"] + ["0"] * 5 + ["1"] + ["1"] * 6) + "\n", "record 1: x: 1e+308 is beyond"),
     "a 200,000-character field": ("m.csv", "CSVHEAD\n\"" + "1" * 200_000 + "\"\n", "not a readable CSV file: field larger than field limit"),
     "missing file": ("nothing.yaml", None, "cannot read"),
+    "a negative error": ("m.yaml", "NEGERR", "m.yaml: errors.position: expected a finite number >= 0, got -1e-06"),
 }
 
 
@@ -431,6 +432,9 @@ def _bad_text(text: str) -> str:
         return yaml.safe_dump(d)
     if text == "FEW":
         d["measurements"] = d["measurements"][:3]
+        return yaml.safe_dump(d)
+    if text == "NEGERR":  # the file was not named
+        d["errors"]["position"] = -1e-6
         return yaml.safe_dump(d)
     return text.replace("RECORDS", json.dumps(d["measurements"])).replace(
         "CSVHEAD", "x,y,z,qx,qy,qz,qw,leg1,leg2,leg3,leg4,leg5,leg6")

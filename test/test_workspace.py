@@ -213,6 +213,79 @@ def test_a_singular_workspace_has_a_rigorous_witness() -> None:
         assert np.all(np.sign(d2) == w.sign_q2) and np.sign(d1[0]) == w.sign_q1
 
 
+
+def test_a_witness_carries_its_geometry_and_is_re_proved_from_its_json_alone() -> None:
+    """The JSON of every witness holds its geometry box and says what it
+    proves: in the D mode for the whole tolerance box, in the V mode for a
+    sub-box (some geometry is singular there, maybe not the nominal one).
+    Read back from the JSON alone, it is proved again; a flipped sign is not."""
+    from gough_dk_ros.workspace.check import Witness
+
+    robot = _with_tol(5e-4)
+    for geometry, whole in (("intervals", True), ("variables", False)):
+        res = check_workspace(robot, SINGULAR_WS, geometry=geometry, reach=False)
+        d = json.loads(json.dumps(res.as_dict()))
+        wd = d["witness"]
+        assert wd["whole_tolerance"] is whole and d["reason"] == wd["meaning"]
+        assert ("sub-box" in wd["meaning"]) is (not whole) and ("every path" in wd["meaning"]) is whole
+        base = np.asarray(wd["geometry"]["base_points"])  # (6, 3, 2)
+        assert base.shape == (6, 3, 2) and np.all(base[..., 0] <= base[..., 1])
+        if whole:  # the whole tolerance box
+            assert np.allclose(base[..., 0], robot.base_points - 5e-4) and np.allclose(base[..., 1], robot.base_points + 5e-4)
+        w = Witness.from_dict(wd)
+        assert verify_witness(robot, w)
+        assert not verify_witness(robot, dataclasses.replace(w, sign_q1=-w.sign_q1, sign_q2=-w.sign_q2))
+    with pytest.raises(InputError, match="witness"):
+        Witness.from_dict({"q1": [0] * 6})
+
+
+def test_boxes_count_the_singularity_check_and_reach_its_own() -> None:
+    """``boxes`` is the singularity check's count (the one ``reason`` names),
+    ``reach_boxes`` the reachability check's; ``phases`` lists each geometry
+    mode that ran. It added the two before."""
+    ws = _ws(0.01, 1)
+    with_reach, without = check_workspace(ROBOT, ws), check_workspace(ROBOT, ws, reach=False)
+    assert with_reach.boxes == without.boxes == with_reach.phases[-1]["boxes"]
+    assert with_reach.reach_boxes > 0 and without.reach_boxes == 0
+    assert f"every one of {with_reach.boxes} boxes" in with_reach.reason
+    d = with_reach.as_dict()
+    assert d["boxes"] == with_reach.boxes and d["reach_boxes"] == with_reach.reach_boxes
+    assert "Perron" in d["min_abs_det_from"] and [p["geometry"] for p in d["phases"]] == ["intervals"]
+
+
+def test_auto_keeps_a_share_of_the_budget_for_the_variables_mode(monkeypatch) -> None:
+    """When D cannot finish, ``auto`` gave V about 1 ms; now D may use half of
+    the budget, V gets the rest, and both phases are reported."""
+    import gough_dk_ros.workspace.check as check
+
+    given = []
+    real = check.run
+
+    def spy(classify, problem, lo, hi, *, budget_s=None, **kw):
+        given.append((problem.fixed is not None, budget_s))
+        if problem.fixed is not None:  # D: leave it unresolved, as a hard case would
+            return real(classify, problem, lo, hi, budget_s=1e-3, **kw)
+        return real(classify, problem, lo, hi, budget_s=budget_s, **kw)
+
+    monkeypatch.setattr(check, "run", spy)
+    res = check.check_workspace(_with_tol(1e-3), _ws(0.15, 15, yaw=45), geometry="auto", budget_s=2.0, reach=False)
+    (d_mode, d_budget), (v_mode, v_budget) = given
+    assert d_mode and not v_mode and d_budget <= 1.0 + 1e-6 and v_budget >= 0.9
+    assert [p["geometry"] for p in res.phases] == ["intervals", "variables"] and res.phases[0]["status"] == UNDECIDED
+
+
+def test_workspace_messages_name_the_file_and_the_unit(tmp_path) -> None:
+    """No numpy repr in a message; a degree file is told about degrees."""
+    with pytest.raises(InputError) as e:
+        Workspace([0, 0, 0, 0, 0, 0.01], [1, 1, 1, 0, 0, -0.01])
+    assert "lower bound 0.01 above upper bound -0.01" in str(e.value) and "np." not in str(e.value)
+    f = tmp_path / "deg.yaml"
+    f.write_text("angle_unit: deg\nworkspace: {x: [0, 0], y: [0, 0], z: [0.5, 0.5], roll: [0, 0], pitch: [0, 0], yaw: [10, 190]}\n")
+    from gough_dk_ros.workspace.files import load_workspace
+
+    with pytest.raises(InputError, match=r"deg.yaml: workspace.yaw: angles must lie within \[-180, 180\] deg"):
+        load_workspace(f)
+
 def test_a_budget_ends_in_undecided_with_the_boxes_listed() -> None:
     res = check_workspace(_with_tol(1e-3), _ws(0.15, 15, yaw=45), budget_s=0.05, reach=False)
     assert res.status == UNDECIDED and res.unresolved and res.time_s < 2.0  # a deadline: 50 ms plus one batch
@@ -373,7 +446,8 @@ BAD = {
     "nan": ("workspace: {x: [0, .nan], y: [0, 1], z: [0, 1], roll: [0, 0], pitch: [0, 0], yaw: [0, 0]}\n", "finite"),
     "huge": ("workspace: {x: [0, 1.0e999], y: [0, 1], z: [0, 1], roll: [0, 0], pitch: [0, 0], yaw: [0, 0]}\n", "beyond the range"),
     "reversed": ("workspace: {x: [1, 0], y: [0, 1], z: [0, 1], roll: [0, 0], pitch: [0, 0], yaw: [0, 0]}\n", "x: lower bound"),
-    "angle too big": ("workspace: {x: [0, 1], y: [0, 1], z: [0, 1], roll: [0, 0], pitch: [0, 0], yaw: [0, 200]}\nangle_unit: deg\n", "within [-pi, pi]"),
+    "angle too big": ("workspace: {x: [0, 1], y: [0, 1], z: [0, 1], roll: [0, 0], pitch: [0, 0], yaw: [0, 200]}\nangle_unit: deg\n", "workspace.yaw: angles must lie within [-180, 180] deg"),
+    "angle too big, in rad": ("workspace: {x: [0, 1], y: [0, 1], z: [0, 1], roll: [0, 0], pitch: [0, 0], yaw: [0, 4]}\n", "within [-pi, pi] rad"),
     "bad unit": ("workspace: {x: [0, 1], y: [0, 1], z: [0, 1], roll: [0, 0], pitch: [0, 0], yaw: [0, 0]}\nangle_unit: grad\n", "angle_unit"),
     "negative tolerance": ("workspace: {x: [0, 1], y: [0, 1], z: [0, 1], roll: [0, 0], pitch: [0, 0], yaw: [0, 0]}\ntolerance: -1\n", "tolerance"),
     "bad geometry": ("workspace: {x: [0, 1], y: [0, 1], z: [0, 1], roll: [0, 0], pitch: [0, 0], yaw: [0, 0]}\ngeometry: D\n", "geometry"),

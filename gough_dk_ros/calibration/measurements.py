@@ -134,7 +134,10 @@ class Measurements:
         missing = [k for k in MeasurementErrors.FIELDS if k not in base and k not in given]
         if missing:
             raise CalibrationDataError(f"{self.source}: no error bound for {', '.join(missing)}")
-        return replace(self, errors=MeasurementErrors(**{**base, **given}))
+        try:
+            return replace(self, errors=MeasurementErrors(**{**base, **given}))
+        except CalibrationDataError as exc:
+            raise CalibrationDataError(f"{self.source}: {exc} (as given on the command line or in the file)") from None
 
     def boxes(self, leg: int) -> MeasurementBoxes:
         """The measurement boxes of ``leg`` (:class:`~.model.MeasurementBoxes`)."""
@@ -229,7 +232,11 @@ def _errors_from(data: Any, where: str) -> MeasurementErrors | None:
     if unknown or missing:
         parts = ([f"unknown key(s) {unknown}"] if unknown else []) + ([f"missing {missing}"] if missing else [])
         raise CalibrationDataError(f"{where}: errors: {'; '.join(parts)} (keys: {', '.join(MeasurementErrors.FIELDS)})")
-    return MeasurementErrors(**{k: _number(data[k], f"{where}: errors.{k}") for k in MeasurementErrors.FIELDS})
+    values = {k: _number(data[k], f"{where}: errors.{k}") for k in MeasurementErrors.FIELDS}
+    try:
+        return MeasurementErrors(**values)
+    except CalibrationDataError as exc:
+        raise CalibrationDataError(f"{where}: {exc}") from None
 
 
 _RECORD_KEYS = ("position", "orientation", "legs")

@@ -52,6 +52,13 @@ GEOMETRY_WEIGHT = 0.25
 against a pose coordinate's when choosing what to bisect: the poses are
 split first, the 36 geometry coordinates once the pose boxes are 4 times
 narrower (relative to the workspace) than their tolerance boxes."""
+MIN_ABS_DET_FROM = ("the smallest, over the proved boxes, of max(Perron's lower bound of |det(K J⁻¹)|, the interval "
+                    "determinant's magnitude) / |det K|, K each box's pre-conditioner: sound, and below the sampled "
+                    "minimum by the pre-conditioning's and the box's overestimation (up to a few orders)")
+"""How ``min_abs_det`` is bounded (the JSON's ``min_abs_det_from``)."""
+AUTO_D_SHARE = 0.5
+"""In ``auto`` mode on an uncertain robot, the share of the budget the D mode
+may use before V starts (V gets the rest, the part D did not use included)."""
 MIN_WIDTH = 1e-7
 """Relative width (of the workspace's own widths) below which a box is not
 bisected again but reported unresolved."""
@@ -74,7 +81,7 @@ class Workspace:
             if not (np.isfinite(lo[i]) and np.isfinite(hi[i])):
                 raise InputError(f"workspace: {name}: bounds must be finite numbers")
             if lo[i] > hi[i]:
-                raise InputError(f"workspace: {name}: lower bound {lo[i]!r} above upper bound {hi[i]!r}")
+                raise InputError(f"workspace: {name}: lower bound {float(lo[i])!r} above upper bound {float(hi[i])!r}")
             if i >= 3 and not (-np.pi <= lo[i] and hi[i] <= np.pi):
                 raise InputError(f"workspace: {name}: angles must lie within [-pi, pi] rad")
         object.__setattr__(self, "lo", lo)
@@ -89,8 +96,13 @@ class Workspace:
 class Witness:
     """A proof of a singularity: ``det J⁻¹`` has the proved sign ``sign_q1`` at
     the pose ``q1`` and the opposite ``sign_q2`` at every pose of the box
-    ``q2_lo``..``q2_hi``, for every geometry in ``geometry`` (the robot's
-    whole tolerance box in the D mode); ``how`` says which test proved each."""
+    ``q2_lo``..``q2_hi``, for every geometry in ``geometry`` (36 lower and
+    upper bounds: the 18 base coordinates, then the 18 platform ones, row by
+    row). ``whole_tolerance``: that box is the robot's whole tolerance box
+    (the D mode), so every geometry within the tolerances has a singularity
+    between q1 and q2; otherwise (V) it is a sub-box of it, so some geometry
+    within the tolerances has one, perhaps not the nominal. ``how`` says
+    which test proved each sign."""
 
     q1: np.ndarray
     sign_q1: int
@@ -99,10 +111,39 @@ class Witness:
     sign_q2: int
     geometry: tuple[np.ndarray, np.ndarray]
     how: tuple[str, str]
+    whole_tolerance: bool = True
+
+    @property
+    def meaning(self) -> str:
+        """What the witness proves, in words (the JSON's ``meaning``)."""
+        if self.whole_tolerance:
+            return ("for every geometry within the tolerances, det J⁻¹ has opposite signs at q1 and on q2: "
+                    "every path from q1 to q2 crosses a singularity")
+        return ("for every geometry in the witness's geometry box, a sub-box of the tolerances, det J⁻¹ has opposite "
+                "signs at q1 and on q2: some geometry within the tolerances has a singularity in the workspace "
+                "(not necessarily the nominal one)")
 
     def as_dict(self) -> dict[str, Any]:
+        glo, ghi = (np.asarray(g, float) for g in self.geometry)
+        pairs = [[float(a), float(b)] for a, b in zip(glo, ghi)]
         return {"q1": self.q1.tolist(), "sign_q1": self.sign_q1, "q2": [[float(a), float(b)] for a, b in zip(self.q2_lo, self.q2_hi)],
-                "sign_q2": self.sign_q2, "proved_by": list(self.how)}
+                "sign_q2": self.sign_q2, "proved_by": list(self.how),
+                "geometry": {"base_points": [pairs[3 * i:3 * i + 3] for i in range(6)],
+                             "platform_points": [pairs[18 + 3 * i:18 + 3 * i + 3] for i in range(6)]},
+                "whole_tolerance": self.whole_tolerance, "meaning": self.meaning}
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> "Witness":
+        """The witness of :meth:`as_dict`'s JSON, for :func:`verify_witness`."""
+        try:
+            q2 = np.asarray(d["q2"], float)
+            g = np.concatenate([np.asarray(d["geometry"]["base_points"], float).reshape(18, 2),
+                                np.asarray(d["geometry"]["platform_points"], float).reshape(18, 2)])
+            return cls(np.asarray(d["q1"], float).reshape(POSE_DIMS), int(d["sign_q1"]), q2[:, 0].copy(), q2[:, 1].copy(),
+                       int(d["sign_q2"]), (g[:, 0].copy(), g[:, 1].copy()), tuple(d["proved_by"]),
+                       bool(d.get("whole_tolerance", False)))
+        except (KeyError, TypeError, ValueError) as exc:
+            raise InputError(f"witness: not a check-workspace witness ({exc})") from None
 
 
 @dataclass
@@ -122,11 +163,15 @@ class WorkspaceResult:
     proved_volume: float
     reason: str
     leaves: list = field(default_factory=list)
+    reach_boxes: int = 0
+    phases: list = field(default_factory=list)
 
     def as_dict(self) -> dict[str, Any]:
         return {
             "status": self.status, "reachable": self.reachable, "geometry": self.geometry, "time_s": round(self.time_s, 4),
-            "boxes": self.boxes, "min_abs_det": self.min_abs_det, "proved_volume": self.proved_volume,
+            "boxes": self.boxes, "reach_boxes": self.reach_boxes, "min_abs_det": self.min_abs_det,
+            "min_abs_det_from": None if self.min_abs_det is None else MIN_ABS_DET_FROM, "proved_volume": self.proved_volume,
+            "phases": self.phases,
             "witness": None if self.witness is None else self.witness.as_dict(),
             "unreachable_pose": None if self.unreachable_pose is None else self.unreachable_pose.tolist(),
             "unresolved": [[[float(a), float(b)] for a, b in zip(lo[:6], hi[:6])] for lo, hi in self.unresolved[:20]],
@@ -285,14 +330,20 @@ def check_workspace(robot: Robot, workspace: Workspace, *, geometry: str = "auto
     deadline = None if budget_s is None else t0 + budget_s
     uncertain = bool(np.any(robot.base_tolerance) or np.any(robot.platform_tolerance))
     modes = ["intervals", "variables"] if geometry == "auto" and uncertain else ["intervals" if geometry == "auto" else geometry]
-    out = None
-    for mode in modes:
+    out, phases = None, []
+    for n, mode in enumerate(modes):
         left = None if deadline is None else max(deadline - time.monotonic(), 1e-3)
+        if deadline is not None and n + 1 < len(modes):  # keep V's share: D cannot take the whole budget
+            left = max(AUTO_D_SHARE * left, 1e-3)
+        t_phase = time.monotonic()
         problem, lo, hi = _problem(robot, workspace, mode, rex_rohn, precondition)
         q1, sign1, how1 = _choose_q1(problem, lo, hi)
         problem = dataclasses.replace(problem, q1=q1, sign_q1=sign1)
         r = run(classify_singularity, problem, lo, hi, mapper=mapper, budget_s=left, keep_leaves=keep_leaves,
                 progress=progress, round_tasks=round_tasks, task_boxes=task_boxes)
+        phases.append({"geometry": mode, "status": {"proved": SINGULARITY_FREE, "witness": SINGULAR, "undecided": UNDECIDED}[r.status],
+                       "boxes": r.classified, "proved_volume": r.proved_volume, "n_unresolved": len(r.unresolved),
+                       "time_s": round(time.monotonic() - t_phase, 4)})
         out = (mode, problem, r, sign1, how1)
         if r.status != "undecided":
             break
@@ -304,15 +355,16 @@ def check_workspace(robot: Robot, workspace: Workspace, *, geometry: str = "auto
             np.concatenate([problem.fixed[0].lo.ravel(), problem.fixed[1].lo.ravel()]),
             np.concatenate([problem.fixed[0].hi.ravel(), problem.fixed[1].hi.ravel()]))
         witness = Witness(problem.q1.copy(), tau, wlo[:POSE_DIMS], whi[:POSE_DIMS], sigma, geo,
-                          (how1 if problem.sign_q1 != 0 else how_q1, how_q2))
+                          (how1 if problem.sign_q1 != 0 else how_q1, how_q2), problem.fixed is not None)
     status = {"proved": SINGULARITY_FREE, "witness": SINGULAR, "undecided": UNDECIDED}[r.status]
     reason = {
         SINGULARITY_FREE: f"every one of {r.proved} boxes has a regular inverse Jacobian for every geometry",
-        SINGULAR: "det J⁻¹ has opposite proved signs at q1 and on the witness box q2",
+        SINGULAR: None if witness is None else witness.meaning,
         UNDECIDED: f"{len(r.unresolved)} box(es) unresolved" + (" (the budget ran out)" if deadline is not None and time.monotonic() >= deadline else ""),
     }[status]
     result = WorkspaceResult(status, witness, r.unresolved, None, None, [], mode, 0.0, r.classified,
-                             None if status != SINGULARITY_FREE else float(r.bound), r.proved_volume, reason, r.leaves)
+                             None if status != SINGULARITY_FREE else float(r.bound), r.proved_volume, reason, r.leaves,
+                             phases=phases)
     if reach:
         left = None if deadline is None else max(deadline - time.monotonic(), 1e-3)
         rp, rlo, rhi = _problem(robot, workspace, "intervals", rex_rohn)
@@ -320,7 +372,7 @@ def check_workspace(robot: Robot, workspace: Workspace, *, geometry: str = "auto
         result.reachable = {"proved": True, "witness": False, "undecided": None}[rr.status]
         result.unreachable_pose = None if rr.witness is None else rr.witness[2]
         result.reach_unresolved = rr.unresolved
-        result.boxes += rr.classified
+        result.reach_boxes = rr.classified
     result.time_s = time.monotonic() - t0
     return result
 

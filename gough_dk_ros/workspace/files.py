@@ -76,6 +76,9 @@ def workspace_from_dict(data: Any, source: str = "<workspace>") -> WorkspaceFile
             raise InputError(f"{source}: workspace.{name}: expected [lo, hi], got {pair!r}")
         lo[i], hi[i] = (_number(v, f"{source}: workspace.{name}") for v in pair)
         if i >= 3 and unit == "deg":
+            if not (-180.0 <= lo[i] and hi[i] <= 180.0):
+                raise InputError(f"{source}: workspace.{name}: angles must lie within [-180, 180] deg, got "
+                                 f"[{float(lo[i])!r}, {float(hi[i])!r}]")
             lo[i], hi[i] = math.radians(lo[i]), math.radians(hi[i])
     try:
         ws = Workspace(lo, hi)

@@ -900,17 +900,18 @@ int ball_relation(const KernelConstants *k, const double plo[3], const double ph
     rd_sum_bounds(mig2, mig2, 9, 1, &f2lo, &hi);
     double s2lo = rd_down(f2lo / 8.0), s2hi = rd_up(rd_upper_bound(mag2, 9, 1) / 8.0);
     double beyond = rd_up(ang + ob), within = rd_down(ang - ob);
+    /* inside first (the tracker's usual case, one cosine); inside and outside exclude each other */
+    if (far <= rd_mul_down(lin, lin) && within >= 0.0) {
+        half_angle_sin2(within, &lo, &hi);
+        if (s2hi <= lo)
+            return BALL_INSIDE;
+    }
     if (near > rd_mul_up(lin, lin))
         return BALL_OUTSIDE;
     if (beyond < PI_DOUBLE) {
         half_angle_sin2(beyond, &lo, &hi);
         if (s2lo > hi)
             return BALL_OUTSIDE;
-    }
-    if (far <= rd_mul_down(lin, lin) && within >= 0.0) {
-        half_angle_sin2(within, &lo, &hi);
-        if (s2hi <= lo)
-            return BALL_INSIDE;
     }
     return BALL_BOUNDARY;
 }
