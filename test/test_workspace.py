@@ -243,7 +243,9 @@ def test_boxes_count_the_singularity_check_and_reach_its_own() -> None:
     """``boxes`` is the singularity check's count (the one ``reason`` names),
     ``reach_boxes`` the reachability check's; ``phases`` lists each geometry
     mode that ran. It added the two before."""
-    ws = _ws(0.01, 1)
+    from gough_dk_ros.workspace.files import load_workspace
+
+    ws = load_workspace(Path(cli.__file__).resolve().parents[1] / "config" / "workspace_example.yaml").workspace
     with_reach, without = check_workspace(ROBOT, ws), check_workspace(ROBOT, ws, reach=False)
     assert with_reach.boxes == without.boxes == with_reach.phases[-1]["boxes"]
     assert with_reach.reach_boxes > 0 and without.reach_boxes == 0
