@@ -23,7 +23,7 @@ from .formulation import Formulation, check_lengths
 from .interval import Interval
 from .kinematics import Pose, cos_enclosure, make_pose
 from .native.fastpath import CompiledFastPath, compiled_fast_path
-from .results import CertifyResult, Proof, RegionStatus, RegionsResult, SolutionRegion, SolveAllResult, Verdict
+from .results import CertifyResult, Proof, RegionStatus, RegionsResult, Solution, SolutionRegion, SolveAllResult, Verdict
 from .robot import Robot, default_robot
 from .regions import DEFAULT_REGION_PRECISION, Region, continuation_proof, prove_isolated, solution_regions, tighten_region
 from .search import Found, SearchSettings, branch_and_prune, check_consistency
@@ -172,7 +172,8 @@ class DKSolver:
                 fp = certify_fast_path(self.form, r, e, center, lin, ang, self._krawczyk_steps)
 
         def done(status, found, reason, proofs, boxes=0, complete=True, timed_out=False):
-            sols = tuple(solution_of(self.form, f, rhs) for f in found)
+            """found: certified solutions, as Found or as their Solution (already computed)."""
+            sols = tuple(f if isinstance(f, Solution) else solution_of(self.form, f, rhs) for f in found)
             return CertifyResult(status, sols, reason, tuple(proofs), time.perf_counter() - t0, boxes, complete, timed_out)
 
         if fp.decision is Decision.LEG_RANGE:
@@ -195,11 +196,14 @@ class DKSolver:
         with np.errstate(all="ignore"):
             return self._search(t0, budget, rhs, box, (center, lin, ang), pre, proofs, done)
 
-    def _in_ball(self, found: Found, rhs: Interval, box: Interval, ball: tuple[Pose, float, float]) -> Ball:
-        """Where a certified solution lies against the ball itself (not its box)."""
+    def _in_ball(self, found: Found, rhs: Interval, box: Interval,
+                 ball: tuple[Pose, float, float]) -> tuple[Ball, Solution | None]:
+        """Where a certified solution lies against the ball itself (not its
+        box), and its Solution (None outside the ball's box)."""
         if found.existence.intersect(box).is_empty().any():
-            return Ball.OUTSIDE  # outside the ball's box
-        return ball_relation(self.form, solution_of(self.form, found, rhs), *ball)
+            return Ball.OUTSIDE, None  # outside the ball's box
+        sol = solution_of(self.form, found, rhs)
+        return ball_relation(self.form, sol, *ball), sol
 
     @_quiet
     def _search(self, t0, budget, rhs, box, ball, pre, proofs, done) -> CertifyResult:
@@ -209,8 +213,8 @@ class DKSolver:
         out = branch_and_prune(self.form, rhs, box, found=pre, settings=self.settings, deadline=deadline)
         proofs.append(Proof.BRANCH_AND_PRUNE)
         rel = [self._in_ball(f, rhs, box, ball) for f in out.found]
-        inside = [f for f, w in zip(out.found, rel) if w is Ball.INSIDE]
-        straddle = rel.count(Ball.BOUNDARY)
+        inside = [sol for w, sol in rel if w is Ball.INSIDE]
+        straddle = sum(w is Ball.BOUNDARY for w, _ in rel)
         complete = out.complete and straddle == 0
         if len(inside) >= 2:
             return done(Verdict.MULTIPLE, inside, f"{len(inside)} disjoint certified solutions in the ball", proofs, out.boxes, complete)
@@ -225,11 +229,11 @@ class DKSolver:
         touching = [f for f in out.found if not f.existence.intersect(box).is_empty().any()]
         f, late = self._by_continuation(rhs, box, out, touching, straddle, deadline)
         if f is not None:
-            w = self._in_ball(f, rhs, box, ball)
+            w, sol = self._in_ball(f, rhs, box, ball)
             proofs = proofs + [Proof.CONTINUATION]
             if w is Ball.INSIDE:
                 return done(
-                    Verdict.UNIQUE, [f], "one solution region: regular Jacobian on it for every geometry and length, "
+                    Verdict.UNIQUE, [sol], "one solution region: regular Jacobian on it for every geometry and length, "
                     "the rest of the ball excluded, one member certified (continuation)", proofs, out.boxes,
                 )
             if w is Ball.OUTSIDE:
