@@ -569,3 +569,20 @@ def test_refinement_is_bounded_by_default(monkeypatch, tmp_path, capsys, argv, b
     assert code == 2 and seen["budget"] == budget, (answer, seen)
     said = capsys.readouterr().err
     assert ("at most 60 s a leg" in said) == (argv == ["--refine-steps", "3"]), said
+
+
+def test_an_inconsistent_calibration_says_what_to_try(tmp_path) -> None:
+    """Exit 1 keeps its meaning; the message now names the radius to try when
+    a least-squares fit lies beyond the initial box (and that radius works),
+    and the error bounds when no geometry fits within them."""
+    initial = str(REPO / "gough_dk_ros/data/default_robot.yaml")
+    code, out = run_cli("calibrate", str(EXAMPLE), "--initial", initial, "--radius", "1e-5", "-o", str(tmp_path / "a.yaml"),
+                        "--no-progress")
+    assert code == 1 and "try --radius" in out["error"] and not (tmp_path / "a.yaml").exists()
+    tried = max(float(t.split("try --radius ")[1].split(";")[0]) for t in out["error"].split("; leg")[1:])
+    code, out = run_cli("calibrate", str(EXAMPLE), "--initial", initial, "--radius", str(tried), "-o", str(tmp_path / "b.yaml"),
+                        "--no-progress")
+    assert code == 0 and out["consistent"], out
+    code, out = run_cli("calibrate", str(EXAMPLE), "--initial", initial, "--reading-error", "1e-9", "--position-error", "1e-9",
+                        "-o", str(tmp_path / "c.yaml"), "--no-progress")
+    assert code == 1 and "check the measurements and their error bounds" in out["error"] and "try --radius" not in out["error"]

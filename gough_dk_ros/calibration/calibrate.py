@@ -17,6 +17,7 @@ no parameters in that box fit: the leg is named, and no file is written.
 from __future__ import annotations
 
 import datetime as _dt
+import math
 import time
 from dataclasses import dataclass, replace
 from typing import Any, Callable
@@ -64,6 +65,45 @@ class CalibrationResult:
     def inconsistent_legs(self) -> list[int]:
         return [o.leg for o in self.legs if not o.consistent]
 
+    def least_squares_fit(self, leg: int) -> tuple[float, float]:
+        """A float least-squares fit of ``leg``'s seven parameters to the
+        records, from the initial robot's, with no box (a hint, never a
+        proof): ``(distance, residual)``, the largest parameter change (m)
+        and the largest residual |P + R b - a| - (L + l) left (m)."""
+        from scipy.optimize import least_squares
+        from scipy.spatial.transform import Rotation
+
+        m, r0 = self.measurements, self.initial_robot
+        pos, rot, reads = m.positions, Rotation.from_quat(m.quaternions), m.readings[:, leg]
+        start = np.concatenate([r0.base_points[leg], r0.platform_points[leg], [r0.leg_offsets[leg]]])
+
+        def residual(v):
+            return np.linalg.norm(pos + rot.apply(v[3:6]) - v[0:3], axis=1) - (reads + v[6])
+
+        with np.errstate(all="ignore"):
+            fit = least_squares(residual, start, x_scale=1e-3)
+        return float(np.max(np.abs(fit.x - start))), float(np.max(np.abs(fit.fun)))
+
+    def inconsistent_message(self) -> str:
+        """Why the calibration failed, and what to try (for exit status 1)."""
+        bad = self.inconsistent_legs()
+        hints = []
+        for i in bad:
+            distance, residual = self.least_squares_fit(i)
+            if residual <= 2.0 * self._error_scale() and distance > self.radius:
+                hints.append(f"leg {i + 1}: a least-squares fit moves its parameters by {distance:.3g} m, beyond "
+                             f"--radius {self.radius:g}: try --radius {_round_up(1.5 * distance):g}")
+            elif residual > 2.0 * self._error_scale():
+                hints.append(f"leg {i + 1}: even a least-squares fit leaves a residual of {residual:.3g} m, above the "
+                             "error bounds: check the measurements and their error bounds")
+        return _inconsistent_message(bad, self.radius) + ("; " + "; ".join(hints) if hints else "")
+
+    def _error_scale(self) -> float:
+        """A float scale (m) of what the error bounds let a leg's residual be."""
+        e, r0 = self.measurements.errors, self.initial_robot
+        arm = float(np.max(np.linalg.norm(r0.platform_points, axis=1)))
+        return e.reading + math.sqrt(3.0) * e.position + arm * (e.angle + 2.0 * e.axis)
+
     def robot(self, name: str | None = None) -> Robot:
         """The calibrated robot: interval geometry from the certified boxes.
 
@@ -75,9 +115,8 @@ class CalibrationResult:
         platform points (the formulation bounds their non-planarity
         rigorously). Raises :class:`CalibrationDataError` for an
         inconsistent leg."""
-        bad = self.inconsistent_legs()
-        if bad:
-            raise CalibrationDataError(_inconsistent_message(bad, self.radius))
+        if self.inconsistent_legs():
+            raise CalibrationDataError(self.inconsistent_message())
         r0 = self.initial_robot
         base, base_tol = r0.base_points.copy(), r0.base_tolerance.copy()
         plat, plat_tol = r0.platform_points.copy(), r0.platform_tolerance.copy()
@@ -135,6 +174,12 @@ class CalibrationResult:
                 entry["refinement_volumes"] = o.volumes
             legs.append(entry)
         return {"consistent": self.consistent, "records": len(self.measurements), "time_s": round(self.time_s, 3), "legs": legs}
+
+
+def _round_up(x: float) -> float:
+    """``x`` rounded up to two significant digits."""
+    scale = 10.0 ** (math.floor(math.log10(x)) - 1)
+    return math.ceil(x / scale) * scale
 
 
 def _inconsistent_message(legs: list[int], radius: float) -> str:

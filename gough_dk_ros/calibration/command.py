@@ -155,9 +155,7 @@ def run(args: argparse.Namespace, out=None) -> int:
         result = calibrate(robot, m, radius=args.radius, settings=settings, progress=progress)
         summary = result.summary()
         if not result.consistent:
-            from .calibrate import _inconsistent_message
-
-            return answer({"error": _inconsistent_message(result.inconsistent_legs(), args.radius), **summary}, 1)
+            return answer({"error": result.inconsistent_message(), **summary}, 1)
         text = yaml.safe_dump(result.to_yaml_dict(args.name), sort_keys=False)
         header = (f"# Calibrated by gough-dk calibrate from {len(m)} records ({m.source}).\n"
                   "# Each coordinate is nominal ± tolerance: the certified enclosure of every geometry\n"
