@@ -586,3 +586,18 @@ def test_an_inconsistent_calibration_says_what_to_try(tmp_path) -> None:
     code, out = run_cli("calibrate", str(EXAMPLE), "--initial", initial, "--reading-error", "1e-9", "--position-error", "1e-9",
                         "-o", str(tmp_path / "c.yaml"), "--no-progress")
     assert code == 1 and "check the measurements and their error bounds" in out["error"] and "try --radius" not in out["error"]
+
+
+def test_the_summary_says_what_the_data_determined(tmp_path) -> None:
+    """Per parameter, the certified radius's share of the initial one; the
+    parameters the data leave at their initial width are named, with what
+    helps. On the example at a 1 mm radius, a_z and l of every leg move
+    together along the near-vertical legs and stay at their full width."""
+    code, out = run_cli("calibrate", str(EXAMPLE), "--initial", str(REPO / "gough_dk_ros/data/default_robot.yaml"),
+                        "--radius", "0.001", "-o", str(tmp_path / "c.yaml"), "--no-progress")
+    assert code == 0
+    for leg in out["legs"]:
+        share = leg["of_initial_radius"]
+        assert all(0.0 < v <= 1.0 for v in share.values()) and share["b_x"] < 0.5
+    assert {f"leg {i} {p}" for i in range(1, 7) for p in ("a_z", "l")} <= set(out["undetermined"])
+    assert "leg 1 b_x" not in out["undetermined"] and "More poses, larger tilts" in out["advice"]

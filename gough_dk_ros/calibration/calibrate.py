@@ -41,6 +41,11 @@ def leg_truth(robot: Robot, leg: int) -> np.ndarray:
     return np.concatenate([robot.base_points[leg], robot.platform_points[leg], [robot.leg_offsets[leg]]])
 
 
+UNDETERMINED = 0.9
+"""A parameter whose certified radius keeps this share of its initial radius
+is reported as not determined by the data."""
+
+
 def initial_box(robot: Robot, leg: int, radius: float) -> Interval:
     """``x_0 = nominal ± radius`` (§V), widened by the robot's own tolerances."""
     tol = np.concatenate([robot.base_tolerance[leg], robot.platform_tolerance[leg], [robot.leg_offset_tolerance[leg]]])
@@ -161,8 +166,21 @@ class CalibrationResult:
         """The robot file (the robot's keys and ``provenance``)."""
         return {**to_dict(self.robot(name)), "provenance": self.provenance()}
 
+    def narrowed(self, o: LegOutcome) -> np.ndarray:
+        """Each parameter's certified radius over its initial radius (1: the
+        data did not narrow it)."""
+        return o.box.rad() / initial_box(self.initial_robot, o.leg, self.radius).rad()
+
+    def undetermined(self) -> list[str]:
+        """The parameters the data left at :data:`UNDETERMINED` of their
+        initial radius or more, as "leg 3 a_z"."""
+        return [f"leg {o.leg + 1} {name}" for o in self.legs if o.box is not None
+                for name, r in zip(PARAMETER_NAMES, self.narrowed(o)) if r >= UNDETERMINED]
+
     def summary(self) -> dict[str, Any]:
-        """Plain data: per leg, the radius of each parameter, iterations, time."""
+        """Plain data: per leg, the radius of each parameter and its share of
+        the initial radius, iterations, time; the parameters the data did not
+        narrow, and what helps."""
         legs = []
         for o in self.legs:
             entry: dict[str, Any] = {"leg": o.leg + 1, "consistent": o.consistent, "iterations": o.iterations,
@@ -170,10 +188,19 @@ class CalibrationResult:
             if o.box is not None:
                 entry["mid"] = dict(zip(PARAMETER_NAMES, o.box.mid().tolist()))
                 entry["rad"] = dict(zip(PARAMETER_NAMES, o.box.rad().tolist()))
+                entry["of_initial_radius"] = dict(zip(PARAMETER_NAMES, np.round(self.narrowed(o), 4).tolist()))
             if o.volumes:
                 entry["refinement_volumes"] = o.volumes
             legs.append(entry)
-        return {"consistent": self.consistent, "records": len(self.measurements), "time_s": round(self.time_s, 3), "legs": legs}
+        out = {"consistent": self.consistent, "records": len(self.measurements), "time_s": round(self.time_s, 3), "legs": legs}
+        loose = self.undetermined()
+        out["undetermined"] = loose
+        if loose:
+            out["advice"] = (f"{len(loose)} parameter(s) kept {UNDETERMINED:.0%} or more of the initial radius: the data "
+                             "do not determine them, and certify with this file carries their whole width (wider "
+                             "solution regions, balls that must hold them). More poses, larger tilts, or a smaller "
+                             "--radius (a better initial robot) help.")
+        return out
 
 
 def _round_up(x: float) -> float:

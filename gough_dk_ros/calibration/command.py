@@ -103,22 +103,24 @@ REFINE_BUDGET_S = 60.0
 """Each leg's budget when ``--refine-steps`` is given without ``--budget``:
 §V's refinement of a leg can run for minutes, without a word between legs."""
 
-_NAMES = ("a_x", "a_y", "a_z", "b_x", "b_y", "b_z", "l")
-_HEADER = " " * 18 + " ".join(f"{n:>8}" for n in _NAMES) + "   iterations, time"
-"""The per-leg table's header: the certified radius of each parameter [µm]."""
+def _header(names) -> str:
+    """The per-leg table's header: the certified radius of each parameter
+    [µm], and on a second line its share of the initial radius."""
+    return " " * 18 + " ".join(f"{n:>8}" for n in names) + "   iterations, time"
 
 
-def _row(o) -> str:
+def _row(o, share) -> str:
     if o.box is None:
         return f"  leg {o.leg + 1}: INCONSISTENT after {o.iterations} iterations ({o.time_s:.2f} s)"
     rad = " ".join(f"{1e6 * r:8.1f}" for r in o.box.rad())
-    return f"  leg {o.leg + 1}: rad [um] {rad}   {o.iterations:3d} it  {o.time_s:6.2f} s"
+    of = " ".join(f"{100 * r:7.0f}%" for r in share)
+    return f"  leg {o.leg + 1}: rad [um] {rad}   {o.iterations:3d} it  {o.time_s:6.2f} s\n   of the radius {of}"
 
 
 def run(args: argparse.Namespace, out=None) -> int:
     """Run the subcommand; returns the exit status."""
     from ..robot import default_robot, load_robot
-    from .calibrate import calibrate
+    from .calibrate import PARAMETER_NAMES, calibrate, initial_box
     from .newton import NewtonSettings
 
     out = sys.stdout if out is None else out
@@ -147,13 +149,16 @@ def run(args: argparse.Namespace, out=None) -> int:
 
         def progress(i, o):
             if not args.no_progress:
-                print(_row(o), file=sys.stderr, flush=True)
+                print(_row(o, o.box.rad() / initial_box(robot, o.leg, args.radius).rad() if o.box is not None else None),
+                      file=sys.stderr, flush=True)
 
         if not args.no_progress:
             print(f"calibrating {robot.name!r} from {len(m)} records of {m.source}", file=sys.stderr)
-            print(_HEADER, file=sys.stderr, flush=True)
+            print(_header(PARAMETER_NAMES), file=sys.stderr, flush=True)
         result = calibrate(robot, m, radius=args.radius, settings=settings, progress=progress)
         summary = result.summary()
+        if "advice" in summary and not args.no_progress:
+            print(f"note: {summary['advice']} Not narrowed: {', '.join(summary['undetermined'])}.", file=sys.stderr)
         if not result.consistent:
             return answer({"error": result.inconsistent_message(), **summary}, 1)
         text = yaml.safe_dump(result.to_yaml_dict(args.name), sort_keys=False)
