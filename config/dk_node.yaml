@@ -29,6 +29,8 @@ gough_dk:
     recovery_radius_m: 0.1         # m: recovery by certify up to this ball, by solve_all beyond
     max_future_s: 0.1              # s a stamp may be ahead of the node's clock
     relocalise_budget_s: 10.0      # s
+    initial_pose_linear_radius: 0.005  # m: the ball around initial_pose (it must hold a calibrated file's region)
+    initial_pose_angular_radius: 0.05  # rad
     frame_id: base
     child_frame_id: platform
     above_base: true

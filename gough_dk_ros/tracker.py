@@ -366,6 +366,12 @@ class TrackerConfig:
         a replay's record time, else the wall clock) is invalid input. A
         sample from the future would otherwise become the last valid one, and
         every real sample after it would look like time going backwards. > 0.
+    initial_pose_linear_radius, initial_pose_angular_radius: the ball around
+        ``initial_pose`` in which a relocalisation must prove one pose,
+        :data:`RESET_LINEAR_RADIUS_M` and :data:`RESET_ANGULAR_RADIUS_RAD` by
+        default. The verdict is about the ball for every geometry, so under
+        uncertain geometry (a calibrated file) it must hold the solution
+        region as well as the operator's doubt. > 0; the angle <= pi.
 
     Raises
     ------
@@ -385,6 +391,8 @@ class TrackerConfig:
     joint_limits: bool = True
     relocalise_budget_s: float = 10.0
     max_future_s: float = 0.1
+    initial_pose_linear_radius: float = RESET_LINEAR_RADIUS_M
+    initial_pose_angular_radius: float = RESET_ANGULAR_RADIUS_RAD
 
     def __post_init__(self) -> None:
         _check_number("max_linear_velocity", self.max_linear_velocity, positive=True)
@@ -396,6 +404,8 @@ class TrackerConfig:
         _check_number("recovery_radius_m", self.recovery_radius_m, positive=True)
         _check_number("relocalise_budget_s", self.relocalise_budget_s, positive=True)
         _check_number("max_future_s", self.max_future_s, positive=True)
+        _check_number("initial_pose_linear_radius", self.initial_pose_linear_radius, positive=True)
+        _check_number("initial_pose_angular_radius", self.initial_pose_angular_radius, positive=True, upper=math.pi)
         for name in ("above_base", "joint_limits", "auto_recover"):
             if not isinstance(getattr(self, name), (bool, np.bool_)):
                 raise InputError(f"{name} must be a boolean, got {getattr(self, name)!r}")
@@ -1032,11 +1042,11 @@ class Tracker:
             if initial_pose is not None:
                 centre = make_pose(initial_pose.position, initial_pose.orientation)
                 res = self.solver.certify(
-                    r, e, center=centre, linear_radius=RESET_LINEAR_RADIUS_M,
-                    angular_radius=RESET_ANGULAR_RADIUS_RAD, budget_s=cfg.relocalise_budget_s,
+                    r, e, center=centre, linear_radius=cfg.initial_pose_linear_radius,
+                    angular_radius=cfg.initial_pose_angular_radius, budget_s=cfg.relocalise_budget_s,
                 )
                 ok = res.status is Verdict.UNIQUE
-                how = f"around the initial pose ({RESET_LINEAR_RADIUS_M:g} m, {RESET_ANGULAR_RADIUS_RAD:g} rad)"
+                how = f"around the initial pose ({cfg.initial_pose_linear_radius:g} m, {cfg.initial_pose_angular_radius:g} rad)"
                 why = res.reason if ok else f"{res.status.value}: {res.reason}"
                 t, timed_out = res.time_s, res.timed_out
             else:

@@ -130,6 +130,8 @@ _TRACKER_FIELDS = (
     "joint_limits",
     "relocalise_budget_s",
     "max_future_s",
+    "initial_pose_linear_radius",
+    "initial_pose_angular_radius",
 )
 
 
@@ -211,6 +213,12 @@ PARAMETERS: dict[str, _Decl] = {
         False, (1e-6, 10.0)),
     "max_future_s": _Decl(0.1, "A stamp further ahead of the node's clock [s] is invalid input (stop).", False, (1e-6, 60.0)),
     "relocalise_budget_s": _Decl(10.0, "Budget of a relocalisation (start-up, ~/reset) [s].", False, (1e-3, 600.0)),
+    "initial_pose_linear_radius": _Decl(
+        0.005,
+        "Linear radius [m] of the ball around initial_pose in which a relocalisation proves one pose; under uncertain "
+        "geometry it must hold the solution region too.", False, (1e-6, 1.0)),
+    "initial_pose_angular_radius": _Decl(
+        0.05, "Angular radius [rad] of the same ball.", False, (1e-6, 3.141592653589793)),
     "frame_id": _Decl("base", "Frame of the published poses and marker (the base frame).", True),
     "child_frame_id": _Decl("platform", "Name of the platform frame (marker namespace, diagnostics).", True),
     "above_base": _Decl(True, "Relocalisation keeps only poses with the platform above the base."),
