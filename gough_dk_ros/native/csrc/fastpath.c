@@ -410,16 +410,24 @@ static void squared_rows(const double plo[27], const double phi[27], double lo[N
 
 /* C (g(x) - rhs) at a point x, the shared step of existence.analyse (cf)
  * and existence.krawczyk (cf=None): g by Lemmas 1 and 2, the product by
- * Lemma 3. Returns 0 on a non-finite intermediate. */
-static int c_times_f(const KernelConstants *k, const double rlo[N], const double rhi[N], const double x[N],
-                     const double c[N * N], double plo[27], double phi[27], double cflo[N], double cfhi[N])
+ * Lemma 3; g(x) - rhs itself into [flo, fhi]. Returns 0 on a non-finite
+ * intermediate. */
+static int c_times_f_and_f(const KernelConstants *k, const double rlo[N], const double rhi[N], const double x[N],
+                           const double c[N * N], double plo[27], double phi[27], double cflo[N], double cfhi[N],
+                           double flo[N], double fhi[N])
 {
-    double flo[N], fhi[N];
     offsets_enclosure(k, x, x, plo, phi);
     squared_rows(plo, phi, flo, fhi);
     for (int e = 0; e < N; e++)
         iv_sub(flo[e], fhi[e], rlo[e], rhi[e], &flo[e], &fhi[e]);
     return matmul_point(c, flo, fhi, 9, 9, 1, cflo, cfhi);
+}
+
+static int c_times_f(const KernelConstants *k, const double rlo[N], const double rhi[N], const double x[N],
+                     const double c[N * N], double plo[27], double phi[27], double cflo[N], double cfhi[N])
+{
+    double flo[N], fhi[N];
+    return c_times_f_and_f(k, rlo, rhi, x, c, plo, phi, cflo, cfhi, flo, fhi);
 }
 
 /* |I - C J| with J the Jacobian of the offsets' enclosure [plo, phi]: C J by
@@ -563,7 +571,7 @@ static int analyse(const KernelConstants *k, const double rlo[N], const double r
     jacobian(k, p, jx);
     if (!inv9(jx, c))
         return 1; /* no approximate inverse: nothing proved */
-    if (!c_times_f(k, rlo, rhi, x, c, plo, phi, cflo, cfhi)) /* P at x, shared by J and F */
+    if (!c_times_f_and_f(k, rlo, rhi, x, c, plo, phi, cflo, cfhi, a->f_lo, a->f_hi)) /* P at x, shared by J and F */
         return 0;
     jacobian_enclosure(k, plo, phi, jlo, jhi);
     if (!matmul_point(c, jlo, jhi, 9, 9, 9, m0lo, m0hi)) /* C J(x), Lemma 3 */
@@ -815,10 +823,9 @@ static void x_to_pose(const KernelConstants *k, const double x[N], double p[3], 
 /* [kinematics.orientation_bound] angle between R(q) and every rotation in
  * [rlo, rhi]: ||R1 - R2||_F = 2 sqrt(2) sin(theta/2) and asin(s) <= s /
  * sqrt(1 - s^2); each step rounded up (Lemmas 1 and 2). */
-static double orientation_bound(const KernelConstants *k, const double q[4], const double rlo[9], const double rhi[9])
-{
-    double qlo[9], qhi[9], t[9];
-    rotation_enclosure(k, q, qlo, qhi);
+static double orientation_bound(const double qlo[9], const double qhi[9], const double rlo[9], const double rhi[9])
+{ /* [qlo, qhi]: rotation_enclosure(q) */
+    double t[9];
     for (int i = 0; i < 9; i++) {
         double l, h;
         iv_sub(qlo[i], qhi[i], rlo[i], rhi[i], &l, &h);
@@ -1052,11 +1059,11 @@ static int right_point(const double *alo, const double *ahi, const double c[N * 
  * largest at a vertex of the six readings' box; the position p = x_1 - u1~
  * + (x* - x)_1 + u1~ x a - (1 - cos t) n x (n x u1~), a linear function of
  * s on each axis plus small terms (the docstring of the numpy twin gives
- * the argument). Returns 0 where it does not apply. Lemmas 1-3 at every
- * step. */
+ * the argument); [rqlo, rqhi] is rotation_enclosure(q). Returns 0 where it
+ * does not apply. Lemmas 1-3 at every step. */
 static int mean_value_pose(const KernelConstants *k, const double rlo[N], const double rhi[N], const double x[N],
-                           const double elo[N], const double ehi[N], const double q[4], double prior,
-                           const Analysis *at_x, double mlo[3], double mhi[3], double *bound)
+                           const double elo[N], const double ehi[N], const double rqlo[9], const double rqhi[9],
+                           double prior, const Analysis *at_x, double mlo[3], double mhi[3], double *bound)
 {
     double p[27], j[N * N], cbuf[N * N], r0buf[N * N], plo[27], phi[27], glo[N], ghi[N], slo[N], shi[N];
     const double *c = cbuf, *r0 = r0buf;
@@ -1081,12 +1088,19 @@ static int mean_value_pose(const KernelConstants *k, const double rlo[N], const 
     }
     rd_matmul_bounds(k->coef, dmid, drad, 9, 3, 3, qlo, qhi);
     squared_rows(qlo, qhi, quad_lo, quad);
-    offsets_enclosure(k, x, x, plo, phi);
-    squared_rows(plo, phi, glo, ghi);
-    for (int e = 0; e < N; e++) {
-        iv_sub(rlo[e], rhi[e], glo[e], ghi[e], &slo[e], &shi[e]);
-        slo[e] = rd_down(slo[e] - quad[e]);
+    if (at_x != NULL) { /* rhs - g(x) is analyse's g(x) - rhs negated: the same bits (Lemma 1 is symmetric) */
+        for (int e = 0; e < N; e++) {
+            slo[e] = -at_x->f_hi[e];
+            shi[e] = -at_x->f_lo[e];
+        }
+    } else {
+        offsets_enclosure(k, x, x, plo, phi);
+        squared_rows(plo, phi, glo, ghi);
+        for (int e = 0; e < N; e++)
+            iv_sub(rlo[e], rhi[e], glo[e], ghi[e], &slo[e], &shi[e]);
     }
+    for (int e = 0; e < N; e++)
+        slo[e] = rd_down(slo[e] - quad[e]);
     /* |e| <= |I - C J(x)| |x* - x| */
     double emag[N], t[N];
     if (at_x == NULL && !identity_gap(k, c, plo, phi, r0buf))
@@ -1097,9 +1111,8 @@ static int mean_value_pose(const KernelConstants *k, const double rlo[N], const 
         emag[i] = rd_upper_bound(t, N, 1);
     }
     /* the edges u~ = R(q) f_2, v~ = R(q) f_3, u1~ = R(q) b_1, and A: w -> (w x u~, w x v~) */
-    double rqlo[9], rqhi[9], flo[9], fhi[9], uvlo[6], uvhi[6], u1lo[3], u1hi[3], alo[18], ahi[18], amid[18], pinv[18];
+    double flo[9], fhi[9], uvlo[6], uvhi[6], u1lo[3], u1hi[3], alo[18], ahi[18], amid[18], pinv[18];
     double blo[9], bhi[9]; /* the true reference points: nominal +- their platform tolerance */
-    rotation_enclosure(k, q, rqlo, rqhi);
     for (int i = 0; i < 9; i++) {
         blo[i] = rd_down(k->ref_points[i] - k->ref_tol[i]);
         bhi[i] = rd_up(k->ref_points[i] + k->ref_tol[i]);
@@ -1261,9 +1274,11 @@ static int solution_at(const KernelConstants *k, const double elo[N], const doub
     x_to_pose(k, xs, pos, quat);
     if (!pose_enclosure(k, elo, ehi, plo, phi, rot_lo, rot_hi))
         return 0;
-    double frobenius = orientation_bound(k, quat, rot_lo, rot_hi), mlo[3], mhi[3], mv;
+    double rqlo[9], rqhi[9], mlo[3], mhi[3], mv;
+    rotation_enclosure(k, quat, rqlo, rqhi); /* R(q), shared by both bounds */
+    double frobenius = orientation_bound(rqlo, rqhi, rot_lo, rot_hi);
     *bound = frobenius;
-    if (mean_value_pose(k, rlo, rhi, xs, elo, ehi, quat, frobenius, in_e ? at_x : NULL, mlo, mhi, &mv)) {
+    if (mean_value_pose(k, rlo, rhi, xs, elo, ehi, rqlo, rqhi, frobenius, in_e ? at_x : NULL, mlo, mhi, &mv)) {
         *bound = rd_min(frobenius, mv);
         for (int i = 0; i < 3; i++) { /* both enclose every solution: keep their intersection */
             plo[i] = rd_max(plo[i], mlo[i]);

@@ -15,8 +15,9 @@ typedef struct {
     double elo[9], ehi[9];       /* ... and here it is */
     int existence_proof, uniqueness_proof;
     double uniqueness_radius;
-    int has_c;                   /* c and r0 below were computed (J(x) was invertible) */
+    int has_c;                   /* c, r0 and f below were computed (J(x) was invertible) */
     double c[81], r0[81];        /* C, the float inverse of J(x), and |I - C J(x)| (mean_value_pose reuses them) */
+    double f_lo[9], f_hi[9];     /* g(x) - rhs, the same */
 } Analysis;
 
 /* [existence.analyse]; 0 on an intermediate the kernel does not handle. */
