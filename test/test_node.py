@@ -451,21 +451,33 @@ def _node_process(*ros_args: str) -> subprocess.Popen:
 
 
 def _wait_line(proc: subprocess.Popen, needle: str, timeout: float = 30.0) -> str:
+    """The first line of ``proc``'s output that holds ``needle``. Reads the
+    pipe's bytes itself: a buffered readline after select() left a second
+    line that arrived with the first in the file's buffer, where select()
+    does not see it (a busy machine delivers lines together). What it read
+    is kept as ``proc.seen``, so that the output checks still see it."""
     import selectors
 
+    fd = proc.stdout.fileno()
     sel = selectors.DefaultSelector()
-    sel.register(proc.stdout, selectors.EVENT_READ)
-    seen = []
+    sel.register(fd, selectors.EVENT_READ)
+    text = ""
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
-        if sel.select(timeout=0.2):
-            line = proc.stdout.readline()
-            if not line:
-                break
-            seen.append(line)
+        proc.seen = text
+        for line in text.splitlines(keepends=True):
             if needle in line:
                 return line
-    raise AssertionError(f"{needle!r} not printed; got {''.join(seen)!r}")
+        if sel.select(timeout=0.2):
+            chunk = os.read(fd, 65536)
+            if not chunk:
+                break
+            text += chunk.decode("utf-8", "replace")
+    proc.seen = text
+    for line in text.splitlines(keepends=True):
+        if needle in line:
+            return line
+    raise AssertionError(f"{needle!r} not printed; got {text!r}")
 
 
 def test_main_shuts_down_cleanly_on_sigint_and_sigterm() -> None:
@@ -476,6 +488,7 @@ def test_main_shuts_down_cleanly_on_sigint_and_sigterm() -> None:
             p.send_signal(sig)
         for sig, p in procs.items():
             out, _ = p.communicate(timeout=20)
+            out = getattr(p, "seen", "") + out
             assert p.returncode == 0, (sig, out)
             assert "Traceback" not in out, out
     finally:
@@ -720,7 +733,7 @@ def _stop(*procs: subprocess.Popen) -> list[str]:
         except subprocess.TimeoutExpired:
             p.kill()
             out, _ = p.communicate()
-        outs.append(out)
+        outs.append(getattr(p, "seen", "") + out)
     return outs
 
 
