@@ -305,6 +305,9 @@ def test_stale_input_publishes_the_stop_and_recovers(ros) -> None:
     assert time.monotonic() - t0 >= 0.03
     assert rig.dk.tracker.stop_reason.value == "stale_input" and not rig.dk.tracker.latched
     assert "stale" in kv(rig.last_status())["stop_message"]
+    # a long grace time from here: with no sample after the recovery, a busy machine could read the
+    # status more than 50 ms later, after a second (legitimate) stale stop
+    assert rig.dk.set_parameters([Parameter("max_uncertified_s", value=5.0)])[0].successful
     rig.send_pose(moving(1))
     assert rig.wait_stop(False) and rig.wait_pose(2), rig.dk.tracker.stats.last_message
     d = kv(rig.last_status())
