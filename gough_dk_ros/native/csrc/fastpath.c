@@ -340,11 +340,10 @@ static void rotation_enclosure(const KernelConstants *k, const double q[4], doub
 /* [Formulation.x_box_of_pose] the box of reference points of every pose
  * within lin m and ang rad of (position, q): a rotation by at most ang moves
  * R b by at most ang |b|. Returns 0 on a non-finite intermediate. */
-static int x_box_of_pose(const KernelConstants *k, const double pos[3], const double q[4], double lin, double ang,
-                         double blo[N], double bhi[N])
-{
-    double rlo[9], rhi[9], tlo[9], thi[9], clo[9], chi[9];
-    rotation_enclosure(k, q, rlo, rhi);
+static int x_box_of_pose(const KernelConstants *k, const double pos[3], const double rlo[9], const double rhi[9],
+                         double lin, double ang, double blo[N], double bhi[N])
+{ /* [rlo, rhi]: rotation_enclosure of the centre's quaternion */
+    double tlo[9], thi[9], clo[9], chi[9];
     for (int i = 0; i < 3; i++)
         for (int j = 0; j < 3; j++) {
             tlo[i * 3 + j] = rlo[j * 3 + i];
@@ -882,10 +881,11 @@ static void half_angle_sin2(double x, double *lo, double *hi)
  * angle theta_c between qc and qs, through ||R_c - R_q||_F^2 / 8 =
  * sin^2(theta_c / 2), against ang - ob and ang + ob (the triangle
  * inequality). BALL_INSIDE, BALL_OUTSIDE or BALL_BOUNDARY. */
-int ball_relation(const KernelConstants *k, const double plo[3], const double phi[3], const double qs[4], double ob,
-                  const double c[3], const double qc[4], double lin, double ang)
-{
-    double far2[3], near2[3], alo[9], ahi[9], blo[9], bhi[9], mig2[9], mag2[9], lo, hi;
+static int ball_relation_at(const double plo[3], const double phi[3], const double blo[9], const double bhi[9],
+                            double ob, const double c[3], const double alo[9], const double ahi[9], double lin,
+                            double ang)
+{ /* [blo, bhi], [alo, ahi]: rotation_enclosure of the estimate's and the centre's quaternions */
+    double far2[3], near2[3], mig2[9], mag2[9], lo, hi;
     for (int i = 0; i < 3; i++) {
         double l = rd_down(plo[i] - c[i]), h = rd_up(phi[i] - c[i]);
         double M = iv_mag(l, h), m = iv_mig(l, h);
@@ -894,8 +894,6 @@ int ball_relation(const KernelConstants *k, const double plo[3], const double ph
     }
     double far = rd_upper_bound(far2, 3, 1), near;
     rd_sum_bounds(near2, near2, 3, 1, &near, &hi);
-    rotation_enclosure(k, qc, alo, ahi);
-    rotation_enclosure(k, qs, blo, bhi);
     for (int i = 0; i < 9; i++) {
         double l, h;
         iv_sub(alo[i], ahi[i], blo[i], bhi[i], &l, &h);
@@ -921,6 +919,15 @@ int ball_relation(const KernelConstants *k, const double plo[3], const double ph
             return BALL_OUTSIDE;
     }
     return BALL_BOUNDARY;
+}
+
+int ball_relation(const KernelConstants *k, const double plo[3], const double phi[3], const double qs[4], double ob,
+                  const double c[3], const double qc[4], double lin, double ang)
+{
+    double alo[9], ahi[9], blo[9], bhi[9];
+    rotation_enclosure(k, qc, alo, ahi);
+    rotation_enclosure(k, qs, blo, bhi);
+    return ball_relation_at(plo, phi, blo, bhi, ob, c, alo, ahi, lin, ang);
 }
 
 /* -------------------------------------------------------------------------
@@ -1263,8 +1270,8 @@ static int mean_value_pose(const KernelConstants *k, const double rlo[N], const 
  * NULL. Returns 0 when pose_enclosure hands the case back. */
 static int solution_at(const KernelConstants *k, const double elo[N], const double ehi[N], const double x[N],
                        const double rlo[N], const double rhi[N], const Analysis *at_x, double pos[3], double quat[4],
-                       double plo[3], double phi[3], double *bound)
-{
+                       double plo[3], double phi[3], double *bound, double rqlo[9], double rqhi[9])
+{ /* [rqlo, rqhi]: out, rotation_enclosure(quat) */
     double xs[N], rot_lo[9], rot_hi[9];
     int in_e = 1;
     for (int i = 0; i < N; i++)
@@ -1274,8 +1281,8 @@ static int solution_at(const KernelConstants *k, const double elo[N], const doub
     x_to_pose(k, xs, pos, quat);
     if (!pose_enclosure(k, elo, ehi, plo, phi, rot_lo, rot_hi))
         return 0;
-    double rqlo[9], rqhi[9], mlo[3], mhi[3], mv;
-    rotation_enclosure(k, quat, rqlo, rqhi); /* R(q), shared by both bounds */
+    double mlo[3], mhi[3], mv;
+    rotation_enclosure(k, quat, rqlo, rqhi); /* R(q), shared by both bounds and the ball test */
     double frobenius = orientation_bound(rqlo, rqhi, rot_lo, rot_hi);
     *bound = frobenius;
     if (mean_value_pose(k, rlo, rhi, xs, elo, ehi, rqlo, rqhi, frobenius, in_e ? at_x : NULL, mlo, mhi, &mv)) {
@@ -1292,7 +1299,8 @@ int solution_of(const KernelConstants *k, const double elo[N], const double ehi[
                 const double rlo[N], const double rhi[N], double pos[3], double quat[4], double plo[3], double phi[3],
                 double *bound)
 {
-    return solution_at(k, elo, ehi, x, rlo, rhi, NULL, pos, quat, plo, phi, bound);
+    double rqlo[9], rqhi[9];
+    return solution_at(k, elo, ehi, x, rlo, rhi, NULL, pos, quat, plo, phi, bound, rqlo, rqhi);
 }
 
 int certify_fast_path(const KernelConstants *k, const KernelInputs *in, KernelOutputs *out)
@@ -1311,7 +1319,9 @@ int certify_fast_path(const KernelConstants *k, const KernelInputs *in, KernelOu
         out->leg[0] = leg;
         return KERNEL_LEG_RANGE;
     }
-    if (!x_box_of_pose(k, in->position, q, in->linear_radius[0], in->angular_radius[0], out->box_lo, out->box_hi))
+    double rclo[9], rchi[9], rqlo[9], rqhi[9]; /* the centre's rotation, then the estimate's */
+    rotation_enclosure(k, q, rclo, rchi);
+    if (!x_box_of_pose(k, in->position, rclo, rchi, in->linear_radius[0], in->angular_radius[0], out->box_lo, out->box_hi))
         return KERNEL_FALLBACK;
     for (int i = 0; i < N; i++)
         target[i] = iv_mid(rlo[i], rhi[i]);
@@ -1347,10 +1357,10 @@ int certify_fast_path(const KernelConstants *k, const KernelInputs *in, KernelOu
     if (!intersect(ilo, ihi, out->box_lo, out->box_hi))
         return KERNEL_OUTSIDE;
     if (!solution_at(k, a.elo, a.ehi, out->x, rlo, rhi, &a, out->pose_position, out->pose_orientation, out->position_lo,
-                     out->position_hi, out->orientation_bound))
+                     out->position_hi, out->orientation_bound, rqlo, rqhi))
         return KERNEL_FALLBACK;
-    int where = ball_relation(k, out->position_lo, out->position_hi, out->pose_orientation, out->orientation_bound[0],
-                              in->position, q, in->linear_radius[0], in->angular_radius[0]);
+    int where = ball_relation_at(out->position_lo, out->position_hi, rqlo, rqhi, out->orientation_bound[0],
+                                 in->position, rclo, rchi, in->linear_radius[0], in->angular_radius[0]);
     if (where != BALL_INSIDE)
         return where == BALL_OUTSIDE ? KERNEL_OUTSIDE : KERNEL_BOUNDARY;
     return KERNEL_UNIQUE;
