@@ -16,6 +16,7 @@ import numpy as np
 
 from . import native
 from . import rounding as rd
+from .calibrated import ball_widening, centre_robot, prove_true_solution
 from .contractors import LinearFilter
 from .errors import InputError
 from .fastpath import Ball, Decision, ball_relation, certify_fast_path, leg_out_of_range, solution_of
@@ -88,6 +89,8 @@ class DKSolver:
             if native._kernel is None:
                 raise RuntimeError(native.status())
             self._compiled = CompiledFastPath(self.form, self._krawczyk_steps)
+        # a calibrated robot's leg sets: certify decides on the centre robot, widened (calibrated.py)
+        self._centre = None if self.robot.leg_sets is None else DKSolver(centre_robot(self.robot), settings, compiled=compiled)
 
     @property
     def compiled(self) -> bool:
@@ -158,6 +161,8 @@ class DKSolver:
         if angular_radius > math.pi:
             raise InputError("angular_radius must be at most pi rad")
         lin, ang = float(linear_radius), float(angular_radius)
+        if self._centre is not None:
+            return self._certify_sets(lengths, errors, center, lin, ang, budget, t0)
         fp = None
         if self._compiled is not None:  # the kernel checks the numbers as the lines below do
             r, e, c = _six(lengths), self._sensor_error if errors is None else _six(errors), _centre(center)
@@ -195,6 +200,53 @@ class DKSolver:
             return done(Verdict.UNDECIDED, [], "the solution lies on the boundary of the ball", proofs, complete=False)
         with np.errstate(all="ignore"):
             return self._search(t0, budget, rhs, box, (center, lin, ang), pre, proofs, done)
+
+    def _certify_sets(self, lengths, errors, center, lin: float, ang: float, budget: float, t0: float) -> CertifyResult:
+        """certify for a calibrated robot's leg sets (:mod:`.calibrated`):
+        the centre robot with each error widened by the sets' effect over
+        the ball decides; a unique solution is then proved for the true
+        robot, for every geometry in the sets."""
+        if _centre(center) is None:
+            raise InputError(f"center must be a Pose (position (3,), orientation (4,)), got {type(center).__name__}")
+        center = make_pose(center.position, center.orientation)
+        r, e = self._readings(lengths, errors)
+        c = self._centre
+        left = lambda: max(0.0, budget - (time.perf_counter() - t0))  # noqa: E731
+        sets = "for every geometry in the calibrated leg sets"
+
+        def result(res: CertifyResult, status: Verdict | None = None, reason: str | None = None, sols=None) -> CertifyResult:
+            return CertifyResult(status or res.status, res.solutions if sols is None else sols, reason or f"{res.reason} ({sets})",
+                                 res.proofs, time.perf_counter() - t0, res.boxes, res.complete, res.timed_out)
+
+        with np.errstate(all="ignore"):
+            w = ball_widening(self.robot, center, lin, ang)
+        if not np.isfinite(w).all():
+            return CertifyResult(Verdict.UNDECIDED, (), f"the leg sets' effect on the lengths cannot be bounded over the ball",
+                                 (), time.perf_counter() - t0, 0, False)
+        first = c.certify(r, rd.up(e + w), center=center, linear_radius=lin, angular_radius=ang, budget_s=left())
+        if first.status is Verdict.MULTIPLE:
+            return result(first, Verdict.UNDECIDED, f"the centre robot has {len(first.solutions)} solutions in the ball, "
+                          f"which is not proved {sets}", ())
+        if first.status is not Verdict.UNIQUE:
+            return result(first)
+        sol = first.solutions[0]
+        # every true solution in the ball lies in sol's bounds: prove one there, for the true robot
+        pb = np.asarray(sol.position_bounds)
+        h = rd.up(rd.mul_up(0.1, pb[:, 1] - pb[:, 0]) + 1e-9)
+        t = min(0.5, rd.up1(rd.mul_up(1.1, float(sol.orientation_bound)) + 1e-9))
+        got = prove_true_solution(self.robot, r, e, sol.pose, Interval._raw(rd.down(pb[:, 0] - h), rd.up(pb[:, 1] + h)),
+                                  Interval._raw(np.full(3, -t), np.full(3, t)))
+        if got is None:
+            return result(first, Verdict.UNDECIDED, f"the centre robot's solution is not proved {sets}", ())
+        pos, w = got
+        bound = float(rd.sqrt_up(float(w.sqr().sum().hi)))  # the angle of exp([w]x) is |w|
+        tight = Solution(sol.pose, sol.bpoints,
+                         np.column_stack([np.maximum(pos.lo, pb[:, 0]), np.minimum(pos.hi, pb[:, 1])]),
+                         min(bound, float(sol.orientation_bound)), sol.certificate)
+        if ball_relation(c.form, Solution(sol.pose, sol.bpoints, np.column_stack([pos.lo, pos.hi]), bound, sol.certificate),
+                         center, lin, ang) is not Ball.INSIDE:
+            return result(first, Verdict.UNDECIDED, f"the solution, proved {sets}, is not proved inside the ball", ())
+        return result(first, reason=f"one solution {sets}, and its uniqueness region covers the ball", sols=(tight,))
 
     def _in_ball(self, found: Found, rhs: Interval, box: Interval,
                  ball: tuple[Pose, float, float]) -> tuple[Ball, Solution | None]:

@@ -29,6 +29,7 @@ from ..interval import Interval
 from ..robot import Robot, to_dict
 from ..robot.model import _plane_distances
 from .measurements import CalibrationDataError, Measurements
+from .leg_sets import leg_set, parameter_box
 from .newton import LegOutcome, NewtonSettings, calibrate_leg
 
 __all__ = ["CalibrationResult", "calibrate", "initial_box", "leg_truth"]
@@ -44,6 +45,13 @@ def leg_truth(robot: Robot, leg: int) -> np.ndarray:
 UNDETERMINED = 0.9
 """A parameter whose certified radius keeps this share of its initial radius
 is reported as not determined by the data."""
+
+
+def platform_plane(points: np.ndarray) -> tuple[np.ndarray, float]:
+    """The least-squares plane ``n·b = offset`` of the platform points (float)."""
+    mean = points.mean(axis=0)
+    n = np.linalg.svd(points - mean)[2][-1]
+    return n, float(n @ mean)
 
 
 def initial_box(robot: Robot, leg: int, radius: float) -> Interval:
@@ -142,10 +150,12 @@ class CalibrationResult:
             if not leg_range[i][0] > 0:
                 leg_range[i][0] = min(1e-9, leg_range[i][1] / 2)
         planarity = max(r0.planarity_tolerance, rd.up1(float(np.max(_plane_distances(plat))) * (1 + 1e-6)))
+        sets = [o.leg_set for o in sorted(self.legs, key=lambda o: o.leg)]
+        whole = len(sets) == len(r0.base_points) and all(s is not None for s in sets)
         return replace(
             r0, name=name or f"{r0.name}_calibrated", base_points=base, base_tolerance=base_tol,
             platform_points=plat, platform_tolerance=plat_tol, leg_offsets=off, leg_offset_tolerance=off_tol,
-            leg_range=leg_range, planarity_tolerance=planarity,
+            leg_range=leg_range, planarity_tolerance=planarity, leg_sets=tuple(sets) if whole else None,
         )
 
     def provenance(self) -> dict[str, Any]:
@@ -231,8 +241,19 @@ def calibrate(robot: Robot, measurements: Measurements, *, radius: float, settin
         raise CalibrationDataError(f"{measurements.source}: no error bounds (errors: position, reading, axis, angle)")
     t0 = time.monotonic()
     outcomes = []
+    plane = platform_plane(robot.platform_points)
     for i in range(robot.base_points.shape[0]) if legs is None else legs:
-        o = calibrate_leg(i, initial_box(robot, i, radius), measurements.boxes(i), settings)
+        boxes = measurements.boxes(i)
+        o = calibrate_leg(i, initial_box(robot, i, radius), boxes, settings)
+        if o.box is not None:
+            t1 = time.monotonic()
+            deadline = None if settings.budget_s is None else t1 + max(0.0, settings.budget_s - o.time_s)
+            o.leg_set = leg_set(o.box, boxes, plane, settings, deadline)
+            if o.leg_set is None:
+                o.box = None  # the rotated step proved the leg inconsistent
+            else:
+                o.box = o.box.intersect(parameter_box(o.leg_set))
+            o.time_s += time.monotonic() - t1
         outcomes.append(o)
         if progress is not None:
             progress(i, o)

@@ -72,6 +72,7 @@ class LegOutcome:
     norms: list[float] = field(default_factory=list)
     volumes: list[float] = field(default_factory=list)
     refined_from: Interval | None = None
+    leg_set: object | None = None  #: the certified affine set (:mod:`.leg_sets`), when computed
 
     @property
     def consistent(self) -> bool:

@@ -17,6 +17,7 @@ import numpy as np
 from .. import rounding as rd
 from .. import yaml12
 from ..errors import ModelError
+from .leg_sets import leg_sets_to_yaml
 from .model import (
     ATTACHMENT_321, N_LEGS, Robot, _DISTANCE_KEYS, _FIRST_LEG_321, _as_finite_scalar, _as_float_array,
     _check_architecture, _describe, _half_widths, _is_real, _string_hint,
@@ -40,6 +41,7 @@ _KEY_TO_FIELD = {
     "platform_tolerance": "platform_tolerance",
     "leg_offset_tolerance": "leg_offset_tolerance",
     "platform_distances": "platform_distances",
+    "leg_sets": "leg_sets",
 }
 _FIELD_TO_KEY = {v: k for k, v in _KEY_TO_FIELD.items()}
 PROVENANCE_KEY = "provenance"
@@ -383,6 +385,8 @@ def to_dict(robot: Robot) -> dict[str, Any]:
         out["platform_tolerance"] = robot.platform_tolerance[rows].tolist()
     if np.any(robot.leg_offset_tolerance != 0.0):
         out["leg_offset_tolerance"] = robot.leg_offset_tolerance.tolist()
+    if robot.leg_sets is not None:
+        out["leg_sets"] = leg_sets_to_yaml(robot.leg_sets)
     if robot.base_joint_axes is not None:
         out["base_joint_axes"] = robot.base_joint_axes.tolist()
         out["base_joint_max_angle"] = robot.base_joint_max_angle

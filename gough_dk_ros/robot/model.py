@@ -44,6 +44,7 @@ import numpy as np
 
 from .. import rounding as rd
 from ..errors import ModelError
+from .leg_sets import LegSet, check_leg_set, leg_sets_from_yaml
 
 __all__ = ["ARCHITECTURES", "ATTACHMENT_321", "COLLINEARITY_RTOL", "DUPLICATE_RTOL", "N_LEGS", "Robot", "canonical_triangle"]
 
@@ -410,6 +411,17 @@ def _zeros63() -> np.ndarray:
     return np.zeros((N_LEGS, 3))
 
 
+def _check_leg_sets(sets: Any, arch: str, dist: np.ndarray | None) -> tuple | None:
+    """``leg_sets`` as a tuple of six validated :class:`~.leg_sets.LegSet`."""
+    if sets is None:
+        return None
+    if arch != "gough" or dist is not None:
+        raise ModelError("leg_sets", "only a Gough-Stewart robot given by platform points has calibrated leg sets")
+    if not isinstance(sets, (list, tuple)) or len(sets) != N_LEGS or not all(isinstance(s, LegSet) for s in sets):
+        return leg_sets_from_yaml(sets)
+    return tuple(check_leg_set(s.centre, s.basis, s.coefficients, f"leg {i + 1}") for i, s in enumerate(sets))
+
+
 @dataclass(frozen=True, eq=False)
 class Robot:
     """A Gough-Stewart platform (planar mobile platform) or a 3-2-1 robot.
@@ -465,6 +477,10 @@ class Robot:
         requires the attachment pattern above and the base frame
         ``x_A1 = y_A1 = z_A1 = y_A2 = z_A2 = z_A3 = 0`` exactly, with zero
         ``base_tolerance`` on those six coordinates.
+    leg_sets : tuple of six :class:`~.leg_sets.LegSet`, or None
+        A calibration's affine set per leg (:mod:`.leg_sets`): the leg's
+        geometry is that set intersected with the tolerance box. ``certify``
+        uses it; every other tool reads the box.
     platform_distances : numpy.ndarray or None, shape (3, 2), default None
         3-2-1 only: ``[lo, hi]`` of ``|b1b2|, |b1b3|, |b2b3|`` (metres), the
         "distance form" of Grandon-Daney-Papegay eq. (2). ``0 < lo <= hi``, and
@@ -493,6 +509,7 @@ class Robot:
     leg_offset_tolerance: np.ndarray = field(default_factory=_zeros6)
     architecture: str = "gough"
     platform_distances: np.ndarray | None = None
+    leg_sets: tuple | None = None
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__  # the dataclass is frozen
@@ -615,6 +632,7 @@ class Robot:
         set_(self, "platform_tolerance", _read_only(plat_tol))
         set_(self, "leg_offset_tolerance", _read_only(offs_tol))
         set_(self, "platform_distances", None if dist is None else _read_only(dist))
+        set_(self, "leg_sets", _check_leg_sets(self.leg_sets, arch, dist))
 
     def _key(self) -> tuple[Any, ...]:
         axes = None if self.base_joint_axes is None else tuple(self.base_joint_axes.ravel().tolist())
@@ -635,6 +653,7 @@ class Robot:
             tuple(self.leg_offset_tolerance.tolist()),
             self.architecture,
             dist_key,
+            None if self.leg_sets is None else tuple(ls.key() for ls in self.leg_sets),
         )
 
     def __reduce__(self) -> tuple[Any, ...]:

@@ -1,0 +1,203 @@
+"""Certify with a calibrated robot: the leg geometry as affine sets.
+
+A calibration (:mod:`gough_dk_ros.calibration.leg_sets`) proves that leg
+``e``'s parameters ``(A_e, b_e, l_e)`` are ``x0_e + T_e c`` with ``c`` in a
+box ``𝐂_e``. Read as boxes, a base height and an offset that the data fix
+only together widen every length by both; read as the set, they widen it by
+their combined effect only. :meth:`~gough_dk_ros.solver.DKSolver.certify`
+uses the set in three steps.
+
+**1. The nominal robot and the widening.** The *centre robot* has the
+centres ``x0_e`` as exact geometry (their platform points lie in one plane
+by construction). Write ``ψ_c(x) = |B_e(x, c) - A_e(c)| - l_e(c)`` for leg
+``e``'s length minus offset at the pose whose centre-robot reference points
+are ``x``, with the true platform point ``B_e = p + R b_e(c)``. By the mean
+value theorem in ``c``,
+
+    ψ_c(x) - ψ_0(x) = ∇_c ψ(x, ξ) c,   ∇_c ψ = u·(R T_b - T_a) - T_l,
+
+``u`` the unit leg vector, ``ξ`` between 0 and ``c``. Over a box ``𝐗`` of
+poses (:func:`widening`), ``|ψ_c - ψ_0| <= W_e = mag(∇_c ψ(𝐗, hull(0, 𝐂)) ·
+𝐂)``. The true lengths solve ``ψ_c = L``, so the centre robot's lengths lie
+within ``W_e`` of them: every true solution in ``𝐗`` is a solution of the
+centre robot with each sensor error widened by ``W_e`` (the centre robot's
+own model residual, for the planar platform, is in its right-hand sides).
+That is an exact-geometry problem: the compiled path decides it, and its
+``none`` and its enclosures hold for the true robot.
+
+**2. Existence for the true robot** (:func:`prove_true_solution`). The
+true system is ``g(x) = r(x)`` with the centre robot's ``g`` and ``r(x) =
+(L + l0 + E(x))²``, ``E = ψ_0 - ψ_c``, and ``r(x)`` lies in the widened
+right-hand sides ``𝐫`` for every ``x`` in a box ``𝐘``. If the Krawczyk
+operator ``K = x~ - C (g(x~) - 𝐫) + (I - C J(𝐘))(𝐘 - x~)`` lies in ``𝐘``,
+the map ``x -> x - C (g(x) - r(x))`` sends ``𝐘`` into ``K`` (mean value
+form of ``g``; ``r(x) ∈ 𝐫``), so it has a fixed point (Brouwer), where
+``g = r``: a true solution, for every geometry in the sets.
+
+**3. Uniqueness for the true robot.** Two true solutions ``x1, x2`` in
+``𝐘`` give ``(J~ - D)(x1 - x2) = 0`` with ``J~ ∈ J(𝐘)`` and ``|D| <= Λ``,
+a bound of ``∂r/∂x`` over ``𝐘`` (coordinate paths stay in the box). ``Λ``
+comes from ``∂E/∂x = (u_0 - u_c)ᵀ ∂B0/∂x - u_cᵀ ∂Δ/∂x``, ``Δ`` the true
+platform point's offset from the centre robot's: ``|u_0 - u_c| <= 2 |v_0 -
+v_c| / |v_0|``, and ``x -> R(x)`` is Lipschitz with the frame's constants
+(:func:`_frame_lipschitz`). When ``||I - C (J(𝐘) ± Λ)||_∞ < 1`` every such
+matrix is regular, so ``x1 = x2``. Every step is rounded outward.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+
+from . import rounding as rd
+from .kinematics import _cross
+from .interval import Interval, matmul, matvec, stack
+from .kinematics import rotation_enclosure
+
+__all__ = ["ball_widening", "centre_robot", "widening", "prove_true_solution"]
+
+
+def centre_robot(robot):
+    """The robot with each leg set's centre as exact geometry (no
+    tolerances, no sets); its platform points lie in their plane."""
+    sets = robot.leg_sets
+    x0 = np.array([s.centre for s in sets])
+    plat = x0[:, 3:6]
+    from .robot.model import _plane_distances
+
+    planarity = max(robot.planarity_tolerance, rd.up1(float(np.max(_plane_distances(plat))) * 2.0 + 1e-15))
+    return replace(robot, name=f"{robot.name}_centre", base_points=x0[:, 0:3], platform_points=plat,
+                   leg_offsets=x0[:, 6], base_tolerance=np.zeros((6, 3)), platform_tolerance=np.zeros((6, 3)),
+                   leg_offset_tolerance=np.zeros(6), planarity_tolerance=planarity, leg_sets=None)
+
+
+def _set_terms(s):
+    """``(T_a, T_b, T_l, 𝐂, hull(0, 𝐂))`` of one leg set, as intervals."""
+    t = Interval(s.basis)
+    c = s.coefficient_box()
+    xi = Interval._raw(np.minimum(c.lo, 0.0), np.maximum(c.hi, 0.0))
+    return t[0:3], t[3:6], t[6], c, xi
+
+
+def widening(robot, rot: Interval, base: Interval) -> np.ndarray:
+    """``W`` (6,): a bound of ``|ψ_c - ψ_0|`` over a set of poses and every
+    geometry in the sets (module docstring, step 1), where the true platform
+    point of leg ``e`` is ``base[e] + R b_e(c)`` with ``R`` in ``rot`` (3, 3)
+    and ``base`` (6, 3) (the position, for a ball of rigid poses). inf where
+    it cannot be bounded."""
+    out = np.empty(6)
+    for e, s in enumerate(robot.leg_sets):
+        ta, tb, tl, c, xi = _set_terms(s)
+        x = Interval(s.centre) + matvec(Interval(s.basis), xi)  # the parameters over hull(0, C)
+        v = base[e] + matvec(rot, x[3:6]) - x[0:3]
+        u = v / v.norm()
+        g = matvec(ta.T, u) * -1.0 + matvec(matmul(rot, tb).T, u) - tl  # (7,) ∇_c ψ
+        out[e] = float(np.max((g * c).sum().mag()))
+    out = rd.up(out)
+    return np.where(np.isfinite(out), out, np.inf)
+
+
+def ball_widening(robot, center, lin: float, ang: float) -> np.ndarray:
+    """:func:`widening` over the ball: positions within ``lin`` of the
+    centre's (a box), rotations within ``ang`` of its (``|R - R_c|`` entries
+    at most ``2 sin(ang / 2) <= ang``)."""
+    rc = rotation_enclosure(center.orientation)
+    rot = Interval._raw(rd.down(rc.lo - ang), rd.up(rc.hi + ang))
+    pos = Interval._raw(rd.down(center.position - lin), rd.up(center.position + lin))
+    return widening(robot, rot, stack([pos] * 6))
+
+
+def _skew(w: Interval) -> Interval:
+    """``[w]×`` (3, 3) of a box ``w`` (3,)."""
+    z = w[0] * 0.0
+    return stack([stack([z, -w[2], w[1]]), stack([w[2], z, -w[0]]), stack([-w[1], w[0], z])])
+
+
+def _series(theta2: float, lead: float, second: float) -> Interval:
+    """``[lead - second θ², lead]``: an alternating series with decreasing
+    terms (θ² <= 1), as ``sin θ / θ = 1 - θ²/6 + …``."""
+    return Interval._raw(np.array(rd.down1(lead - rd.mul_up(second, theta2))), np.array(lead))
+
+
+def _rotation_terms(w: Interval) -> tuple[Interval, Interval]:
+    """Enclosures of ``exp([ω]×)`` and of its left Jacobian ``J_l(ω)`` (with
+    ``d(exp([ω]×) z)/dω = -[exp([ω]×) z]× J_l(ω)``) over the box ``w``:
+    ``exp = I + (sin θ/θ) S + ((1 - cos θ)/θ²) S²``, ``J_l = I + ((1 - cos
+    θ)/θ²) S + ((θ - sin θ)/θ³) S²``, ``S = [ω]×``, ``θ = |ω|``."""
+    t2 = float(rd.up1(float(w.sqr().sum().hi)))
+    s = _skew(w)
+    s2 = matmul(s, s)
+    eye = Interval(np.eye(3))
+    a1, a2, b2 = _series(t2, 1.0, 1.0 / 6.0 + 1e-16), _series(t2, 0.5, 1.0 / 24.0 + 1e-16), _series(t2, 1.0 / 6.0 + 1e-16, 1.0 / 120.0 + 1e-16)
+    return eye + s * a1 + s2 * a2, eye + s * a2 + s2 * b2
+
+
+def _true_system(robot, rot0: Interval, p: Interval, w: Interval, readings: np.ndarray, errors: np.ndarray,
+                 point: bool) -> tuple[Interval, Interval]:
+    """``f`` (6,) and its Jacobian (6, 6) in ``y = (p, ω)`` for the pose
+    ``(p, exp([ω]×) R0)``, over every geometry in the sets and every length
+    in the error box: ``f_e = |v_e|² - (r_e + l_e(c))²``, ``v_e = p + R b_e(c)
+    - A_e(c)``, ``∂f_e/∂p = 2 v_e``, ``∂f_e/∂ω = -2 ((p - A_e) × R b_e)ᵀ J_l``.
+    ``point``: ``(p, ω)`` is a point; ``f`` is then the centred form in ``c``
+    (``∇_c f = 2 v·(R T_b - T_a) - 2 (r + l) T_l``)."""
+    ex, jl = _rotation_terms(w)
+    rot = matmul(ex, rot0)
+    length = Interval._raw(rd.down(readings - errors), rd.up(readings + errors))
+    f, jac = [], []
+    for e, s in enumerate(robot.leg_sets):
+        ta, tb, tl, c, xi = _set_terms(s)
+        x = Interval(s.centre) + matvec(Interval(s.basis), xi)
+        rb = matvec(rot, x[3:6])
+        v = p + rb - x[0:3]
+        rho = length[e] + x[6]
+        jac.append(stack([v * 2.0, matvec(jl.T, _cross(p - x[0:3], rb)) * -2.0]).reshape(6))
+        if point:
+            x0 = Interval(s.centre)
+            v0 = p + matvec(rot, x0[3:6]) - x0[0:3]
+            grad = matvec(matmul(rot, tb).T - ta.T, v) * 2.0 - tl * (rho * 2.0)
+            f.append(v0.sqr().sum() - (length[e] + x0[6]).sqr() + (grad * c).sum())
+        else:
+            f.append(v.sqr().sum() - rho.sqr())
+    return stack(f), stack(jac)
+
+
+def prove_true_solution(robot, readings: np.ndarray, errors: np.ndarray, pose0, p: Interval, w: Interval,
+                        steps: int = 8) -> tuple[Interval, Interval] | None:
+    """Prove that the pose box ``(p, ω)`` (3,) + (3,) around ``pose0``'s
+    rotation (the pose ``(p, exp([ω]×) R0)``) holds exactly one pose of the
+    true robot, for every geometry in the leg sets and every length in the
+    error box (module docstring, step 2). Returns the enclosure ``(p, ω)``
+    of that pose, inside the box, or None when not proved.
+
+    Krawczyk's operator ``K = y~ - C f(y~) + (I - C J(𝐘))(𝐘 - y~)``: every
+    zero in ``𝐘`` lies in ``K ∩ 𝐘`` (so the box is replaced by it), and ``K
+    ⊂ int 𝐘`` proves one zero and only one, for each geometry and lengths
+    (Neumaier, *Interval methods for systems of equations*, Th. 5.1.8;
+    ``J(𝐘)`` holds the Jacobians of every such system)."""
+    rot0 = rotation_enclosure(pose0.orientation)
+    eye = Interval(np.eye(6))
+    e = np.asarray(errors, float)
+    box = Interval._raw(np.concatenate([p.lo, w.lo]), np.concatenate([p.hi, w.hi]))
+    with np.errstate(all="ignore"):
+        for _ in range(steps):
+            if not float(box[3:6].sqr().sum().hi) < 0.25:
+                return None  # the series bounds need θ <= 1; the balls here are far smaller
+            _, jac = _true_system(robot, rot0, box[0:3], box[3:6], readings, e, point=False)
+            yt = box.mid()
+            ft, _ = _true_system(robot, rot0, Interval(yt[0:3]), Interval(yt[3:6]), readings, e, point=True)
+            try:
+                c = np.linalg.inv(jac.mid())
+            except np.linalg.LinAlgError:
+                return None
+            if not (np.isfinite(c).all() and np.isfinite(jac.lo).all() and np.isfinite(jac.hi).all()):
+                return None
+            cp = Interval(c)
+            k = Interval(yt) - matvec(cp, ft) + matvec(eye - matmul(cp, jac), box - Interval(yt))
+            if bool(k.interior(box).all()):
+                return k[0:3], k[3:6]
+            box = k.intersect(box)
+            if box.is_empty().any():
+                return None
+    return None

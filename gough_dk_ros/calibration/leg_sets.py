@@ -1,0 +1,164 @@
+"""What the data determine of one leg: a certified affine set, not a box.
+
+Daney, Papegay and Neumaier §IV run the parametric interval Newton on the
+seven parameters ``x = (a, b, l)`` themselves, and the result is a box. On a
+nearly vertical leg the data fix a combination of the base height ``a_z``
+and the offset ``l`` (moving ``A`` along the leg by ``s`` and ``l`` by
+``-s`` leaves every length almost unchanged) but not each alone: the box
+keeps both at their initial width, and a tracker that reads the box sees
+both whole.
+
+The same operator in rotated coordinates keeps what the data fix. With a
+centre ``x0`` and an orthogonal basis ``T`` whose columns are the right
+singular vectors of the leg's sensitivities (the best-determined direction
+first), every parameter vector is ``x = x0 + T c``, and the Newton step of
+:mod:`.newton` runs on the coefficients ``c``:
+
+    f(x) - f(x~) = S (x - x~) = (S T)(c - c~) + S e,    e = x0 + T c~ - x~,
+
+with ``S`` the slope matrix of :func:`~.model.slope` over a box holding
+``x0 + T 𝐜``, ``x~`` the float value of ``x0 + T c~`` and ``e`` its
+rounding (enclosed). The polyhedron of §IV-B, in ``c``, gives each
+coefficient's bounds by the same rigorous LPs. The well-determined
+coefficients shrink to the data's precision; the badly determined one
+keeps its width, and the tracker's enclosures
+(:mod:`gough_dk_ros.leg_sets`) see it only through its tiny effect on the
+lengths.
+
+The centre is a float least-squares fit whose platform point lies in the
+initial robot's platform plane (so that the tracker's nominal robot is
+planar); it need not lie in the set. What is certified is unchanged: every
+parameter vector in the initial box that fits every measurement within its
+error bounds is ``x0 + T c`` with ``c`` in the coefficient box.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from .. import rounding as rd
+from ..interval import Interval, matmul, matvec
+from ..robot.leg_sets import LegSet
+from .model import MeasurementBoxes, N_PARAMS, residual, slope
+from .newton import NewtonSettings, _norm1
+from .safe_lp import box_bounds
+
+__all__ = ["leg_set", "coefficients_of_box", "parameter_box"]
+
+
+def parameter_box(s: LegSet) -> Interval:
+    """An enclosure (7,) of ``x0 + T c`` over the coefficient box."""
+    return Interval(s.centre) + matvec(Interval(s.basis), s.coefficient_box())
+
+
+def coefficients_of_box(box: Interval, centre: np.ndarray, basis: np.ndarray) -> Interval:
+    """An enclosure of every ``c`` with ``centre + basis c`` in ``box``.
+
+    ``T c = d`` gives ``c = Tᵀ d + (I - Tᵀ T) c``; with ``η = ||I - Tᵀ T||_∞
+    < 1``, ``||c||_∞ <= ||Tᵀ d||_∞ / (1 - η)``, so ``c`` lies in ``Tᵀ 𝐝 +
+    (I - Tᵀ T)[-β, β]`` (every operation outward)."""
+    t = Interval(basis)
+    d = box - Interval(centre)
+    td = matvec(t.T, d)
+    err = Interval(np.eye(N_PARAMS)) - matmul(t.T, t)
+    eta = float(np.max(rd.upper_bound(err.mag(), axis=1)))
+    if not eta < 0.5:
+        raise ValueError("the basis is not orthogonal")
+    beta = rd.div_up(float(np.max(td.mag())), rd.down1(1.0 - eta))
+    return td + matvec(err, Interval(np.full(N_PARAMS, -beta), np.full(N_PARAMS, beta)))
+
+
+def _step(cbox: Interval, s: LegSet, xbox: Interval, m: MeasurementBoxes) -> Interval | None:
+    """``𝐜 ∩ N(𝐜)``, the Newton step of §IV in the coefficients (module
+    docstring), or None when proved empty. ``xbox`` holds every ``x0 + T c``
+    that fits (the leg's box result)."""
+    t = Interval(s.basis)
+    c_mid = cbox.mid()
+    span = (Interval(s.centre) + matvec(t, cbox)).intersect(xbox)
+    if span.is_empty().any():
+        return None
+    x_exact = Interval(s.centre) + matvec(t, Interval(c_mid))
+    x_t = x_exact.mid()
+    e = x_exact - x_t  # x0 + T c~ - x~, the rounding of the centre
+    f = residual(x_t, m)
+    sl = slope(span, x_t, m)
+    a = matmul(sl, t)
+    d = cbox - c_mid
+    se = matvec(sl, e)
+    g = f + se + matvec(a, d)
+    if ((g.lo > 0) | (g.hi < 0)).any():
+        return None
+    a0 = a.mid()
+    r = -f - se - matvec(a - a0, d)
+    new_d = box_bounds(np.vstack([a0, -a0]), np.concatenate([r.hi, -r.lo]), d)
+    if new_d is None:
+        return None
+    out = (new_d + c_mid).intersect(cbox)
+    return None if out.is_empty().any() else out
+
+
+def _centre(xbox: Interval, m: MeasurementBoxes, plane: tuple[np.ndarray, float]) -> np.ndarray:
+    """A float least-squares fit of the seven parameters, from the box's
+    midpoint, with the platform point then moved into ``plane`` (normal,
+    offset) and ``a``, ``l`` refitted (a hint: the proofs never assume it)."""
+    from scipy.optimize import least_squares
+
+    mid = m.mid()
+    pos, q, reads = mid.position.mid(), mid.rodrigues.mid(), mid.reading.mid()
+    s = 1.0 + (q * q).sum(1)
+    rot = np.empty((len(q), 3, 3))
+    q1, q2, q3 = q[:, 0], q[:, 1], q[:, 2]
+    rot[:, 0] = np.stack([1 + q1 * q1 - q2 * q2 - q3 * q3, 2 * (q1 * q2 - q3), 2 * (q1 * q3 + q2)], -1)
+    rot[:, 1] = np.stack([2 * (q1 * q2 + q3), 1 - q1 * q1 + q2 * q2 - q3 * q3, 2 * (q2 * q3 - q1)], -1)
+    rot[:, 2] = np.stack([2 * (q1 * q3 - q2), 2 * (q2 * q3 + q1), 1 - q1 * q1 - q2 * q2 + q3 * q3], -1)
+    rot /= s[:, None, None]
+
+    def res(v, b=None):
+        b = v[3:6] if b is None else b
+        a, l = (v[0:3], v[-1])
+        return np.linalg.norm(pos + rot @ b - a, axis=1) - (reads + l)
+
+    with np.errstate(all="ignore"):
+        x = least_squares(res, xbox.mid(), x_scale=1e-3).x
+        n, off = plane
+        b = x[3:6] - (float(n @ x[3:6]) - off) * n
+        al = least_squares(lambda v: res(v, b), np.concatenate([x[0:3], [x[6]]]), x_scale=1e-3).x
+    out = np.concatenate([al[0:3], b, al[3:4]])
+    return out if np.isfinite(out).all() else xbox.mid()
+
+
+def _basis(x: np.ndarray, m: MeasurementBoxes) -> np.ndarray:
+    """Orthogonal ``T``: the right singular vectors of the length-form
+    sensitivities ``∂|P + R b - a| / ∂x`` at ``x`` (rows of the slope over
+    ``2 (L + l)``), best-determined first."""
+    mid = m.mid()
+    s = slope(Interval(x), x, mid).mid() / (2.0 * (mid.reading.mid() + x[6]))[:, None]
+    _, _, vt = np.linalg.svd(s)
+    return np.ascontiguousarray(vt.T)
+
+
+def leg_set(xbox: Interval, m: MeasurementBoxes, plane: tuple[np.ndarray, float], settings: NewtonSettings,
+            deadline: float | None) -> LegSet | None:
+    """The certified affine set of the leg whose parameters (within the
+    initial box) lie in ``xbox``: the Newton of §IV in rotated coordinates
+    (module docstring), iterated to §IV-A's stop criterion. None when the
+    step proves the leg inconsistent (the box result then already is)."""
+    x0 = _centre(xbox, m, plane)
+    t = _basis(x0, m)
+    s = LegSet(x0, t, np.zeros((N_PARAMS, 2)))
+    cbox = coefficients_of_box(xbox, x0, t)
+    prev = _norm1(cbox)
+    for _ in range(settings.max_iterations):
+        if deadline is not None and time.monotonic() >= deadline:
+            break
+        new = _step(cbox, s, xbox, m)
+        if new is None:
+            return None
+        cbox = new
+        now = _norm1(cbox)
+        if prev - now < settings.delta:
+            break
+        prev = now
+    return LegSet(x0, t, np.column_stack([cbox.lo, cbox.hi]))
