@@ -92,11 +92,38 @@ def widening(robot, rot: Interval, base: Interval) -> np.ndarray:
         ta, tb, tl, c, xi = _set_terms(s)
         x = Interval(s.centre) + matvec(Interval(s.basis), xi)  # the parameters over hull(0, C)
         v = base[e] + matvec(rot, x[3:6]) - x[0:3]
-        u = v / v.norm()
-        g = matvec(ta.T, u) * -1.0 + matvec(matmul(rot, tb).T, u) - tl  # (7,) ∇_c ψ
+        m = matmul(rot, tb) - ta  # (3, 7): ∂(B - A)/∂c
+        g = _unit_dot(v, m) - tl  # (7,) ∇_c ψ
         out[e] = float(np.max((g * c).sum().mag()))
     out = rd.up(out)
     return np.where(np.isfinite(out), out, np.inf)
+
+
+def _unit_dot(v: Interval, m: Interval) -> Interval:
+    """``(v / |v|) · m_j`` (7,) over the boxes ``v`` (3,) and ``m`` (3, 7),
+    without the loss of ``v / |v|`` on a box: with a float ``n`` near ``v``'s
+    direction and ``m_j = μ_j n + m⊥_j`` (any float ``μ_j``),
+
+        (v · m_j) / |v| = μ_j (|n| - |v × n|² / (|v| (|v| |n| + v · n))) + (v · m⊥_j) / |v|
+
+    (Lagrange's identity ``|v|²|n|² - (v·n)² = |v × n|²``): the first term's
+    width is second order in the spread of directions. Intersected with the
+    plain evaluation; both hold every value."""
+    plain = matvec(m.T, v / v.norm())
+    n = v.mid()
+    n = n / np.linalg.norm(n)
+    if not np.isfinite(n).all():
+        return plain
+    ni = Interval(n)
+    norm_v, norm_n = v.norm(), ni.norm()
+    vn = (v * ni).sum()
+    den = norm_v * (norm_v * norm_n + vn)
+    if not float(den.lo) > 0:
+        return plain
+    cos_term = norm_n - _cross(v, ni).sqr().sum() / den
+    mu = m.mid().T @ n  # (7,) floats
+    perp = m - ni[:, None] * Interval(mu)[None, :]
+    return (Interval(mu) * cos_term + matvec(perp.T, v) / norm_v).intersect(plain)
 
 
 def ball_widening(robot, center, lin: float, ang: float) -> np.ndarray:
