@@ -47,6 +47,7 @@ matrix is regular, so ``x1 = x2``. Every step is rounded outward.
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import replace
 
 import numpy as np
@@ -56,7 +57,7 @@ from .kinematics import _cross
 from .interval import Interval, matmul, matvec, stack
 from .kinematics import rotation_enclosure
 
-__all__ = ["ball_widening", "centre_robot", "widening", "prove_true_solution"]
+__all__ = ["ball_widening", "centre_robot", "widening", "prove_in_ball", "prove_true_solution"]
 
 
 def centre_robot(robot):
@@ -191,40 +192,126 @@ def _true_system(robot, rot0: Interval, p: Interval, w: Interval, readings: np.n
 
 
 def prove_true_solution(robot, readings: np.ndarray, errors: np.ndarray, pose0, p: Interval, w: Interval,
-                        steps: int = 8) -> tuple[Interval, Interval] | None:
+                        deadline: float = math.inf, shrink: int = 12, inflate: int = 6) -> tuple[Interval, Interval] | None:
     """Prove that the pose box ``(p, ω)`` (3,) + (3,) around ``pose0``'s
     rotation (the pose ``(p, exp([ω]×) R0)``) holds exactly one pose of the
     true robot, for every geometry in the leg sets and every length in the
-    error box (module docstring, step 2). Returns the enclosure ``(p, ω)``
-    of that pose, inside the box, or None when not proved.
+    error box (module docstring, step 2). Returns an enclosure ``(p, ω)`` of
+    that pose, or None when not proved.
 
     Krawczyk's operator ``K = y~ - C f(y~) + (I - C J(𝐘))(𝐘 - y~)``: every
-    zero in ``𝐘`` lies in ``K ∩ 𝐘`` (so the box is replaced by it), and ``K
-    ⊂ int 𝐘`` proves one zero and only one, for each geometry and lengths
-    (Neumaier, *Interval methods for systems of equations*, Th. 5.1.8;
-    ``J(𝐘)`` holds the Jacobians of every such system)."""
+    zero in ``𝐘`` lies in ``K``, and ``K ⊂ int 𝐘`` proves one zero and only
+    one in ``𝐘``, for each geometry and lengths (Neumaier, *Interval methods
+    for systems of equations*, Th. 5.1.8; ``J(𝐘)`` holds the Jacobians of
+    every such system). First ``𝐘 <- K ∩ 𝐘`` (which keeps every zero of the
+    given box), then, if that stalls, ε-inflation ``𝐘 <- hull(𝐘, K ± 10 %)``
+    (which still holds the given box's zeros)."""
     rot0 = rotation_enclosure(pose0.orientation)
     eye = Interval(np.eye(6))
     e = np.asarray(errors, float)
     box = Interval._raw(np.concatenate([p.lo, w.lo]), np.concatenate([p.hi, w.hi]))
+
+    def krawczyk(y: Interval) -> Interval | None:
+        if not float(y[3:6].sqr().sum().hi) < 0.25:
+            return None  # the series bounds need θ <= 1; the balls here are far smaller
+        _, jac = _true_system(robot, rot0, y[0:3], y[3:6], readings, e, point=False)
+        yt = y.mid()
+        ft, _ = _true_system(robot, rot0, Interval(yt[0:3]), Interval(yt[3:6]), readings, e, point=True)
+        if not (np.isfinite(jac.lo).all() and np.isfinite(jac.hi).all() and np.isfinite(ft.lo).all() and np.isfinite(ft.hi).all()):
+            return None
+        try:
+            c = np.linalg.inv(jac.mid())
+        except np.linalg.LinAlgError:
+            return None
+        if not np.isfinite(c).all():
+            return None
+        cp = Interval(c)
+        return Interval(yt) - matvec(cp, ft) + matvec(eye - matmul(cp, jac), y - Interval(yt))
+
     with np.errstate(all="ignore"):
-        for _ in range(steps):
-            if not float(box[3:6].sqr().sum().hi) < 0.25:
-                return None  # the series bounds need θ <= 1; the balls here are far smaller
-            _, jac = _true_system(robot, rot0, box[0:3], box[3:6], readings, e, point=False)
-            yt = box.mid()
-            ft, _ = _true_system(robot, rot0, Interval(yt[0:3]), Interval(yt[3:6]), readings, e, point=True)
-            try:
-                c = np.linalg.inv(jac.mid())
-            except np.linalg.LinAlgError:
-                return None
-            if not (np.isfinite(c).all() and np.isfinite(jac.lo).all() and np.isfinite(jac.hi).all()):
-                return None
-            cp = Interval(c)
-            k = Interval(yt) - matvec(cp, ft) + matvec(eye - matmul(cp, jac), box - Interval(yt))
-            if bool(k.interior(box).all()):
-                return k[0:3], k[3:6]
-            box = k.intersect(box)
-            if box.is_empty().any():
-                return None
+        for phase, steps in (("shrink", shrink), ("inflate", inflate)):
+            for _ in range(steps):
+                if time.perf_counter() > deadline:
+                    return None
+                k = krawczyk(box)
+                if k is None:
+                    return None
+                if bool(k.interior(box).all()):
+                    return k[0:3], k[3:6]
+                if phase == "shrink":
+                    new = k.intersect(box)
+                    if new.is_empty().any():
+                        return None  # no true pose in the box
+                    if (new.rad() > 0.98 * box.rad()).all():
+                        box = new
+                        break  # stalled
+                    box = new
+                else:
+                    grow = rd.up(rd.mul_up(0.1, k.rad()) + 1e-15)
+                    box = box.hull(Interval._raw(rd.down(k.lo - grow), rd.up(k.hi + grow)))
     return None
+
+
+def _regular(jac: Interval) -> bool:
+    """Every matrix in ``jac`` is nonsingular: with ``C = mid(jac)^-1`` and
+    ``A >= |I - C jac|``, a vector ``z > 0`` with ``A z < z`` proves
+    ``ρ(A) < 1`` (Perron-Frobenius), so ``C M = I - (I - C M)`` is regular
+    for every ``M`` in ``jac`` (Neumaier, Th. 4.1.3)."""
+    try:
+        c = np.linalg.inv(jac.mid())
+    except np.linalg.LinAlgError:
+        return False
+    if not np.isfinite(c).all():
+        return False
+    n = jac.shape[0]
+    a = (Interval(np.eye(n)) - matmul(Interval(c), jac)).mag()
+    if not np.isfinite(a).all():
+        return False
+    z = np.ones(n)
+    for _ in range(30):  # towards the Perron vector (a float guess; the test below is rigorous)
+        z = a @ z + 1e-6 * z.max()
+        z = z / z.max()
+    az = rd.upper_bound(rd.mul_up(a, z[None, :]), axis=1)
+    return bool((az < z).all())
+
+
+def _newton(robot, rot0: Interval, readings: np.ndarray, errors: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Float Newton steps on the true system at its midpoints (an estimate only)."""
+    for _ in range(6):
+        f, j = _true_system(robot, rot0, Interval(y[0:3]), Interval(y[3:6]), readings, errors, point=False)
+        try:
+            y = y - np.linalg.solve(j.mid(), f.mid())
+        except np.linalg.LinAlgError:
+            break
+    return y
+
+
+def prove_in_ball(robot, readings: np.ndarray, errors: np.ndarray, center, lin: float, ang: float,
+                  deadline: float = math.inf) -> tuple[Interval, Interval] | None:
+    """Exactly one true pose in the ball, for every geometry in the sets and
+    length in the error box: one zero in a small box around a Newton
+    estimate (ε-inflation of :func:`prove_true_solution`), and a regular
+    Jacobian over the ball's box ``(p ± lin, ω ∈ [-ang, ang]³)`` (so ``f``
+    is one-to-one there: ``f(y1) - f(y2) = J~ (y1 - y2)`` with ``J~`` in the
+    box's Jacobian, which is convex). Returns the zero's enclosure ``(p,
+    ω)`` around ``center``'s rotation, or None; the caller checks that it
+    lies in the ball."""
+    if not ang < 0.5:
+        return None
+    rot0 = rotation_enclosure(center.orientation)
+    e = np.asarray(errors, float)
+    with np.errstate(all="ignore"):
+        pos = Interval._raw(rd.down(center.position - lin), rd.up(center.position + lin))
+        w = Interval._raw(np.full(3, -ang), np.full(3, ang))
+        _, jac = _true_system(robot, rot0, pos, w, readings, e, point=False)
+        if not _regular(jac):
+            return None
+        y = _newton(robot, rot0, readings, e, np.concatenate([center.position, np.zeros(3)]))
+        if not np.isfinite(y).all():
+            return None
+        r = np.full(6, 1e-9)
+        start = Interval._raw(rd.down(y - r), rd.up(y + r))
+        got = prove_true_solution(robot, readings, e, center, start[0:3], start[3:6], deadline, shrink=0, inflate=12)
+    if got is None or not (got[0].subset(pos).all() and got[1].subset(w).all()):
+        return None
+    return got

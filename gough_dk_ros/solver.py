@@ -16,15 +16,15 @@ import numpy as np
 
 from . import native
 from . import rounding as rd
-from .calibrated import ball_widening, centre_robot, prove_true_solution
+from .calibrated import ball_widening, centre_robot, prove_in_ball, prove_true_solution
 from .contractors import LinearFilter
 from .errors import InputError
 from .fastpath import Ball, Decision, ball_relation, certify_fast_path, leg_out_of_range, solution_of
 from .formulation import Formulation, check_lengths
 from .interval import Interval
-from .kinematics import Pose, cos_enclosure, make_pose
+from .kinematics import Pose, cos_enclosure, make_pose, rotation_enclosure
 from .native.fastpath import CompiledFastPath, compiled_fast_path
-from .results import CertifyResult, Proof, RegionStatus, RegionsResult, Solution, SolutionRegion, SolveAllResult, Verdict
+from .results import Certificate, CertifyResult, Proof, RegionStatus, RegionsResult, Solution, SolutionRegion, SolveAllResult, Verdict
 from .robot import Robot, default_robot
 from .regions import DEFAULT_REGION_PRECISION, Region, continuation_proof, prove_isolated, solution_regions, tighten_region
 from .search import Found, SearchSettings, branch_and_prune, check_consistency
@@ -176,10 +176,11 @@ class DKSolver:
             with np.errstate(all="ignore"):  # the interval layer handles inf and 0 * inf
                 fp = certify_fast_path(self.form, r, e, center, lin, ang, self._krawczyk_steps)
 
-        def done(status, found, reason, proofs, boxes=0, complete=True, timed_out=False):
+        def done(status, found, reason, proofs, boxes=0, complete=True, timed_out=False, candidates=()):
             """found: certified solutions, as Found or as their Solution (already computed)."""
             sols = tuple(f if isinstance(f, Solution) else solution_of(self.form, f, rhs) for f in found)
-            return CertifyResult(status, sols, reason, tuple(proofs), time.perf_counter() - t0, boxes, complete, timed_out)
+            return CertifyResult(status, sols, reason, tuple(proofs), time.perf_counter() - t0, boxes, complete, timed_out,
+                                 candidates)
 
         if fp.decision is Decision.LEG_RANGE:
             return done(Verdict.NONE, [], self.out_of_range(r, e), [Proof.LEG_RANGE])
@@ -227,26 +228,51 @@ class DKSolver:
         if first.status is Verdict.MULTIPLE:
             return result(first, Verdict.UNDECIDED, f"the centre robot has {len(first.solutions)} solutions in the ball, "
                           f"which is not proved {sets}", ())
-        if first.status is not Verdict.UNIQUE:
+        if first.status is Verdict.UNIQUE:
+            sol = first.solutions[0]
+            pose0, pb, t = sol.pose, np.asarray(sol.position_bounds), float(sol.orientation_bound)
+        elif first.status is Verdict.UNDECIDED and not first.timed_out:
+            return self._sets_in_ball(first, r, e, center, lin, ang, t0, budget, result)
+        else:
             return result(first)
-        sol = first.solutions[0]
-        # every true solution in the ball lies in sol's bounds: prove one there, for the true robot
-        pb = np.asarray(sol.position_bounds)
-        h = rd.up(rd.mul_up(0.1, pb[:, 1] - pb[:, 0]) + 1e-9)
-        t = min(0.5, rd.up1(rd.mul_up(1.1, float(sol.orientation_bound)) + 1e-9))
-        got = prove_true_solution(self.robot, r, e, sol.pose, Interval._raw(rd.down(pb[:, 0] - h), rd.up(pb[:, 1] + h)),
-                                  Interval._raw(np.full(3, -t), np.full(3, t)))
+        # every true solution in the ball lies in these bounds: prove one there, for the true robot
+        h = rd.up(rd.mul_up(0.1 if sol is not None else 0.0, pb[:, 1] - pb[:, 0]) + 1e-9)
+        t = min(0.5, rd.up1(rd.mul_up(1.1 if sol is not None else 1.0, t) + 1e-9))
+        got = prove_true_solution(self.robot, r, e, pose0, Interval._raw(rd.down(pb[:, 0] - h), rd.up(pb[:, 1] + h)),
+                                  Interval._raw(np.full(3, -t), np.full(3, t)), deadline=t0 + budget)
         if got is None:
-            return result(first, Verdict.UNDECIDED, f"the centre robot's solution is not proved {sets}", ())
+            return self._sets_in_ball(first, r, e, center, lin, ang, t0, budget, result)
         pos, w = got
         bound = float(rd.sqrt_up(float(w.sqr().sum().hi)))  # the angle of exp([w]x) is |w|
-        tight = Solution(sol.pose, sol.bpoints,
-                         np.column_stack([np.maximum(pos.lo, pb[:, 0]), np.minimum(pos.hi, pb[:, 1])]),
+        tight = Solution(pose0, sol.bpoints, np.column_stack([np.maximum(pos.lo, pb[:, 0]), np.minimum(pos.hi, pb[:, 1])]),
                          min(bound, float(sol.orientation_bound)), sol.certificate)
-        if ball_relation(c.form, Solution(sol.pose, sol.bpoints, np.column_stack([pos.lo, pos.hi]), bound, sol.certificate),
+        if ball_relation(c.form, Solution(pose0, sol.bpoints, np.column_stack([pos.lo, pos.hi]), bound, sol.certificate),
                          center, lin, ang) is not Ball.INSIDE:
             return result(first, Verdict.UNDECIDED, f"the solution, proved {sets}, is not proved inside the ball", ())
-        return result(first, reason=f"one solution {sets}, and its uniqueness region covers the ball", sols=(tight,))
+        return CertifyResult(Verdict.UNIQUE, (tight,), f"one solution {sets}, and the rest of the ball excluded",
+                             first.proofs + (Proof.KRAWCZYK,), time.perf_counter() - t0, first.boxes, True)
+
+    def _sets_in_ball(self, first: CertifyResult, r, e, center: Pose, lin: float, ang: float, t0: float, budget: float,
+                      result) -> CertifyResult:
+        """The leg sets' proof on the ball itself (:func:`~.calibrated.prove_in_ball`),
+        when the centre robot did not decide it."""
+        sets = "for every geometry in the calibrated leg sets"
+        got = prove_in_ball(self.robot, r, e, center, lin, ang, deadline=t0 + budget)
+        if got is None:
+            timed_out = time.perf_counter() > t0 + budget
+            reason = f"time budget of {budget:g} s exhausted" if timed_out else f"{first.reason}; not proved {sets} either"
+            return CertifyResult(Verdict.UNDECIDED, (), reason, first.proofs, time.perf_counter() - t0, first.boxes, False,
+                                 timed_out or first.timed_out)
+        pos, w = got
+        bound = float(rd.sqrt_up(float(w.sqr().sum().hi)))
+        u = self._centre.form.x_box_of_pose(center, rd.up1(float(np.linalg.norm(np.maximum(np.abs(pos.lo - center.position),
+                                                                                         np.abs(pos.hi - center.position))))), bound)
+        sol = Solution(center, u.reshape(3, 3), np.column_stack([pos.lo, pos.hi]), bound,
+                       Certificate(u, u, Proof.KRAWCZYK, Proof.KRAWCZYK))
+        if ball_relation(self._centre.form, sol, center, lin, ang) is not Ball.INSIDE:
+            return result(first, Verdict.UNDECIDED, f"the solution, proved {sets}, is not proved inside the ball", ())
+        return CertifyResult(Verdict.UNIQUE, (sol,), f"one solution {sets}: regular Jacobian over the ball, one member "
+                             "certified", first.proofs + (Proof.KRAWCZYK,), time.perf_counter() - t0, first.boxes, True)
 
     def _in_ball(self, found: Found, rhs: Interval, box: Interval,
                  ball: tuple[Pose, float, float]) -> tuple[Ball, Solution | None]:
@@ -307,7 +333,9 @@ class DKSolver:
             reason = f"{len(out.unproved)} solution region(s) whose existence is not provable {where}"
         else:
             reason = f"{out.n_unresolved} boxes unresolved at the minimum width (near a singularity)"
-        return done(Verdict.UNDECIDED, [], reason, proofs, out.boxes, False, timed_out)
+        rest_excluded = not (out.unresolved or timed_out or out.ambiguous or straddle or inside)
+        candidates = tuple(r for u in out.unproved for r in u.regions) if rest_excluded else ()
+        return done(Verdict.UNDECIDED, [], reason, proofs, out.boxes, False, timed_out, candidates)
 
     def _by_continuation(self, rhs: Interval, box: Interval, out, inside, straddle,
                          deadline: float = math.inf) -> tuple[Found | None, bool]:

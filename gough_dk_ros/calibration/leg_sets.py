@@ -41,7 +41,7 @@ import numpy as np
 from .. import rounding as rd
 from ..interval import Interval, matmul, matvec
 from ..robot.leg_sets import LegSet
-from .model import MeasurementBoxes, N_PARAMS, residual, slope
+from .model import MeasurementBoxes, N_PARAMS, residual, rotation, slope
 from .newton import NewtonSettings, _norm1
 from .safe_lp import box_bounds
 
@@ -70,10 +70,43 @@ def coefficients_of_box(box: Interval, centre: np.ndarray, basis: np.ndarray) ->
     return td + matvec(err, Interval(np.full(N_PARAMS, -beta), np.full(N_PARAMS, beta)))
 
 
+def _quadratic(t: Interval, m: MeasurementBoxes, d: Interval) -> Interval:
+    """``q_k(δ) = (T δ)ᵀ H_k (T δ)`` (p,) over the box ``δ``: the exact
+    second-order remainder of ``f(x, M_k)`` (quadratic in ``x``), with
+    ``H_k = [[I, -R_k, 0], [-R_kᵀ, I, 0], [0, 0, -1]]`` (``|R d_b - d_a|² -
+    d_l²``). Formed as ``δᵀ Q_k δ`` with ``Q_k = Tᵀ H_k T`` entry by entry:
+    along a direction that moves the base point, the platform point and the
+    offset along the leg together, ``Q_k`` nearly vanishes, and so does the
+    remainder (a box evaluation of ``|R d_b - d_a|²`` alone would not see
+    it)."""
+    ta, tb, tl = t[0:3], t[3:6], t[6:7]
+    g0 = matmul(ta.T, ta) + matmul(tb.T, tb) - matmul(tl.T, tl)  # (7, 7)
+    r = rotation(m.rodrigues)  # (p, 3, 3)
+    cross = matmul(ta.T, matmul(r, tb))  # (p, 7, 7): T_aᵀ R T_b
+    q = g0 - cross - Interval._raw(cross.lo.swapaxes(-1, -2), cross.hi.swapaxes(-1, -2))
+    outer = d[:, None] * d[None, :]
+    n = len(d.lo)
+    diag = d.sqr()
+    outer = Interval._raw(np.where(np.eye(n, dtype=bool), diag.lo[:, None] * np.ones(n), outer.lo),
+                          np.where(np.eye(n, dtype=bool), diag.hi[:, None] * np.ones(n), outer.hi))
+    return (q * outer).sum(-1).sum(-1)
+
+
 def _step(cbox: Interval, s: LegSet, xbox: Interval, m: MeasurementBoxes) -> Interval | None:
-    """``𝐜 ∩ N(𝐜)``, the Newton step of §IV in the coefficients (module
-    docstring), or None when proved empty. ``xbox`` holds every ``x0 + T c``
-    that fits (the leg's box result)."""
+    """``𝐜 ∩ N(𝐜)``, the Newton step of §IV in the coefficients, or None
+    when proved empty. Around the float point ``x~`` (the value of ``x0 + T
+    c~``, rounding ``e`` enclosed) the quadratic ``f`` is exactly
+
+        f(x) = f(x~) + g (T δ + e) + q(T δ + e),   δ = c - c~,
+
+    with ``g`` the gradient at ``x~`` (the slope of :func:`~.model.slope`
+    over the point box) and ``q`` the second-order remainder
+    (:func:`_quadratic`; ``e`` is below the doubles' resolution, and its
+    terms are bounded by ``|e| (2 |H T δ| + |H e|)``). So ``A δ ∈ -f(x~) - g
+    e - q`` with ``A = g T``, whose width comes from the measurement boxes
+    alone; the polyhedron of §IV-B and its LPs follow as in
+    :func:`~.newton.newton_step`. ``xbox`` holds every ``x0 + T c`` that
+    fits (the leg's box result)."""
     t = Interval(s.basis)
     c_mid = cbox.mid()
     span = (Interval(s.centre) + matvec(t, cbox)).intersect(xbox)
@@ -83,15 +116,19 @@ def _step(cbox: Interval, s: LegSet, xbox: Interval, m: MeasurementBoxes) -> Int
     x_t = x_exact.mid()
     e = x_exact - x_t  # x0 + T c~ - x~, the rounding of the centre
     f = residual(x_t, m)
-    sl = slope(span, x_t, m)
-    a = matmul(sl, t)
+    grad = slope(Interval(x_t), x_t, m)  # (p, 7): the gradient at x~
+    a = matmul(grad, t)
     d = cbox - c_mid
-    se = matvec(sl, e)
-    g = f + se + matvec(a, d)
+    q = _quadratic(t, m, d)
+    # the e terms of q: |(T δ + e)ᵀ H (T δ + e) - δᵀ Q δ| <= |e| (2 |H| |T δ| + |H| |e|), |H| entries <= 1
+    e_mag, td = float(np.max(e.mag())), float(np.max(matvec(t, d).mag()))
+    slack = rd.up1(rd.mul_up(rd.mul_up(7.0 * 7.0, e_mag), rd.up1(rd.mul_up(2.0, td) + e_mag)))
+    rest = matvec(grad, e) + q + Interval(np.full(len(f.lo), -slack), np.full(len(f.lo), slack))
+    g = f + rest + matvec(a, d)
     if ((g.lo > 0) | (g.hi < 0)).any():
         return None
     a0 = a.mid()
-    r = -f - se - matvec(a - a0, d)
+    r = -f - rest - matvec(a - a0, d)
     new_d = box_bounds(np.vstack([a0, -a0]), np.concatenate([r.hi, -r.lo]), d)
     if new_d is None:
         return None
