@@ -631,22 +631,31 @@ def test_the_node_tracks_with_a_calibrated_robot_file(ros, tmp_path) -> None:
 
 
 def test_an_initial_pose_ball_that_holds_the_region_localises_a_calibrated_robot(ros, tmp_path) -> None:
-    """With initial_pose, the default 5 mm ball does not hold the calibrated
-    file's region (undecided, and the stop says why); the parameters that
-    widen it let the relocalisation prove the pose."""
+    """A calibrated file with its leg sets localises with the default 5 mm
+    ball (the sets' effect on the lengths is small). The same geometry as
+    boxes alone (no leg_sets) gives a wider region: the default ball does
+    not hold it (undecided, and the stop says why), and the parameters that
+    widen the ball let the relocalisation prove the pose."""
     from gough_dk_ros.calibration import calibrate, load_measurements
     from gough_dk_ros.robot import load_robot
 
     repo = Path(__file__).resolve().parents[1]
     result = calibrate(ROBOT, load_measurements(repo / "config" / "calibration_example.yaml"), radius=1e-4)
-    f = tmp_path / "calibrated.yaml"
-    f.write_text(yaml.safe_dump(result.to_yaml_dict(), sort_keys=False))
     truth = load_robot(repo / "config" / "calibration_example_truth.yaml")
-    rig = Rig(*ros, {**BASE, "robot_file": str(f)})
+    with_sets, boxes = tmp_path / "calibrated.yaml", tmp_path / "boxes.yaml"
+    data = result.to_yaml_dict()
+    with_sets.write_text(yaml.safe_dump(data, sort_keys=False))
+    boxes.write_text(yaml.safe_dump({k: v for k, v in data.items() if k != "leg_sets"}, sort_keys=False))
+    rig = Rig(*ros, {**BASE, "robot_file": str(with_sets)})
+    for k in range(3):
+        rig.send(inverse_kinematics(truth, moving(k)))
+        assert rig.wait_pose(k + 1), rig.dk.tracker.stats.last_message
+        assert_truth_in_bounds(moving(k), rig.bounds[-1])
+    rig = Rig(*ros, {**BASE, "robot_file": str(boxes)})
     rig.send(inverse_kinematics(truth, moving(0)))
     assert spin_until(rig.ex, lambda: rig.dk.tracker.stats.samples >= 1)
     assert not rig.dk.tracker.localised and "boundary of the ball" in rig.dk.tracker.stats.last_message
-    rig = Rig(*ros, {**BASE, "robot_file": str(f), "initial_pose_linear_radius": 0.01, "initial_pose_angular_radius": 0.06})
+    rig = Rig(*ros, {**BASE, "robot_file": str(boxes), "initial_pose_linear_radius": 0.01, "initial_pose_angular_radius": 0.06})
     for k in range(3):
         rig.send(inverse_kinematics(truth, moving(k)))
         assert rig.wait_pose(k + 1), rig.dk.tracker.stats.last_message

@@ -42,6 +42,20 @@ def leg_truth(robot: Robot, leg: int) -> np.ndarray:
     return np.concatenate([robot.base_points[leg], robot.platform_points[leg], [robot.leg_offsets[leg]]])
 
 
+TRACKING_BALL = (0.01, 0.03)
+"""The ball (m, rad) of :meth:`CalibrationResult.tracking_check`."""
+
+
+def direction_label(column: np.ndarray) -> str:
+    """A leg-set direction as its main components, "0.71 a_z - 0.70 l"."""
+    terms = [(v, n) for v, n in zip(column, PARAMETER_NAMES) if abs(v) >= 0.1] or [(float(np.max(column)), "?")]
+    out = ""
+    for k, (v, n) in enumerate(terms):
+        sign = "-" if v < 0 else ("+" if k else "")
+        out += f"{' ' if k else ''}{sign}{' ' if k else ''}{abs(v):.2f} {n}"
+    return out
+
+
 UNDETERMINED = 0.9
 """A parameter whose certified radius keeps this share of its initial radius
 is reported as not determined by the data."""
@@ -187,7 +201,45 @@ class CalibrationResult:
         return [f"leg {o.leg + 1} {name}" for o in self.legs if o.box is not None
                 for name, r in zip(PARAMETER_NAMES, self.narrowed(o)) if r >= UNDETERMINED]
 
-    def summary(self) -> dict[str, Any]:
+    def direction_shares(self, o: LegOutcome) -> np.ndarray:
+        """Each leg-set coefficient's certified radius over the initial box's
+        half-width along its direction (``sum_i |T_ij| rad_i``; 1: the data
+        did not narrow that combination)."""
+        t = o.leg_set.basis
+        initial = np.abs(t).T @ initial_box(self.initial_robot, o.leg, self.radius).rad()
+        return o.leg_set.coefficient_box().rad() / initial
+
+    def undetermined_directions(self) -> list[str]:
+        """The leg-set directions the data left at :data:`UNDETERMINED` of
+        their initial half-width or more, as "leg 3: 0.71 a_z - 0.70 l"."""
+        return [f"leg {o.leg + 1}: {direction_label(o.leg_set.basis[:, j])}" for o in self.legs if o.leg_set is not None
+                for j, r in enumerate(self.direction_shares(o)) if r >= UNDETERMINED]
+
+    def tracking_check(self, linear_radius: float = TRACKING_BALL[0], angular_radius: float = TRACKING_BALL[1],
+                       limit: int = 40) -> dict[str, Any]:
+        """certify with the calibrated robot at (up to ``limit`` of) the
+        measured poses, with their readings and error bounds, in a ball of
+        ``linear_radius`` m and ``angular_radius`` rad: how many are
+        ``unique``. A prediction of tracking in the measured workspace (the
+        measured pose is the centre; nothing here is a proof about other
+        poses)."""
+        from ..kinematics import Pose
+        from ..results import Verdict
+        from ..solver import DKSolver
+
+        m = self.measurements
+        solver = DKSolver(self.robot())
+        errors = np.full(6, float(m.errors.reading))
+        picks = np.linspace(0, len(m) - 1, min(limit, len(m))).round().astype(int) if len(m) else []
+        verdicts: dict[str, int] = {}
+        for k in picks:
+            res = solver.certify(m.readings[k], errors, center=Pose(m.positions[k], m.quaternions[k]),
+                                 linear_radius=linear_radius, angular_radius=angular_radius, budget_s=1.0)
+            verdicts[res.status.value] = verdicts.get(res.status.value, 0) + 1
+        return {"ball": [linear_radius, angular_radius], "poses": len(picks), "verdicts": verdicts,
+                "unique": verdicts.get(Verdict.UNIQUE.value, 0)}
+
+    def summary(self, tracking: bool = True) -> dict[str, Any]:
         """Plain data: per leg, the radius of each parameter and its share of
         the initial radius, iterations, time; the parameters the data did not
         narrow, and what helps."""
@@ -199,17 +251,33 @@ class CalibrationResult:
                 entry["mid"] = dict(zip(PARAMETER_NAMES, o.box.mid().tolist()))
                 entry["rad"] = dict(zip(PARAMETER_NAMES, o.box.rad().tolist()))
                 entry["of_initial_radius"] = dict(zip(PARAMETER_NAMES, np.round(self.narrowed(o), 4).tolist()))
+            if o.leg_set is not None:
+                entry["leg_set"] = {
+                    "coefficient_rad": o.leg_set.coefficient_box().rad().tolist(),
+                    "of_initial_radius": np.round(self.direction_shares(o), 4).tolist(),
+                    "directions": [direction_label(o.leg_set.basis[:, j]) for j in range(len(PARAMETER_NAMES))],
+                }
             if o.volumes:
                 entry["refinement_volumes"] = o.volumes
             legs.append(entry)
         out = {"consistent": self.consistent, "records": len(self.measurements), "time_s": round(self.time_s, 3), "legs": legs}
         loose = self.undetermined()
         out["undetermined"] = loose
+        out["undetermined_directions"] = self.undetermined_directions()
+        advice = []
         if loose:
-            out["advice"] = (f"{len(loose)} parameter(s) kept {UNDETERMINED:.0%} or more of the initial radius: the data "
-                             "do not determine them, and certify with this file carries their whole width (wider "
-                             "solution regions, balls that must hold them). More poses, larger tilts, or a smaller "
-                             "--radius (a better initial robot) help.")
+            advice.append(f"{len(loose)} parameter(s) kept {UNDETERMINED:.0%} or more of the initial radius, alone; the "
+                          "file's leg_sets keep the combinations the data fixed, and certify uses them, so only "
+                          "the undetermined directions' effect on the lengths widens its solutions.")
+        if self.consistent and tracking:
+            check = self.tracking_check()
+            out["tracking_check"] = check
+            if check["unique"] < check["poses"]:
+                advice.append(f"certify with this file is unique at only {check['unique']} of {check['poses']} measured "
+                              f"poses (ball {check['ball'][0]:g} m, {check['ball'][1]:g} rad): tracking with it may "
+                              "stop. More poses, larger tilts, or a smaller --radius (a better initial robot) help.")
+        if advice:
+            out["advice"] = " ".join(advice)
         return out
 
 

@@ -158,13 +158,16 @@ def run(args: argparse.Namespace, out=None) -> int:
         result = calibrate(robot, m, radius=args.radius, settings=settings, progress=progress)
         summary = result.summary()
         if "advice" in summary and not args.no_progress:
-            print(f"note: {summary['advice']} Not narrowed: {', '.join(summary['undetermined'])}.", file=sys.stderr)
+            loose = summary["undetermined_directions"] or summary["undetermined"]
+            print(f"note: {summary['advice']}" + (f" Not determined: {'; '.join(loose)}." if loose else ""), file=sys.stderr)
         if not result.consistent:
             return answer({"error": result.inconsistent_message(), **summary}, 1)
         text = yaml.safe_dump(result.to_yaml_dict(args.name), sort_keys=False)
         header = (f"# Calibrated by gough-dk calibrate from {len(m)} records ({m.source}).\n"
                   "# Each coordinate is nominal ± tolerance: the certified enclosure of every geometry\n"
-                  "# within the initial box that fits the measurements within their error bounds.\n")
+                  "# within the initial box that fits the measurements within their error bounds;\n"
+                  "# leg_sets holds the same enclosure per leg as an affine set (centre + basis c, c in the\n"
+                  "# coefficient box), which keeps the combinations the data fixed: certify uses it.\n")
         with open(args.output, "w", encoding="utf-8") as fh:
             fh.write(header + text)
         load_robot(args.output)  # what we wrote loads (the node reads it the same way)
