@@ -46,6 +46,7 @@ matrix is regular, so ``x1 = x2``. Every step is rounded outward.
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from dataclasses import replace
@@ -74,12 +75,21 @@ def centre_robot(robot):
                    leg_offset_tolerance=np.zeros(6), planarity_tolerance=planarity, leg_sets=None)
 
 
-def _set_terms(s):
-    """``(T_a, T_b, T_l, 𝐂, hull(0, 𝐂))`` of one leg set, as intervals."""
-    t = Interval(s.basis)
-    c = s.coefficient_box()
+def _swap(a: Interval) -> Interval:
+    """The transpose of the last two axes."""
+    return Interval._raw(a.lo.swapaxes(-1, -2), a.hi.swapaxes(-1, -2), a.ne)
+
+
+@functools.lru_cache(maxsize=16)
+def _sets(robot):
+    """The six leg sets as stacked intervals: ``(x0, T_a, T_b, T_l, 𝐂, x)``
+    with ``x0`` (6, 7) the centres, ``T_*`` (6, 3, 7), (6, 3, 7), (6, 7),
+    ``𝐂`` (6, 7) and ``x`` (6, 7) the parameters over ``hull(0, 𝐂)``."""
+    x0 = Interval(np.array([s.centre for s in robot.leg_sets]))
+    t = Interval(np.array([s.basis for s in robot.leg_sets]))
+    c = Interval(np.array([s.coefficients[:, 0] for s in robot.leg_sets]), np.array([s.coefficients[:, 1] for s in robot.leg_sets]))
     xi = Interval._raw(np.minimum(c.lo, 0.0), np.maximum(c.hi, 0.0))
-    return t[0:3], t[3:6], t[6], c, xi
+    return x0, t[:, 0:3], t[:, 3:6], t[:, 6], c, x0 + matvec(t, xi)
 
 
 def widening(robot, rot: Interval, base: Interval) -> np.ndarray:
@@ -88,43 +98,39 @@ def widening(robot, rot: Interval, base: Interval) -> np.ndarray:
     point of leg ``e`` is ``base[e] + R b_e(c)`` with ``R`` in ``rot`` (3, 3)
     and ``base`` (6, 3) (the position, for a ball of rigid poses). inf where
     it cannot be bounded."""
-    out = np.empty(6)
-    for e, s in enumerate(robot.leg_sets):
-        ta, tb, tl, c, xi = _set_terms(s)
-        x = Interval(s.centre) + matvec(Interval(s.basis), xi)  # the parameters over hull(0, C)
-        v = base[e] + matvec(rot, x[3:6]) - x[0:3]
-        m = matmul(rot, tb) - ta  # (3, 7): ∂(B - A)/∂c
-        g = _unit_dot(v, m) - tl  # (7,) ∇_c ψ
-        out[e] = float(np.max((g * c).sum().mag()))
-    out = rd.up(out)
+    _, ta, tb, tl, c, x = _sets(robot)
+    v = base + matvec(rot, x[:, 3:6]) - x[:, 0:3]  # (6, 3)
+    m = matmul(rot, tb) - ta  # (6, 3, 7): ∂(B - A)/∂c
+    g = _unit_dot(v, m) - tl  # (6, 7) ∇_c ψ
+    out = rd.up(np.max((g * c).sum(-1).mag()[..., None], axis=-1))
     return np.where(np.isfinite(out), out, np.inf)
 
 
 def _unit_dot(v: Interval, m: Interval) -> Interval:
-    """``(v / |v|) · m_j`` (7,) over the boxes ``v`` (3,) and ``m`` (3, 7),
-    without the loss of ``v / |v|`` on a box: with a float ``n`` near ``v``'s
-    direction and ``m_j = μ_j n + m⊥_j`` (any float ``μ_j``),
+    """``(v / |v|) · m_j`` (6, 7) over the boxes ``v`` (6, 3) and ``m`` (6,
+    3, 7), without the loss of ``v / |v|`` on a box: with a float ``n`` near
+    ``v``'s direction and ``m_j = μ_j n + m⊥_j`` (any float ``μ_j``),
 
         (v · m_j) / |v| = μ_j (|n| - |v × n|² / (|v| (|v| |n| + v · n))) + (v · m⊥_j) / |v|
 
     (Lagrange's identity ``|v|²|n|² - (v·n)² = |v × n|²``): the first term's
     width is second order in the spread of directions. Intersected with the
     plain evaluation; both hold every value."""
-    plain = matvec(m.T, v / v.norm())
+    norm_v = v.norm()  # (6,)
+    plain = matvec(_swap(m), v / norm_v[:, None])
     n = v.mid()
-    n = n / np.linalg.norm(n)
+    n = n / np.linalg.norm(n, axis=-1, keepdims=True)
     if not np.isfinite(n).all():
         return plain
     ni = Interval(n)
-    norm_v, norm_n = v.norm(), ni.norm()
-    vn = (v * ni).sum()
-    den = norm_v * (norm_v * norm_n + vn)
-    if not float(den.lo) > 0:
+    norm_n = ni.norm()
+    den = norm_v * (norm_v * norm_n + (v * ni).sum())
+    if not (den.lo > 0).all():
         return plain
-    cos_term = norm_n - _cross(v, ni).sqr().sum() / den
-    mu = m.mid().T @ n  # (7,) floats
-    perp = m - ni[:, None] * Interval(mu)[None, :]
-    return (Interval(mu) * cos_term + matvec(perp.T, v) / norm_v).intersect(plain)
+    cos_term = norm_n - _cross(v, ni).sqr().sum() / den  # (6,)
+    mu = np.einsum("eij,ei->ej", m.mid(), n)  # (6, 7) floats
+    perp = m - ni[:, :, None] * Interval(mu)[:, None, :]
+    return (Interval(mu) * cos_term[:, None] + matvec(_swap(perp), v) / norm_v[:, None]).intersect(plain)
 
 
 def ball_widening(robot, center, lin: float, ang: float) -> np.ndarray:
@@ -170,25 +176,22 @@ def _true_system(robot, rot0: Interval, p: Interval, w: Interval, readings: np.n
     - A_e(c)``, ``∂f_e/∂p = 2 v_e``, ``∂f_e/∂ω = -2 ((p - A_e) × R b_e)ᵀ J_l``.
     ``point``: ``(p, ω)`` is a point; ``f`` is then the centred form in ``c``
     (``∇_c f = 2 v·(R T_b - T_a) - 2 (r + l) T_l``)."""
+    x0, ta, tb, tl, c, x = _sets(robot)
     ex, jl = _rotation_terms(w)
     rot = matmul(ex, rot0)
     length = Interval._raw(rd.down(readings - errors), rd.up(readings + errors))
-    f, jac = [], []
-    for e, s in enumerate(robot.leg_sets):
-        ta, tb, tl, c, xi = _set_terms(s)
-        x = Interval(s.centre) + matvec(Interval(s.basis), xi)
-        rb = matvec(rot, x[3:6])
-        v = p + rb - x[0:3]
-        rho = length[e] + x[6]
-        jac.append(stack([v * 2.0, matvec(jl.T, _cross(p - x[0:3], rb)) * -2.0]).reshape(6))
-        if point:
-            x0 = Interval(s.centre)
-            v0 = p + matvec(rot, x0[3:6]) - x0[0:3]
-            grad = matvec(matmul(rot, tb).T - ta.T, v) * 2.0 - tl * (rho * 2.0)
-            f.append(v0.sqr().sum() - (length[e] + x0[6]).sqr() + (grad * c).sum())
-        else:
-            f.append(v.sqr().sum() - rho.sqr())
-    return stack(f), stack(jac)
+    rb = matvec(rot, x[:, 3:6])  # (6, 3)
+    v = p + rb - x[:, 0:3]
+    rho = length + x[:, 6]
+    dw = matvec(jl.T, _cross(p - x[:, 0:3], rb)) * -2.0
+    jac = Interval._raw(np.concatenate([(v * 2.0).lo, dw.lo], -1), np.concatenate([(v * 2.0).hi, dw.hi], -1))
+    if point:
+        v0 = p + matvec(rot, x0[:, 3:6]) - x0[:, 0:3]
+        grad = matvec(_swap(matmul(rot, tb) - ta), v) * 2.0 - tl * (rho * 2.0)[:, None]
+        f = v0.sqr().sum() - (length + x0[:, 6]).sqr() + (grad * c).sum()
+    else:
+        f = v.sqr().sum() - rho.sqr()
+    return f, jac
 
 
 def prove_true_solution(robot, readings: np.ndarray, errors: np.ndarray, pose0, p: Interval, w: Interval,

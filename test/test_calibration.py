@@ -592,7 +592,9 @@ def test_the_summary_says_what_the_data_determined(tmp_path) -> None:
     """Per parameter, the certified radius's share of the initial one; the
     parameters the data leave at their initial width are named, with what
     helps. On the example at a 1 mm radius, a_z and l of every leg move
-    together along the near-vertical legs and stay at their full width."""
+    together along the near-vertical legs and stay at their full width,
+    alone; the leg sets name that direction, and certify with the file is
+    unique at every measured pose."""
     code, out = run_cli("calibrate", str(EXAMPLE), "--initial", str(REPO / "gough_dk_ros/data/default_robot.yaml"),
                         "--radius", "0.001", "-o", str(tmp_path / "c.yaml"), "--no-progress")
     assert code == 0
@@ -600,4 +602,8 @@ def test_the_summary_says_what_the_data_determined(tmp_path) -> None:
         share = leg["of_initial_radius"]
         assert all(0.0 < v <= 1.0 for v in share.values()) and share["b_x"] < 0.5
     assert {f"leg {i} {p}" for i in range(1, 7) for p in ("a_z", "l")} <= set(out["undetermined"])
-    assert "leg 1 b_x" not in out["undetermined"] and "More poses, larger tilts" in out["advice"]
+    assert "leg 1 b_x" not in out["undetermined"] and "leg_sets keep the combinations" in out["advice"]
+    for i in range(1, 7):
+        assert any(d.startswith(f"leg {i}:") and "a_z" in d and " l" in d for d in out["undetermined_directions"]), i
+    check = out["tracking_check"]
+    assert check["poses"] == 30 and check["unique"] == 30, check
