@@ -108,9 +108,6 @@ class CertifyResult:
     timed_out: True when the verdict is UNDECIDED because the time budget
         ran out: the same call with more time could decide. The tracker
         treats it as a pause (a soft stop), not as a fault.
-    candidates: for UNDECIDED when the search excluded the rest of the
-        ball: boxes (9,) of reference-point coordinates that hold every
-        solution in the ball (regions whose existence was not proved).
     """
 
     status: Verdict
@@ -121,7 +118,6 @@ class CertifyResult:
     boxes: int
     complete: bool
     timed_out: bool = False
-    candidates: tuple = ()
 
     @property
     def pose(self) -> Pose | None:

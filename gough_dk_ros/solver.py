@@ -22,7 +22,7 @@ from .errors import InputError
 from .fastpath import Ball, Decision, ball_relation, certify_fast_path, leg_out_of_range, solution_of
 from .formulation import Formulation, check_lengths
 from .interval import Interval
-from .kinematics import Pose, cos_enclosure, make_pose, rotation_enclosure
+from .kinematics import Pose, cos_enclosure, make_pose
 from .native.fastpath import CompiledFastPath, compiled_fast_path
 from .results import Certificate, CertifyResult, Proof, RegionStatus, RegionsResult, Solution, SolutionRegion, SolveAllResult, Verdict
 from .robot import Robot, default_robot
@@ -176,11 +176,10 @@ class DKSolver:
             with np.errstate(all="ignore"):  # the interval layer handles inf and 0 * inf
                 fp = certify_fast_path(self.form, r, e, center, lin, ang, self._krawczyk_steps)
 
-        def done(status, found, reason, proofs, boxes=0, complete=True, timed_out=False, candidates=()):
+        def done(status, found, reason, proofs, boxes=0, complete=True, timed_out=False):
             """found: certified solutions, as Found or as their Solution (already computed)."""
             sols = tuple(f if isinstance(f, Solution) else solution_of(self.form, f, rhs) for f in found)
-            return CertifyResult(status, sols, reason, tuple(proofs), time.perf_counter() - t0, boxes, complete, timed_out,
-                                 candidates)
+            return CertifyResult(status, sols, reason, tuple(proofs), time.perf_counter() - t0, boxes, complete, timed_out)
 
         if fp.decision is Decision.LEG_RANGE:
             return done(Verdict.NONE, [], self.out_of_range(r, e), [Proof.LEG_RANGE])
@@ -222,22 +221,21 @@ class DKSolver:
         with np.errstate(all="ignore"):
             w = ball_widening(self.robot, center, lin, ang)
         if not np.isfinite(w).all():
-            return CertifyResult(Verdict.UNDECIDED, (), f"the leg sets' effect on the lengths cannot be bounded over the ball",
+            return CertifyResult(Verdict.UNDECIDED, (), "the leg sets' effect on the lengths cannot be bounded over the ball",
                                  (), time.perf_counter() - t0, 0, False)
         first = c.certify(r, rd.up(e + w), center=center, linear_radius=lin, angular_radius=ang, budget_s=left())
         if first.status is Verdict.MULTIPLE:
             return result(first, Verdict.UNDECIDED, f"the centre robot has {len(first.solutions)} solutions in the ball, "
                           f"which is not proved {sets}", ())
-        if first.status is Verdict.UNIQUE:
-            sol = first.solutions[0]
-            pose0, pb, t = sol.pose, np.asarray(sol.position_bounds), float(sol.orientation_bound)
-        elif first.status is Verdict.UNDECIDED and not first.timed_out:
+        if first.status is Verdict.UNDECIDED and not first.timed_out:
             return self._sets_in_ball(first, r, e, center, lin, ang, t0, budget, result)
-        else:
+        if first.status is not Verdict.UNIQUE:
             return result(first)
-        # every true solution in the ball lies in these bounds: prove one there, for the true robot
-        h = rd.up(rd.mul_up(0.1 if sol is not None else 0.0, pb[:, 1] - pb[:, 0]) + 1e-9)
-        t = min(0.5, rd.up1(rd.mul_up(1.1 if sol is not None else 1.0, t) + 1e-9))
+        # every true solution in the ball lies in sol's bounds: prove exactly one there, for the true robot
+        sol = first.solutions[0]
+        pose0, pb = sol.pose, np.asarray(sol.position_bounds)
+        h = rd.up(rd.mul_up(0.1, pb[:, 1] - pb[:, 0]) + 1e-9)
+        t = min(0.5, rd.up1(rd.mul_up(1.1, float(sol.orientation_bound)) + 1e-9))
         got = prove_true_solution(self.robot, r, e, pose0, Interval._raw(rd.down(pb[:, 0] - h), rd.up(pb[:, 1] + h)),
                                   Interval._raw(np.full(3, -t), np.full(3, t)), deadline=t0 + budget)
         if got is None:
@@ -333,9 +331,7 @@ class DKSolver:
             reason = f"{len(out.unproved)} solution region(s) whose existence is not provable {where}"
         else:
             reason = f"{out.n_unresolved} boxes unresolved at the minimum width (near a singularity)"
-        rest_excluded = not (out.unresolved or timed_out or out.ambiguous or straddle or inside)
-        candidates = tuple(r for u in out.unproved for r in u.regions) if rest_excluded else ()
-        return done(Verdict.UNDECIDED, [], reason, proofs, out.boxes, False, timed_out, candidates)
+        return done(Verdict.UNDECIDED, [], reason, proofs, out.boxes, False, timed_out)
 
     def _by_continuation(self, rhs: Interval, box: Interval, out, inside, straddle,
                          deadline: float = math.inf) -> tuple[Found | None, bool]:

@@ -177,10 +177,64 @@ def coverage(rng, n: int) -> dict:
     return {"n": n, "inside": inside, "times": np.array(times), "rad_p50": np.nanmedian(np.array(rads), axis=0), "iters": iters}
 
 
-TRACK_BALL = (0.01, 0.06)
-"""The ball (m, rad) of the calibrated robot's certify: it must hold the solution
-region (about ±3.4 mm and 0.03 rad at ±0.1 mm of geometry), since the verdict
-is about the ball for every geometry."""
+TRACK_BALL = (0.01, 0.03)
+"""The ball (m, rad) of the calibrated robot's certify: the verdict is about the
+ball for every geometry, so it must hold the solution region; with the file's
+leg sets that region is the sets' effect on the lengths only."""
+DOWNSTREAM_RADII = (1e-4, 1e-3, 2e-3)
+"""Initial radii (m) of the downstream check: designs this far off the truth."""
+
+
+def scenario(seed: int, radius: float, records: int = 30):
+    """A random robot (the default one, points moved by up to 5 mm, offsets by up
+    to 2 mm), ``records`` simulated measurements (``make_calibration_example``'s
+    poses and error bounds), and a design up to 0.7 ``radius`` off the truth,
+    calibrated with ``--radius radius``. Returns (truth, calibration result, rng)."""
+    from make_calibration_example import ERRORS as EXAMPLE_ERRORS, poses
+
+    rng = np.random.default_rng(seed)
+    r = default_robot()
+    truth = dataclasses.replace(
+        r, name="truth", base_points=r.base_points + rng.uniform(-5e-3, 5e-3, (6, 3)),
+        platform_points=r.platform_points + rng.uniform(-5e-3, 5e-3, (6, 3)) * [1, 1, 0],
+        leg_offsets=rng.uniform(-2e-3, 2e-3, 6))
+    m = simulate(truth, poses(truth, rng, records), EXAMPLE_ERRORS, rng)
+    design = dataclasses.replace(
+        truth, base_points=truth.base_points + rng.uniform(-radius, radius, (6, 3)) * 0.7,
+        platform_points=truth.platform_points + rng.uniform(-radius, radius, (6, 3)) * [0.7, 0.7, 0],
+        leg_offsets=truth.leg_offsets + rng.uniform(-radius, radius, 6) * 0.7)
+    return truth, calibrate(design, m, radius=radius), rng
+
+
+def downstream(robots: int, poses_each: int) -> dict:
+    """certify with each calibrated file in a TRACK_BALL ball at poses of the
+    measured workspace (lengths of the truth, noise within ±4 µm): per initial
+    radius, how many are unique with the truth inside, and the CPU time."""
+    from make_calibration_example import poses
+
+    out = {}
+    for radius in DOWNSTREAM_RADII:
+        unique = inside = n = 0
+        times, t_cal = [], []
+        for seed in range(robots):
+            t0 = time.thread_time()
+            truth, res, rng = scenario(100 + seed, radius)
+            t_cal.append((time.thread_time() - t0) / 6)
+            solver = DKSolver(res.robot())
+            for p, axis, angle in poses(truth, rng, poses_each):
+                pose = make_pose(p, [*(np.sin(angle / 2) * axis), np.cos(angle / 2)])
+                lengths = inverse_kinematics(truth, pose) + rng.uniform(-4e-6, 4e-6, 6)
+                t0 = time.thread_time()
+                r = solver.certify(lengths, np.full(6, 5e-6), center=pose, linear_radius=TRACK_BALL[0],
+                                   angular_radius=TRACK_BALL[1], budget_s=5.0)
+                times.append(time.thread_time() - t0)
+                n += 1
+                if r.status is Verdict.UNIQUE:
+                    unique += 1
+                    pb = np.asarray(r.position_bounds)
+                    inside += bool(np.all((pb[:, 0] <= p) & (p <= pb[:, 1])))
+        out[radius] = {"n": n, "unique": unique, "inside": inside, "times": np.array(times), "leg_s": float(np.median(t_cal))}
+    return out
 
 
 def whole_robot(n_track: int, rng) -> dict:
@@ -213,7 +267,7 @@ def whole_robot(n_track: int, rng) -> dict:
 
 def measure(quick: bool, rng) -> dict:
     return {"leg": table_leg(rng, 100 if quick else 1000), "cov": coverage(rng, 20 if quick else 100),
-            "robot": whole_robot(50 if quick else 200, rng)}
+            "robot": whole_robot(50 if quick else 200, rng), "down": downstream(1 if quick else 6, 3 if quick else 20)}
 
 
 def _cm(v) -> str:
@@ -304,10 +358,24 @@ def doc_section(doc, m: dict, failures: list[str], img: tuple[str, str] | None =
         f"±0.02 rad), lengths of the true robot plus noise within ±5 µm, certify in a ±{TRACK_BALL[0] * 1e3:g} mm, ±{TRACK_BALL[1]:g} rad ball: verdicts "
         f"{rob['verdicts']}, true position inside the certified bounds in {rob['inside']} of "
         f"{rob['verdicts'].get('unique', 0)} unique verdicts; certify p50 {1e3 * np.median(tt):.1f} ms CPU; largest "
-        f"position half-widths {hw} mm (the calibration's ±0.1 mm on a_z and l, which these poses cannot separate, "
-        "dominates them).")
+        f"position half-widths {hw} mm (the leg sets' directions that these poses cannot separate, a_z and l "
+        "together, dominate them).")
     if not rob["covered"] or rob["inside"] != rob["verdicts"].get("unique", 0):
         failures.append("calibration: the true robot or the true pose left the calibrated bounds")
+    down = m["down"]
+    doc("**Downstream: certify with the calibrated file.** Random robots (the default one with every point moved by "
+        "up to 5 mm and every offset by up to 2 mm), 30 simulated measurements each (the example's poses and error "
+        "bounds), calibrated from a design up to 0.7 radius off the truth (`scripts/reproduce_calibration.py`, "
+        f"`scenario`); certify with the written file (its leg sets) in a {TRACK_BALL[0] * 1e3:g} mm, {TRACK_BALL[1]:g} rad "
+        "ball at poses of the measured workspace, lengths of the truth with noise within ±4 µm. The target: unique "
+        "with the truth inside in ≥ 90 %.")
+    doc.table(("initial radius", "certify calls", "unique", "truth inside", "certify p50 (ms CPU)", "one leg's calibration p50 (s CPU)"),
+              [(f"{1e3 * r:g} mm", d["n"], d["unique"], d["inside"], f"{1e3 * np.median(d['times']):.1f}", f"{d['leg_s']:.2f}")
+               for r, d in down.items()])
+    for r, d in down.items():
+        if d["inside"] < 0.9 * d["n"]:
+            failures.append(f"calibration: downstream certify at {1e3 * r:g} mm unique with the truth inside in only "
+                            f"{d['inside']} of {d['n']}")
 
 
 def stand(m: dict) -> str:
@@ -317,7 +385,9 @@ def stand(m: dict) -> str:
     return (f"Calibration (§V): x1's radii are {', '.join(f'{r:.2f}' for r in ratio)} times the paper's (x y z u v w l; "
             f"target ≤ 1.5); the truth was inside in {cov['inside']} of {cov['n']} trials; one leg takes "
             f"{np.median(cov['times']):.2f} s CPU (p50; target < 2 s); the calibrated default robot tracks with the true pose "
-            f"inside its bounds in {m['robot']['inside']} of {m['robot']['verdicts'].get('unique', 0)} unique verdicts.")
+            f"inside its bounds in {m['robot']['inside']} of {m['robot']['verdicts'].get('unique', 0)} unique verdicts; "
+            "downstream certify with calibrated files from designs 0.1, 1 and 2 mm off: unique with the truth inside in "
+            + ", ".join(f"{d['inside']} of {d['n']}" for d in m["down"].values()) + ".")
 
 
 def main(argv=None) -> int:

@@ -13,43 +13,22 @@ import numpy as np
 import pytest
 
 from gough_dk_ros.calibrated import ball_widening, centre_robot, prove_true_solution
-from gough_dk_ros.calibration import MeasurementErrors, calibrate
 from gough_dk_ros.calibration.calibrate import leg_truth
 from gough_dk_ros.calibration.leg_sets import _quadratic, coefficients_of_box, parameter_box
-from gough_dk_ros.calibration.measurements import simulate
 from gough_dk_ros.calibration.model import MeasurementBoxes
 from gough_dk_ros.errors import ModelError
 from gough_dk_ros.interval import Interval
 from gough_dk_ros.kinematics import inverse_kinematics, make_pose, matrix_to_quat, quat_to_matrix
 from gough_dk_ros.results import Verdict
-from gough_dk_ros.robot import default_robot, grandon_321, robot_from_dict, to_dict
+from gough_dk_ros.robot import grandon_321, robot_from_dict, to_dict
 from gough_dk_ros.robot.leg_sets import LegSet
 from gough_dk_ros.solver import DKSolver
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "scripts"))
 from make_calibration_example import poses  # noqa: E402  (the README example's pose generator, one home)
+from reproduce_calibration import TRACK_BALL as BALL, scenario as _scenario  # noqa: E402  (the issue's setting, one home)
 
-ERRORS = MeasurementErrors(position=5e-6, reading=5e-6, axis=5e-6, angle=float(np.radians(1e-3)))
-BALL = (0.01, 0.03)
-
-
-def _scenario(seed: int, radius: float, records: int = 30):
-    """A random robot (the default one, points moved by up to 5 mm, offsets
-    by up to 2 mm), simulated measurements, and a design up to 0.7 radius
-    off: the issue's setting. Returns (truth, calibration result, rng)."""
-    rng = np.random.default_rng(seed)
-    r = default_robot()
-    truth = dataclasses.replace(
-        r, name="truth", base_points=r.base_points + rng.uniform(-5e-3, 5e-3, (6, 3)),
-        platform_points=r.platform_points + rng.uniform(-5e-3, 5e-3, (6, 3)) * [1, 1, 0],
-        leg_offsets=rng.uniform(-2e-3, 2e-3, 6))
-    m = simulate(truth, poses(truth, rng, records), ERRORS, rng)
-    design = dataclasses.replace(
-        truth, base_points=truth.base_points + rng.uniform(-radius, radius, (6, 3)) * 0.7,
-        platform_points=truth.platform_points + rng.uniform(-radius, radius, (6, 3)) * [0.7, 0.7, 0],
-        leg_offsets=truth.leg_offsets + rng.uniform(-radius, radius, 6) * 0.7)
-    return truth, calibrate(design, m, radius=radius), rng
 
 
 @pytest.fixture(scope="module")
