@@ -18,6 +18,7 @@ and runs the loop. The rooms it dispatches to:
   ``certify``, ``solve-all``, ``solve-regions``): schemas, strict request
   checks, answers;
 - :mod:`gough_dk_ros.calibration.command`: ``calibrate``;
+- :mod:`gough_dk_ros.calibration.plan_command`: ``calibration-plan``;
 - :mod:`gough_dk_ros.workspace.command`: ``check-workspace``;
 - :mod:`gough_dk_ros.ros.command`: ``replay`` and ``play``.
 """
@@ -31,6 +32,7 @@ import sys
 from typing import Sequence, TextIO
 
 from .calibration import command as calibration_command
+from .calibration import plan_command
 from .errors import GoughDKError
 from .jsonlines import COMMANDS, Command, handle_line
 from .robot import default_robot, load_robot
@@ -74,6 +76,7 @@ def build_parser() -> argparse.ArgumentParser:
         )
     bag_command.add_parser(sub, common)
     calibration_command.add_parser(sub, common)
+    plan_command.add_parser(sub, common)
     workspace_command.add_parser(sub, common)
     return parser
 
@@ -125,6 +128,8 @@ def _run(argv: Sequence[str] | None, stdin: TextIO | None, stdout: TextIO | None
         return bag_command.run(args)
     if args.command == "calibrate":
         return calibration_command.run(args, stdout)
+    if args.command == "calibration-plan":
+        return plan_command.run(args, stdout)
     if args.command == "check-workspace":
         return workspace_command.run(args, stdout)
     try:
