@@ -5,10 +5,8 @@ from __future__ import annotations
 
 import json
 import io
-from pathlib import Path
 
 import numpy as np
-import pytest
 import yaml
 
 from gough_dk_ros import cli
