@@ -31,6 +31,9 @@ from reproduce_calibration import TRACK_BALL as BALL, scenario as _scenario  # n
 
 
 
+pytestmark = pytest.mark.numerics  # certify runs the compiled path or its numpy reference: both passes run these
+
+
 @pytest.fixture(scope="module")
 def scenarios():
     return {radius: _scenario(seed, radius) for seed, radius in ((1, 1e-4), (2, 1e-3), (3, 2e-3))}
@@ -51,12 +54,11 @@ def test_leg_sets_hold_the_truth_and_narrow_the_determined_directions(scenarios)
         assert robot.leg_sets is not None and len(robot.leg_sets) == 6
 
 
-@pytest.mark.parametrize("compiled", [None, False])
-def test_certify_with_leg_sets_is_unique_with_the_truth_inside(scenarios, compiled) -> None:
+def test_certify_with_leg_sets_is_unique_with_the_truth_inside(scenarios) -> None:
     """The issue's downstream check: certify with the calibrated file in a
     10 mm, 0.03 rad ball at poses of the measured workspace."""
     for radius, (truth, res, rng) in scenarios.items():
-        solver = DKSolver(res.robot(), compiled=compiled)
+        solver = DKSolver(res.robot())
         for p, axis, angle in poses(truth, np.random.default_rng(int(radius * 1e6)), 4):
             pose = make_pose(p, [*(np.sin(angle / 2) * axis), np.cos(angle / 2)])
             lengths = inverse_kinematics(truth, pose) + np.random.default_rng(7).uniform(-4e-6, 4e-6, 6)
