@@ -150,9 +150,12 @@ def _skew(w: Interval) -> Interval:
 
 
 def _series(theta2: float, lead: float, second: float) -> Interval:
-    """``[lead - second θ², lead]``: an alternating series with decreasing
-    terms (θ² <= 1), as ``sin θ / θ = 1 - θ²/6 + …``."""
-    return Interval._raw(np.array(rd.down1(lead - rd.mul_up(second, theta2))), np.array(lead))
+    """``[lead - second θ², lead]`` enclosed: an alternating series with
+    decreasing terms (θ² <= 1), as ``sin θ / θ = 1 - θ²/6 + …``. ``lead`` and
+    ``second`` are the float nearest to a rational (``1/6``): each bound is
+    taken one rounding outward."""
+    lo = rd.down1(rd.down1(lead) - rd.mul_up(rd.up1(second), theta2))
+    return Interval._raw(np.array(lo), np.array(rd.up1(lead)))
 
 
 def _rotation_terms(w: Interval) -> tuple[Interval, Interval]:
@@ -164,7 +167,7 @@ def _rotation_terms(w: Interval) -> tuple[Interval, Interval]:
     s = _skew(w)
     s2 = matmul(s, s)
     eye = Interval(np.eye(3))
-    a1, a2, b2 = _series(t2, 1.0, 1.0 / 6.0 + 1e-16), _series(t2, 0.5, 1.0 / 24.0 + 1e-16), _series(t2, 1.0 / 6.0 + 1e-16, 1.0 / 120.0 + 1e-16)
+    a1, a2, b2 = _series(t2, 1.0, 1.0 / 6.0), _series(t2, 0.5, 1.0 / 24.0), _series(t2, 1.0 / 6.0, 1.0 / 120.0)
     return eye + s * a1 + s2 * a2, eye + s * a2 + s2 * b2
 
 

@@ -205,3 +205,29 @@ def test_the_summary_says_what_the_data_determined(scenarios) -> None:
     assert any("a_z" in d and " l" in d for d in s["undetermined_directions"])  # the base height and offset, together
     leg = s["legs"][0]["leg_set"]
     assert len(leg["coefficient_rad"]) == 7 and leg["of_initial_radius"][0] < 0.1
+
+
+def test_the_rotation_terms_hold_exp_and_its_left_jacobian() -> None:
+    """exp([ω]×) and J_l(ω) (with d(exp([ω]×) z)/dω = -[exp([ω]×) z]× J_l)
+    at sampled ω in boxes up to 0.4 rad lie in their enclosures."""
+    from scipy.spatial.transform import Rotation
+
+    from gough_dk_ros.calibrated import _rotation_terms
+
+    rng = np.random.default_rng(31)
+    for _ in range(40):
+        c, r = rng.normal(size=3) * 0.05, 10 ** rng.uniform(-4, -0.8, 3)
+        box = Interval.around(c, r)
+        ex, jl = _rotation_terms(box)
+        for _ in range(5):
+            w = rng.uniform(box.lo, box.hi)
+            e = Rotation.from_rotvec(w).as_matrix()
+            assert ((ex.lo - 1e-13 <= e) & (e <= ex.hi + 1e-13)).all()
+            z = rng.normal(size=3)
+            num = np.column_stack([(Rotation.from_rotvec(w + 1e-7 * d).apply(z) - Rotation.from_rotvec(w - 1e-7 * d).apply(z)) / 2e-7
+                                   for d in np.eye(3)])
+            ez = e @ z
+            skew = np.array([[0, -ez[2], ez[1]], [ez[2], 0, -ez[0]], [-ez[1], ez[0], 0]])
+            # -[ez]x J_l for every J_l in the box: an interval product; check the sampled derivative against it
+            prod = Interval(-skew) @ jl
+            assert ((prod.lo - 1e-6 <= num) & (num <= prod.hi + 1e-6)).all()
