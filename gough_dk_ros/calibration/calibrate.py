@@ -29,7 +29,7 @@ from ..interval import Interval
 from ..robot import Robot, to_dict
 from ..robot.model import _plane_distances
 from .measurements import CalibrationDataError, Measurements
-from .leg_sets import leg_set, parameter_box
+from .leg_sets import leg_set, parameter_bounds, parameter_box
 from .newton import LegOutcome, NewtonSettings, calibrate_leg
 
 __all__ = ["CalibrationResult", "calibrate", "initial_box", "leg_truth"]
@@ -321,6 +321,9 @@ def calibrate(robot: Robot, measurements: Measurements, *, radius: float, settin
                 o.box = None  # the rotated step proved the leg inconsistent
             else:
                 o.box = o.box.intersect(parameter_box(o.leg_set))
+                tighter = parameter_bounds(o.leg_set, o.box, boxes)
+                if tighter is not None:
+                    o.box = tighter
             o.time_s += time.monotonic() - t1
         outcomes.append(o)
         if progress is not None:

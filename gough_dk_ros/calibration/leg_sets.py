@@ -43,9 +43,9 @@ from ..interval import Interval, matmul, matvec
 from ..robot.leg_sets import LegSet
 from .model import MeasurementBoxes, N_PARAMS, residual, rotation, slope
 from .newton import NewtonSettings, _norm1
-from .safe_lp import box_bounds
+from .safe_lp import box_bounds, linear_bounds
 
-__all__ = ["leg_set", "coefficients_of_box", "parameter_box"]
+__all__ = ["leg_set", "coefficients_of_box", "parameter_bounds", "parameter_box"]
 
 
 def parameter_box(s: LegSet) -> Interval:
@@ -92,21 +92,10 @@ def _quadratic(t: Interval, m: MeasurementBoxes, d: Interval) -> Interval:
     return (q * outer).sum(-1).sum(-1)
 
 
-def _step(cbox: Interval, s: LegSet, xbox: Interval, m: MeasurementBoxes) -> Interval | None:
-    """``𝐜 ∩ N(𝐜)``, the Newton step of §IV in the coefficients, or None
-    when proved empty. Around the float point ``x~`` (the value of ``x0 + T
-    c~``, rounding ``e`` enclosed) the quadratic ``f`` is exactly
-
-        f(x) = f(x~) + g (T δ + e) + q(T δ + e),   δ = c - c~,
-
-    with ``g`` the gradient at ``x~`` (the slope of :func:`~.model.slope`
-    over the point box) and ``q`` the second-order remainder
-    (:func:`_quadratic`; ``e`` is below the doubles' resolution, and its
-    terms are bounded by ``|e| (2 |H T δ| + |H e|)``). So ``A δ ∈ -f(x~) - g
-    e - q`` with ``A = g T``, whose width comes from the measurement boxes
-    alone; the polyhedron of §IV-B and its LPs follow as in
-    :func:`~.newton.newton_step`. ``xbox`` holds every ``x0 + T c`` that
-    fits (the leg's box result)."""
+def _inclusion(cbox: Interval, s: LegSet, xbox: Interval, m: MeasurementBoxes):
+    """The linear inclusion of :func:`_step`: ``(A0, r, d, c~, x0 + T c~)``
+    with every fitting ``δ = c - c~`` in ``d`` satisfying ``A0 δ ∈ r``, or
+    None when it proves the box empty."""
     t = Interval(s.basis)
     c_mid = cbox.mid()
     span = (Interval(s.centre) + matvec(t, cbox)).intersect(xbox)
@@ -128,11 +117,47 @@ def _step(cbox: Interval, s: LegSet, xbox: Interval, m: MeasurementBoxes) -> Int
     if ((g.lo > 0) | (g.hi < 0)).any():
         return None
     a0 = a.mid()
-    r = -f - rest - matvec(a - a0, d)
+    return a0, -f - rest - matvec(a - a0, d), d, c_mid, x_exact
+
+
+def _step(cbox: Interval, s: LegSet, xbox: Interval, m: MeasurementBoxes) -> Interval | None:
+    """``𝐜 ∩ N(𝐜)``, the Newton step of §IV in the coefficients, or None
+    when proved empty. Around the float point ``x~`` (the value of ``x0 + T
+    c~``, rounding ``e`` enclosed) the quadratic ``f`` is exactly
+
+        f(x) = f(x~) + g (T δ + e) + q(T δ + e),   δ = c - c~,
+
+    with ``g`` the gradient at ``x~`` (the slope of :func:`~.model.slope`
+    over the point box) and ``q`` the second-order remainder
+    (:func:`_quadratic`; ``e`` is below the doubles' resolution, and its
+    terms are bounded by ``|e| (2 |H T δ| + |H e|)``). So ``A δ ∈ -f(x~) - g
+    e - q`` with ``A = g T``, whose width comes from the measurement boxes
+    alone; the polyhedron of §IV-B and its LPs follow as in
+    :func:`~.newton.newton_step`. ``xbox`` holds every ``x0 + T c`` that
+    fits (the leg's box result)."""
+    inc = _inclusion(cbox, s, xbox, m)
+    if inc is None:
+        return None
+    a0, r, d, c_mid, _ = inc
     new_d = box_bounds(np.vstack([a0, -a0]), np.concatenate([r.hi, -r.lo]), d)
     if new_d is None:
         return None
     out = (new_d + c_mid).intersect(cbox)
+    return None if out.is_empty().any() else out
+
+
+def parameter_bounds(s: LegSet, xbox: Interval, m: MeasurementBoxes) -> Interval | None:
+    """The box of the seven parameters over the polyhedron of the last step:
+    ``x = x0 + T c~ + T δ`` with ``A0 δ ∈ r``, each ``x_i``'s range by two
+    rigorous LPs (:func:`~.safe_lp.linear_bounds`), intersected with
+    ``xbox``. Tighter than the projection of the coefficient box, which
+    forgets how the coefficients move together."""
+    inc = _inclusion(s.coefficient_box(), s, xbox, m)
+    if inc is None:
+        return None
+    a0, r, d, _, x_exact = inc
+    lo, hi = linear_bounds(s.basis, np.vstack([a0, -a0]), np.concatenate([r.hi, -r.lo]), d)
+    out = Interval._raw(rd.down(x_exact.lo + lo), rd.up(x_exact.hi + hi)).intersect(xbox)
     return None if out.is_empty().any() else out
 
 

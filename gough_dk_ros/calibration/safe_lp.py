@@ -27,7 +27,7 @@ import numpy as np
 
 from ..interval import Interval, matmul
 
-__all__ = ["box_bounds", "dual_bound", "misses_box"]
+__all__ = ["box_bounds", "dual_bound", "linear_bounds", "misses_box"]
 
 
 def dual_bound(c: np.ndarray, u_mat: np.ndarray, u_vec: np.ndarray, box: Interval, y: np.ndarray) -> float:
@@ -114,3 +114,33 @@ def _certify_empty(a_ub, b_ub, zb, u_mat, u_vec, box, norms) -> bool:
     res = linprog(c, A_ub=a, b_ub=b_ub, bounds=list(zb) + [(0, None)] * m, method="highs")
     y = _multipliers(res, m) if res.status == 0 else None
     return y is not None and misses_box(u_mat, u_vec, box, y / norms)
+
+
+def linear_bounds(objectives: np.ndarray, u_mat: np.ndarray, u_vec: np.ndarray, box: Interval) -> tuple[np.ndarray, np.ndarray]:
+    """Rigorous ``[min, max]`` of each row ``c`` of ``objectives`` (k, n) as
+    ``cᵀx`` over ``{x ∈ box : U x <= u}``: :func:`dual_bound` of HiGHS's
+    multipliers, on the scaled problem of :func:`box_bounds`. A failed LP
+    gives the box's own range of ``cᵀx`` (sound, only loose)."""
+    linprog = _linprog()
+    mid, rad = box.mid(), np.maximum(box.rad(), 1e-300)
+    scaled = u_mat * rad
+    norms = np.linalg.norm(scaled, axis=1)
+    norms = np.where(norms > 0, norms, 1.0)
+    a_ub, b_ub = scaled / norms[:, None], (u_vec - u_mat @ mid) / norms
+    zb = list(zip((box.lo - mid) / rad, (box.hi - mid) / rad))
+    plain = (Interval(objectives) * box[None, :]).sum(-1)
+    lo, hi = plain.lo.copy(), plain.hi.copy()
+    if not (np.isfinite(a_ub).all() and np.isfinite(b_ub).all() and np.isfinite(zb).all()):
+        return lo, hi
+    for k, c in enumerate(objectives):
+        for sign in (1.0, -1.0):
+            res = linprog(sign * c * rad, A_ub=a_ub, b_ub=b_ub, bounds=zb, method="highs")
+            y = _multipliers(res, len(u_vec)) if res.status == 0 else None
+            if y is None:
+                continue
+            bound = dual_bound(sign * c, u_mat, u_vec, box, y / norms)
+            if sign > 0:
+                lo[k] = max(lo[k], bound)
+            else:
+                hi[k] = min(hi[k], -bound)
+    return lo, hi
