@@ -234,8 +234,8 @@ class DKSolver:
         # every true solution in the ball lies in sol's bounds: prove exactly one there, for the true robot
         sol = first.solutions[0]
         pose0, pb = sol.pose, np.asarray(sol.position_bounds)
-        h = rd.up(rd.mul_up(0.1, pb[:, 1] - pb[:, 0]) + 1e-9)
-        t = min(0.5, rd.up1(rd.mul_up(1.1, float(sol.orientation_bound)) + 1e-9))
+        h = rd.up(rd.mul_up(0.25, pb[:, 1] - pb[:, 0]) + 1e-9)  # room enough that one Krawczyk step usually proves it
+        t = min(0.5, rd.up1(rd.mul_up(1.5, float(sol.orientation_bound)) + 1e-9))  # a norm bound: room for its largest axis
         got = prove_true_solution(self.robot, r, e, pose0, Interval._raw(rd.down(pb[:, 0] - h), rd.up(pb[:, 1] + h)),
                                   Interval._raw(np.full(3, -t), np.full(3, t)), deadline=t0 + budget)
         if got is None:
