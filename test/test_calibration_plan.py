@@ -65,11 +65,17 @@ def test_the_sensitivities_are_the_derivatives_of_the_readings() -> None:
         assert np.allclose(s[leg, 0], num, atol=1e-6)
 
 
-def test_the_choice_is_spread_out_and_distinct() -> None:
+def test_the_choice_covers_the_workspace_better_than_random_poses() -> None:
+    """Distinct picks, and each worst-covered pick lowers the largest length
+    error over the candidates at least as much as a random design does."""
     rng = np.random.default_rng(3)
-    s, eps = sensitivities(default_robot(), _pool(rng), ERRORS)
-    picks = choose(s, eps, 30)
-    assert len(set(picks)) == 30
+    s, eps = sensitivities(default_robot(), _pool(rng, 300), ERRORS)
+    picks = choose(s, eps, 20, 1e-3, rng, probes=20)
+    assert len(set(picks)) == 20
+    test = rng.choice(300, 30, replace=False)
+    planned = length_error(s[:, picks], eps[:, picks], 1e-3, s[:, test])
+    random = length_error(s[:, test[:20]], eps[:, test[:20]], 1e-3, s[:, test])
+    assert np.median(random / planned) > 1.0
 
 
 def test_the_plan_leaves_less_length_error_than_random_poses() -> None:

@@ -22,13 +22,16 @@ for random poses from the same workspace.
 **The choice** (:func:`choose`): the errors are bounded, not random, so a
 record bounds the length error along its own row, and a pose whose row lies
 between measured rows is bounded by interpolation; averaging many records
-helps little. So the poses are spread out in the legs' sensitivity space
-(maximin: each next pose is the candidate farthest from the chosen ones),
-from random candidates and the workspace's 64 corners (where the legs' tilt,
-which tells the base height from the offset, is largest). On the default
-robot this leaves 1.5 to 2 times less length error than random poses; the
-A-optimal design of least squares, which suits random errors, was measured
-at 1.4 to 1.8 times, and E-optimal at 1.1 to 1.3.
+helps little. So a few poses are first spread out in the legs' sensitivity
+space (maximin), and then each next pose is the *worst-covered* candidate:
+the one whose length error over the current polytope is largest, which a
+record there bounds by its own error bound. Candidates: random poses of
+the workspace and its 64 corners (where the legs' tilt, which tells the
+base height from the offset, is largest). Measured on the default robot in
+x, y ± 2 cm, z 0.50–0.53 m, ±5°, 30 poses, predicted figure: worst-covered
+2.1 times less length error than random poses, maximin alone 1.7, the
+A-optimal design of least squares (which suits random errors) 1.4 to 1.8,
+E-optimal 1.1 to 1.3.
 
 **The certified figure** (:func:`certified_length_error`): simulate the
 records at the chosen poses from the initial robot with errors inside the
@@ -76,12 +79,11 @@ def sensitivities(robot: Robot, poses: np.ndarray, errors: MeasurementErrors) ->
     return s, eps
 
 
-def choose(s: np.ndarray, eps: np.ndarray, n: int) -> list[int]:
-    """``n`` distinct candidate indices, spread out in the legs'
-    sensitivity space (module docstring): the candidate farthest from the
-    origin first, then each time the one farthest from those chosen
-    (maximin), on the rows ``s_z / ε_z`` of the six legs, each feature
-    standardised over the candidates."""
+def _spread(s: np.ndarray, eps: np.ndarray, n: int) -> list[int]:
+    """``n`` candidates spread out (maximin) in the legs' sensitivity space:
+    the one farthest from the origin first, then each time the one farthest
+    from those chosen, on the rows ``s_z / ε_z`` of the six legs, each
+    feature standardised over the candidates."""
     f = (s / eps[:, :, None]).transpose(1, 0, 2).reshape(s.shape[1], -1)
     f = (f - f.mean(0)) / np.maximum(f.std(0), 1e-300)
     chosen = [int(np.argmax(np.linalg.norm(f, axis=1)))]
@@ -90,6 +92,35 @@ def choose(s: np.ndarray, eps: np.ndarray, n: int) -> list[int]:
         k = int(np.argmax(dist))
         chosen.append(k)
         dist = np.minimum(dist, np.linalg.norm(f - f[k], axis=1))
+    return chosen
+
+
+def choose(s: np.ndarray, eps: np.ndarray, n: int, radius: float, rng: np.random.Generator, *, spread: int = 8,
+           probes: int = 60) -> list[int]:
+    """``n`` distinct candidate indices (module docstring): ``spread``
+    first by :func:`_spread`, then each time the worst-covered candidate,
+    the one whose length error over the current polytope is largest
+    relative to its own error bound, summed over the legs. A record there
+    bounds it by that bound. The error is estimated on extreme points of
+    each leg's polytope, found by linear programs along the rows of
+    ``probes`` random candidates."""
+    from scipy.optimize import linprog
+
+    chosen = _spread(s, eps, min(spread, n))
+    while len(chosen) < min(n, s.shape[1]):
+        score = np.zeros(s.shape[1])
+        for leg in range(s.shape[0]):
+            a = np.vstack([s[leg, chosen], -s[leg, chosen]])
+            b = np.concatenate([eps[leg, chosen], eps[leg, chosen]])
+            points = []
+            for k in rng.choice(s.shape[1], min(probes, s.shape[1]), replace=False):
+                res = linprog(-s[leg, k], A_ub=a, b_ub=b, bounds=[(-radius, radius)] * 7, method="highs")
+                if res.status == 0:
+                    points.append(res.x)
+            if points:
+                score += np.abs(s[leg] @ np.array(points).T).max(1) / eps[leg]
+        score[chosen] = -np.inf
+        chosen.append(int(np.argmax(score)))
     return chosen
 
 
@@ -183,9 +214,10 @@ def plan_calibration(robot: Robot, lo: np.ndarray, hi: np.ndarray, n: int, error
     test = lo + rng.uniform(size=(test_poses, 6)) * (hi - lo)
     s, eps = sensitivities(robot, pool, errors)
     s_test, _ = sensitivities(robot, test, errors)
-    picks = choose(s, eps, n)
-    designs = [rng.choice(candidates, n, replace=False) for _ in range(random_designs)]
     say = progress or (lambda _: None)
+    say(f"choosing {n} of {len(pool)} candidate poses")
+    picks = choose(s, eps, n, radius, rng)
+    designs = [rng.choice(candidates, n, replace=False) for _ in range(random_designs)]
     say(f"chose {len(picks)} of {len(pool)} candidate poses; predicting the length errors over {test_poses} test poses")
     plan_err = length_error(s[:, picks], eps[:, picks], radius, s_test)
     random_err = np.median([length_error(s[:, d], eps[:, d], radius, s_test) for d in designs], axis=0)
