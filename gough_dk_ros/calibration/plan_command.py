@@ -41,8 +41,8 @@ def add_parser(sub: Any, common: argparse.ArgumentParser) -> None:
         description=(
             "Choose N measurement poses for gough-dk calibrate inside WORKSPACE (a check-workspace file), which\n"
             "is first proved reachable and singularity-free for the initial robot. The poses are chosen for\n"
-            "identifiability (greedy A-optimal design on the legs' sensitivities, the initial box as prior, from\n"
-            "random candidates and the workspace's corners). The figures: per leg, the largest error the\n"
+            "identifiability (a few spread out in the legs' sensitivity space, then each time the worst-covered\n"
+            "candidate, from random candidates and the workspace's corners). The figures: per leg, the largest error the\n"
             "calibrated geometry would leave on the leg's length over the workspace, predicted (linear programs\n"
             "on the linearised records) and certified (records simulated within the error bounds, calibrated,\n"
             "and the leg sets' widening bounded), for the plan and for random poses from the same workspace.\n"
