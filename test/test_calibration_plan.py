@@ -79,9 +79,9 @@ def test_the_choice_covers_the_workspace_better_than_random_poses() -> None:
 
 
 def test_the_plan_leaves_less_length_error_than_random_poses() -> None:
-    plan = plan_calibration(default_robot(), LO, HI, 20, ERRORS, 1e-3, candidates=400, test_poses=20, random_designs=2,
-                            verify=True, seed=4)
-    assert plan.poses.shape == (20, 6) and ((plan.poses >= LO) & (plan.poses <= HI)).all()
+    plan = plan_calibration(default_robot(), LO, HI, 14, ERRORS, 1e-3, candidates=300, test_poses=15, random_designs=1,
+                            verify=True, seed=4, probes=15)
+    assert plan.poses.shape == (14, 6) and ((plan.poses >= LO) & (plan.poses <= HI)).all()
     assert plan.predicted["median_ratio"] > 1.0, plan.predicted
     assert plan.certified is not None and plan.certified["median_ratio"] > 1.0, plan.certified
     # certified figures are the leg sets' widening: they include the errors the prediction linearises

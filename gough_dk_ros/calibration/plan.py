@@ -203,7 +203,7 @@ def _figures(plan_err: np.ndarray, random_err: np.ndarray) -> dict[str, Any]:
 
 def plan_calibration(robot: Robot, lo: np.ndarray, hi: np.ndarray, n: int, errors: MeasurementErrors, radius: float, *,
                      candidates: int = 3000, test_poses: int = 60, random_designs: int = 3, verify: bool = True,
-                     seed: int = 0, progress: Callable[[str], None] | None = None) -> CalibrationPlan:
+                     seed: int = 0, probes: int = 60, progress: Callable[[str], None] | None = None) -> CalibrationPlan:
     """``n`` poses in the box ``lo``..``hi`` (x, y, z, roll, pitch, yaw),
     chosen by :func:`choose`, with the predicted (and, with ``verify``, the
     certified) length errors against ``random_designs`` random designs of
@@ -216,7 +216,7 @@ def plan_calibration(robot: Robot, lo: np.ndarray, hi: np.ndarray, n: int, error
     s_test, _ = sensitivities(robot, test, errors)
     say = progress or (lambda _: None)
     say(f"choosing {n} of {len(pool)} candidate poses")
-    picks = choose(s, eps, n, radius, rng)
+    picks = choose(s, eps, n, radius, rng, probes=probes)
     designs = [rng.choice(candidates, n, replace=False) for _ in range(random_designs)]
     say(f"chose {len(picks)} of {len(pool)} candidate poses; predicting the length errors over {test_poses} test poses")
     plan_err = length_error(s[:, picks], eps[:, picks], radius, s_test)
