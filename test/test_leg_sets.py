@@ -231,3 +231,46 @@ def test_the_rotation_terms_hold_exp_and_its_left_jacobian() -> None:
             # -[ez]x J_l for every J_l in the box: an interval product; check the sampled derivative against it
             prod = Interval(-skew) @ jl
             assert ((prod.lo - 1e-6 <= num) & (num <= prod.hi + 1e-6)).all()
+
+
+def test_every_geometry_of_the_sets_is_certified_with_its_pose_inside(scenarios) -> None:
+    """The adversary's check: true robots drawn from the calibrated sets
+    (coefficient-box corners and inside, within the tolerance box; their
+    platforms need not be planar), readings of a pose of the workspace,
+    certify around a centre 3 mm off: never none or multiple, and a unique
+    answer's bounds hold the pose."""
+    truth, res, _ = scenarios[2e-3]
+    cal = res.robot()
+    solver = DKSolver(cal)
+    lo = np.column_stack([cal.base_points - cal.base_tolerance, cal.platform_points - cal.platform_tolerance,
+                          cal.leg_offsets - cal.leg_offset_tolerance])
+    hi = np.column_stack([cal.base_points + cal.base_tolerance, cal.platform_points + cal.platform_tolerance,
+                          cal.leg_offsets + cal.leg_offset_tolerance])
+    rng = np.random.default_rng(41)
+    checked = 0
+    for _ in range(15):
+        geometry = []
+        for e, s in enumerate(cal.leg_sets):
+            for _ in range(50):
+                k = s.coefficients
+                c = np.where(rng.integers(0, 2, 7) == 1, k[:, 1], k[:, 0]) if rng.uniform() < 0.5 else rng.uniform(k[:, 0], k[:, 1])
+                x = s.centre + s.basis @ c
+                if np.all((x >= lo[e]) & (x <= hi[e])):
+                    geometry.append(x)
+                    break
+        if len(geometry) < 6:
+            continue
+        (p, axis, angle), = poses(truth, rng, 1)
+        pose = make_pose(p, [*(np.sin(angle / 2) * axis), np.cos(angle / 2)])
+        rot = quat_to_matrix(pose.orientation)
+        lengths = np.array([np.linalg.norm(p + rot @ g[3:6] - g[0:3]) - g[6] for g in geometry]) + rng.uniform(-4e-6, 4e-6, 6)
+        centre = make_pose(p + rng.uniform(-3e-3, 3e-3, 3), pose.orientation)
+        r = solver.certify(lengths, np.full(6, 5e-6), center=centre, linear_radius=BALL[0], angular_radius=BALL[1], budget_s=5.0)
+        assert r.status in (Verdict.UNIQUE, Verdict.UNDECIDED), r.reason
+        if r.status is Verdict.UNIQUE:
+            pb = r.position_bounds
+            assert np.all((pb[:, 0] <= p) & (p <= pb[:, 1]))
+            rel = quat_to_matrix(r.pose.orientation).T @ rot
+            assert np.arccos(np.clip((np.trace(rel) - 1) / 2, -1, 1)) <= r.orientation_bound + 1e-12
+            checked += 1
+    assert checked >= 10
