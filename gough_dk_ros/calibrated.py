@@ -25,23 +25,26 @@ own model residual, for the planar platform, is in its right-hand sides).
 That is an exact-geometry problem: the compiled path decides it, and its
 ``none`` and its enclosures hold for the true robot.
 
-**2. Existence for the true robot** (:func:`prove_true_solution`). The
-true system is ``g(x) = r(x)`` with the centre robot's ``g`` and ``r(x) =
-(L + l0 + E(x))²``, ``E = ψ_0 - ψ_c``, and ``r(x)`` lies in the widened
-right-hand sides ``𝐫`` for every ``x`` in a box ``𝐘``. If the Krawczyk
-operator ``K = x~ - C (g(x~) - 𝐫) + (I - C J(𝐘))(𝐘 - x~)`` lies in ``𝐘``,
-the map ``x -> x - C (g(x) - r(x))`` sends ``𝐘`` into ``K`` (mean value
-form of ``g``; ``r(x) ∈ 𝐫``), so it has a fixed point (Brouwer), where
-``g = r``: a true solution, for every geometry in the sets.
+**2. One pose of the true robot** (:func:`prove_true_solution`). In pose
+coordinates ``y = (p, ω)``, the pose ``(p, exp([ω]×) R0)``, the true system
+is ``f_e(y) = |p + R b_e(c) - A_e(c)|² - (r_e + l_e(c))² = 0`` for fixed
+geometry ``c`` and readings ``r``. Its Jacobian ``[2 v_e, -2 J_lᵀ((p - A_e)
+× R b_e)]`` (``J_l`` the left Jacobian of ``exp``), enclosed over the box
+``𝐘`` and over every geometry in the sets, holds the Jacobian of every such
+system; its value at the midpoint is the centred form in ``c``. So when
+Krawczyk's operator ``K`` lies in the interior of ``𝐘``, each geometry and
+each length vector has exactly one pose in ``𝐘`` (Neumaier, Th. 5.1.8), and
+it lies in ``K``. ``exp`` and ``J_l`` are enclosed by the alternating
+series of their coefficients (``θ < 0.5``). ``𝐘`` holds the centre robot's
+enclosure with room to spare, and every true pose in the ball is in that
+enclosure (step 1), so the ball has exactly one; ``K`` must then lie in the
+ball, or the answer is undecided.
 
-**3. Uniqueness for the true robot.** Two true solutions ``x1, x2`` in
-``𝐘`` give ``(J~ - D)(x1 - x2) = 0`` with ``J~ ∈ J(𝐘)`` and ``|D| <= Λ``,
-a bound of ``∂r/∂x`` over ``𝐘`` (coordinate paths stay in the box). ``Λ``
-comes from ``∂E/∂x = (u_0 - u_c)ᵀ ∂B0/∂x - u_cᵀ ∂Δ/∂x``, ``Δ`` the true
-platform point's offset from the centre robot's: ``|u_0 - u_c| <= 2 |v_0 -
-v_c| / |v_0|``, and ``x -> R(x)`` is Lipschitz with the frame's constants
-(:func:`_frame_lipschitz`). When ``||I - C (J(𝐘) ± Λ)||_∞ < 1`` every such
-matrix is regular, so ``x1 = x2``. Every step is rounded outward.
+**3. When the centre robot does not decide** (:func:`prove_in_ball`): the
+same test on a small box around a Newton estimate, grown by ε-inflation,
+and a Jacobian over the ball's own box proved regular (a Perron vector of
+``|I - C J|``), which makes ``f`` one-to-one on it. Every step is rounded
+outward.
 """
 
 from __future__ import annotations
@@ -54,9 +57,8 @@ from dataclasses import replace
 import numpy as np
 
 from . import rounding as rd
-from .kinematics import _cross
 from .interval import Interval, matmul, matvec, stack
-from .kinematics import rotation_enclosure
+from .kinematics import _cross, rotation_enclosure
 
 __all__ = ["ball_widening", "centre_robot", "widening", "prove_in_ball", "prove_true_solution"]
 

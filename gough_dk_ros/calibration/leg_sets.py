@@ -12,18 +12,18 @@ The same operator in rotated coordinates keeps what the data fix. With a
 centre ``x0`` and an orthogonal basis ``T`` whose columns are the right
 singular vectors of the leg's sensitivities (the best-determined direction
 first), every parameter vector is ``x = x0 + T c``, and the Newton step of
-:mod:`.newton` runs on the coefficients ``c``:
-
-    f(x) - f(x~) = S (x - x~) = (S T)(c - c~) + S e,    e = x0 + T c~ - x~,
-
-with ``S`` the slope matrix of :func:`~.model.slope` over a box holding
-``x0 + T 𝐜``, ``x~`` the float value of ``x0 + T c~`` and ``e`` its
-rounding (enclosed). The polyhedron of §IV-B, in ``c``, gives each
-coefficient's bounds by the same rigorous LPs. The well-determined
-coefficients shrink to the data's precision; the badly determined one
-keeps its width, and the tracker's enclosures
-(:mod:`gough_dk_ros.leg_sets`) see it only through its tiny effect on the
-lengths.
+:mod:`.newton` runs on the coefficients ``c`` (:func:`_step`). ``f`` is
+quadratic in ``x``, so around the float centre ``x~`` it is exactly ``f(x~)
++ g·d + dᵀ H d`` with the gradient ``g`` and a constant ``H``; in the
+coefficients the remainder is ``δᵀ (Tᵀ H T) δ``, which nearly vanishes
+along the directions that move the base point, the platform point and the
+offset along the leg together. So the wide, badly determined coefficients
+do not blur the others: the polyhedron of §IV-B, in ``c``, bounded by the
+same rigorous LPs, shrinks the well-determined coefficients to the data's
+precision, and the badly determined one keeps its width. The tracker's
+enclosures (:mod:`gough_dk_ros.calibrated`) see it only through its tiny
+effect on the lengths. Each parameter's own box then comes from the same
+polyhedron (:func:`parameter_bounds`).
 
 The centre is a float least-squares fit whose platform point lies in the
 initial robot's platform plane (so that the tracker's nominal robot is
