@@ -25,6 +25,9 @@ __all__ = ["add_parser", "run"]
 
 DEFAULT_RADIUS_M = 0.001
 DEFAULT_SYNC_TOLERANCE_S = 0.001
+ERROR_FLAGS = (("position", "each position coordinate [m]"), ("reading", "each leg reading [m]"),
+               ("axis", "each component of the unit rotation axis"), ("angle", "the rotation angle [rad]"))
+"""The error bounds' command-line flags (``--position-error`` …) and what each bounds."""
 
 
 def add_parser(sub: Any, common: argparse.ArgumentParser) -> None:
@@ -49,8 +52,7 @@ def add_parser(sub: Any, common: argparse.ArgumentParser) -> None:
                    help=f"half-width of the initial box around each initial value [m] (default {DEFAULT_RADIUS_M})")
     p.add_argument("-o", "--output", metavar="FILE.yaml", required=True, help="calibrated robot file to write")
     p.add_argument("--name", help="robot name in the output (default: <initial name>_calibrated)")
-    for flag, what in (("position", "each position coordinate [m]"), ("reading", "each leg reading [m]"),
-                       ("axis", "each component of the unit rotation axis"), ("angle", "the rotation angle [rad]")):
+    for flag, what in ERROR_FLAGS:
         p.add_argument(f"--{flag}-error", type=float, metavar="E", help=f"error bound of {what} (overrides the file's)")
     p.add_argument("--refine-steps", type=int, default=0, metavar="N",
                    help="boundary-first refinement steps after the Newton iteration (default 0)")

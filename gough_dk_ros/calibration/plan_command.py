@@ -24,11 +24,11 @@ import yaml
 from ..errors import GoughDKError
 from ..textio import answer as write_answer
 from ..textio import output_problem
+from .command import DEFAULT_RADIUS_M, ERROR_FLAGS
 
 __all__ = ["add_parser", "run"]
 
 DEFAULT_POSES = 30
-DEFAULT_RADIUS_M = 0.001
 DEFAULT_CANDIDATES = 3000
 DEFAULT_ERRORS = {"position": 5e-6, "reading": 5e-6, "axis": 5e-6, "angle": float(np.radians(1e-3))}
 """Daney, Papegay and Neumaier §V's error bounds (m, m, unit-axis components, rad)."""
@@ -56,8 +56,7 @@ def add_parser(sub: Any, common: argparse.ArgumentParser) -> None:
     p.add_argument("--poses", type=int, default=DEFAULT_POSES, metavar="N", help=f"poses to plan (default {DEFAULT_POSES})")
     p.add_argument("--radius", type=float, default=DEFAULT_RADIUS_M,
                    help=f"the calibration's --radius [m] the prediction assumes (default {DEFAULT_RADIUS_M})")
-    for flag, what in (("position", "each position coordinate [m]"), ("reading", "each leg reading [m]"),
-                       ("axis", "each component of the unit rotation axis"), ("angle", "the rotation angle [rad]")):
+    for flag, what in ERROR_FLAGS:
         p.add_argument(f"--{flag}-error", type=float, metavar="E", default=DEFAULT_ERRORS[flag],
                        help=f"error bound of {what} (default {DEFAULT_ERRORS[flag]:.3g})")
     p.add_argument("--candidates", type=int, default=DEFAULT_CANDIDATES, metavar="K",
@@ -75,7 +74,7 @@ def _check_arguments(args: argparse.Namespace) -> str | None:
         return f"--poses: expected at least 7 (a leg has seven parameters), got {args.poses}"
     if not (math.isfinite(args.radius) and 0 < args.radius <= 1.0):
         return f"--radius: expected a number > 0 and at most 1 m, got {args.radius!r}"
-    for flag in ("position", "reading", "axis", "angle"):
+    for flag, _ in ERROR_FLAGS:
         v = getattr(args, f"{flag}_error")
         if not (math.isfinite(v) and v >= 0):
             return f"--{flag}-error: expected a finite number >= 0, got {v!r}"
