@@ -211,8 +211,8 @@ class DKSolver:
         center = make_pose(center.position, center.orientation)
         r, e = self._readings(lengths, errors)
         c = self._centre
-        left = lambda: max(0.0, budget - (time.perf_counter() - t0))  # noqa: E731
-        sets = "for every geometry in the calibrated leg sets"
+        left = lambda: budget - (time.perf_counter() - t0)  # noqa: E731
+        sets = _SETS
 
         def result(res: CertifyResult, status: Verdict | None = None, reason: str | None = None, sols=None) -> CertifyResult:
             return CertifyResult(status or res.status, res.solutions if sols is None else sols, reason or f"{res.reason} ({sets})",
@@ -223,12 +223,15 @@ class DKSolver:
         if not np.isfinite(w).all():
             return CertifyResult(Verdict.UNDECIDED, (), "the leg sets' effect on the lengths cannot be bounded over the ball",
                                  (), time.perf_counter() - t0, 0, False)
+        if left() <= 0:
+            return CertifyResult(Verdict.UNDECIDED, (), f"time budget of {budget:g} s exhausted", (),
+                                 time.perf_counter() - t0, 0, False, True)
         first = c.certify(r, rd.up(e + w), center=center, linear_radius=lin, angular_radius=ang, budget_s=left())
         if first.status is Verdict.MULTIPLE:
             return result(first, Verdict.UNDECIDED, f"the centre robot has {len(first.solutions)} solutions in the ball, "
                           f"which is not proved {sets}", ())
         if first.status is Verdict.UNDECIDED and not first.timed_out:
-            return self._sets_in_ball(first, r, e, center, lin, ang, t0, budget, result)
+            return self._sets_in_ball(first, first.reason, r, e, center, lin, ang, t0, budget, result)
         if first.status is not Verdict.UNIQUE:
             return result(first)
         # every true solution in the ball lies in sol's bounds: prove exactly one there, for the true robot
@@ -239,7 +242,8 @@ class DKSolver:
         got = prove_true_solution(self.robot, r, e, pose0, Interval._raw(rd.down(pb[:, 0] - h), rd.up(pb[:, 1] + h)),
                                   Interval._raw(np.full(3, -t), np.full(3, t)), deadline=t0 + budget)
         if got is None:
-            return self._sets_in_ball(first, r, e, center, lin, ang, t0, budget, result)
+            return self._sets_in_ball(first, "the centre robot's solution is not proved for the true robot", r, e, center, lin,
+                                      ang, t0, budget, result)
         pos, w = got
         bound = float(rd.sqrt_up(float(w.sqr().sum().hi)))  # the angle of exp([w]x) is |w|
         tight = Solution(pose0, sol.bpoints, np.column_stack([np.maximum(pos.lo, pb[:, 0]), np.minimum(pos.hi, pb[:, 1])]),
@@ -250,15 +254,15 @@ class DKSolver:
         return CertifyResult(Verdict.UNIQUE, (tight,), f"one solution {sets}, and the rest of the ball excluded",
                              first.proofs + (Proof.KRAWCZYK,), time.perf_counter() - t0, first.boxes, True)
 
-    def _sets_in_ball(self, first: CertifyResult, r, e, center: Pose, lin: float, ang: float, t0: float, budget: float,
-                      result) -> CertifyResult:
+    def _sets_in_ball(self, first: CertifyResult, why: str, r, e, center: Pose, lin: float, ang: float, t0: float,
+                      budget: float, result) -> CertifyResult:
         """The leg sets' proof on the ball itself (:func:`~.calibrated.prove_in_ball`),
-        when the centre robot did not decide it."""
-        sets = "for every geometry in the calibrated leg sets"
+        when the centre robot did not decide it (``why``)."""
+        sets = _SETS
         got = prove_in_ball(self.robot, r, e, center, lin, ang, deadline=t0 + budget)
         if got is None:
             timed_out = time.perf_counter() > t0 + budget
-            reason = f"time budget of {budget:g} s exhausted" if timed_out else f"{first.reason}; not proved {sets} either"
+            reason = f"time budget of {budget:g} s exhausted" if timed_out else f"{why}; the ball is not proved {sets} either"
             return CertifyResult(Verdict.UNDECIDED, (), reason, first.proofs, time.perf_counter() - t0, first.boxes, False,
                                  timed_out or first.timed_out)
         pos, w = got
@@ -583,6 +587,10 @@ def _search_deadline(t0: float, budget: float, reserve: float = _RESULT_RESERVE_
     """The search's deadline: the budget less the results' reserve (at most
     a quarter of the budget)."""
     return t0 + budget - min(reserve, 0.25 * budget)
+
+
+_SETS = "for every geometry in the calibrated leg sets"
+"""What a calibrated robot's certify verdicts are about (:mod:`.calibrated`)."""
 
 
 def _budget(budget_s, default: float) -> float:

@@ -274,3 +274,23 @@ def test_every_geometry_of_the_sets_is_certified_with_its_pose_inside(scenarios)
             assert np.arccos(np.clip((np.trace(rel) - 1) / 2, -1, 1)) <= r.orientation_bound + 1e-12
             checked += 1
     assert checked >= 10
+
+
+def test_a_budget_that_runs_out_in_any_phase_is_a_timed_out_undecided(scenarios) -> None:
+    """The budget is a deadline through the widening, the centre robot and
+    the true robot's proof: a short one gives a timed-out undecided (a soft
+    stop), never an error; bad input is still an InputError."""
+    from gough_dk_ros.errors import InputError
+
+    truth, res, _ = scenarios[1e-3]
+    solver = DKSolver(res.robot())
+    p, axis, angle = poses(truth, np.random.default_rng(8), 1)[0]
+    pose = make_pose(p, [*(np.sin(angle / 2) * axis), np.cos(angle / 2)])
+    lengths = inverse_kinematics(truth, pose)
+    for budget in (1e-9, 1e-6, 1e-4):
+        r = solver.certify(lengths, center=pose, linear_radius=BALL[0], angular_radius=BALL[1], budget_s=budget)
+        assert r.status is Verdict.UNDECIDED and r.timed_out, (budget, r.reason)
+    assert solver.certify(lengths, center=pose, linear_radius=BALL[0], angular_radius=BALL[1]).status is Verdict.UNIQUE
+    for bad in ([float("nan")] * 6, [0.5] * 5, [1e300] * 6):
+        with pytest.raises(InputError):
+            solver.certify(bad, center=pose, linear_radius=BALL[0], angular_radius=BALL[1])
