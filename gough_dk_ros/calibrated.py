@@ -60,6 +60,11 @@ from . import rounding as rd
 from .interval import Interval, matmul, matvec, stack
 from .kinematics import _cross, rotation_enclosure
 
+TIGHTEN_STEPS = 1
+"""Krawczyk steps after the proof, each on the last operator's box (which
+holds the pose): with one, the enclosures come down from about 2.3 to about
+1.6 times the linearised worst case, at 0.9 ms more (module docstring)."""
+
 __all__ = ["ball_widening", "centre_robot", "widening", "prove_in_ball", "prove_true_solution"]
 
 
@@ -200,7 +205,8 @@ def _true_system(robot, rot0: Interval, p: Interval, w: Interval, readings: np.n
 
 
 def prove_true_solution(robot, readings: np.ndarray, errors: np.ndarray, pose0, p: Interval, w: Interval,
-                        deadline: float = math.inf, shrink: int = 12, inflate: int = 6) -> tuple[Interval, Interval] | None:
+                        deadline: float = math.inf, shrink: int = 12, inflate: int = 6,
+                        tighten: int = TIGHTEN_STEPS) -> tuple[Interval, Interval] | None:
     """Prove that the pose box ``(p, ω)`` (3,) + (3,) around ``pose0``'s
     rotation (the pose ``(p, exp([ω]×) R0)``) holds exactly one pose of the
     true robot, for every geometry in the leg sets and every length in the
@@ -245,6 +251,13 @@ def prove_true_solution(robot, readings: np.ndarray, errors: np.ndarray, pose0, 
                 if k is None:
                     return None
                 if bool(k.interior(box).all()):
+                    for _ in range(tighten):  # the one zero lies in K, and every zero of K in K(K): narrower
+                        if time.perf_counter() > deadline:
+                            break
+                        k2 = krawczyk(k)
+                        if k2 is None:
+                            break
+                        k = k2.intersect(k)
                     return k[0:3], k[3:6]
                 if phase == "shrink":
                     new = k.intersect(box)
