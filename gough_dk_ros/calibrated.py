@@ -38,7 +38,8 @@ it lies in ``K``. ``exp`` and ``J_l`` are enclosed by the alternating
 series of their coefficients (``θ < 0.5``). ``𝐘`` holds the centre robot's
 enclosure with room to spare, and every true pose in the ball is in that
 enclosure (step 1), so the ball has exactly one; ``K`` must then lie in the
-ball, or the answer is undecided.
+ball, or the answer is undecided. :data:`TIGHTEN_STEPS` more steps, each on
+the last operator's box (which holds the pose), narrow the enclosure.
 
 **3. When the centre robot does not decide** (:func:`prove_in_ball`): the
 same test on a small box around a Newton estimate, grown by ε-inflation,
@@ -62,8 +63,9 @@ from .kinematics import _cross, rotation_enclosure
 
 TIGHTEN_STEPS = 1
 """Krawczyk steps after the proof, each on the last operator's box (which
-holds the pose): with one, the enclosures come down from about 2.3 to about
-1.6 times the linearised worst case, at 0.9 ms more (module docstring)."""
+holds the pose): with one, the enclosures come down from 1.9-2.7 to 1.4-2.1
+times the linearised worst case of the sets and the sensor errors, at about
+1 ms more; three give 1.2-1.75 (module docstring, step 2)."""
 
 __all__ = ["ball_widening", "centre_robot", "widening", "prove_in_ball", "prove_true_solution"]
 

@@ -294,3 +294,44 @@ def test_a_budget_that_runs_out_in_any_phase_is_a_timed_out_undecided(scenarios)
     for bad in ([float("nan")] * 6, [0.5] * 5, [1e300] * 6):
         with pytest.raises(InputError):
             solver.certify(bad, center=pose, linear_radius=BALL[0], angular_radius=BALL[1])
+
+
+def test_the_enclosure_is_close_to_the_worst_case_of_the_sets(scenarios) -> None:
+    """Tight, not only sound: the position half-widths and the orientation
+    bound hold every sampled member (geometries at coefficient-box corners,
+    readings at their error bounds) and stay within 2.5 times the
+    linearised worst case ``|J⁻¹| (W + e)`` (W: the sets' widening at the
+    pose, e: the sensor error); before the tightening step it was 2.7."""
+    from scipy.optimize import least_squares
+    from scipy.spatial.transform import Rotation
+
+    truth, res, _ = scenarios[1e-3]
+    cal = res.robot()
+    solver = DKSolver(cal)
+    rng = np.random.default_rng(17)
+    for p, axis, angle in poses(truth, rng, 2):
+        pose = make_pose(p, [*(np.sin(angle / 2) * axis), np.cos(angle / 2)])
+        lengths = inverse_kinematics(truth, pose)
+        r = solver.certify(lengths, np.full(6, 5e-6), center=pose, linear_radius=BALL[0], angular_radius=BALL[1])
+        assert r.status is Verdict.UNIQUE
+        r0 = quat_to_matrix(r.pose.orientation)
+        hw = (r.position_bounds[:, 1] - r.position_bounds[:, 0]) / 2
+
+        def legs(y, geometry):
+            rot = Rotation.from_rotvec(y[3:]).as_matrix() @ r0
+            return np.array([np.linalg.norm(y[:3] + rot @ g[3:6] - g[0:3]) - g[6] for g in geometry])
+
+        centres = [s.centre for s in cal.leg_sets]
+        y0 = np.concatenate([r.pose.position, np.zeros(3)])
+        jac = np.column_stack([(legs(y0 + 1e-7 * e, centres) - legs(y0 - 1e-7 * e, centres)) / 2e-7 for e in np.eye(6)])
+        worst = np.abs(np.linalg.inv(jac)) @ (ball_widening(cal, r.pose, 0.0, 0.0) + 5e-6)
+        assert (hw <= 2.5 * worst[:3]).all(), hw / worst[:3]
+        assert r.orientation_bound <= 2.5 * np.linalg.norm(worst[3:])
+        for _ in range(40):
+            geometry = [s.centre + s.basis @ np.where(rng.integers(0, 2, 7) == 1, s.coefficients[:, 1], s.coefficients[:, 0])
+                        for s in cal.leg_sets]
+            target = lengths + rng.choice([-5e-6, 5e-6], 6)
+            sol = least_squares(lambda y: legs(y, geometry) - target, y0, xtol=1e-15, ftol=1e-15, gtol=1e-15)
+            if np.max(np.abs(sol.fun)) < 1e-10:
+                assert np.all((r.position_bounds[:, 0] <= sol.x[:3]) & (sol.x[:3] <= r.position_bounds[:, 1]))
+                assert np.linalg.norm(sol.x[3:]) <= r.orientation_bound * (1 + 1e-9)
