@@ -15,6 +15,7 @@ import os
 import sys
 from typing import Any
 
+import numpy as np
 import yaml
 
 from ..errors import GoughDKError
@@ -111,12 +112,18 @@ def _header(names) -> str:
     return " " * 18 + " ".join(f"{n:>8}" for n in names) + "   iterations, time"
 
 
-def _row(o, share) -> str:
+def _row(o, share, set_share=None) -> str:
+    """A leg's rows: the certified radii [µm], their shares of the initial
+    radius, and (with a leg set) each coefficient's share of the initial
+    box along its direction, best-determined first."""
     if o.box is None:
         return f"  leg {o.leg + 1}: INCONSISTENT after {o.iterations} iterations ({o.time_s:.2f} s)"
     rad = " ".join(f"{1e6 * r:8.1f}" for r in o.box.rad())
     of = " ".join(f"{100 * r:7.0f}%" for r in share)
-    return f"  leg {o.leg + 1}: rad [um] {rad}   {o.iterations:3d} it  {o.time_s:6.2f} s\n   of the radius {of}"
+    out = f"  leg {o.leg + 1}: rad [um] {rad}   {o.iterations:3d} it  {o.time_s:6.2f} s\n   of the radius {of}"
+    if set_share is not None:
+        out += "\n   leg set c1-c7 " + " ".join(f"{100 * r:7.0f}%" for r in set_share)
+    return out
 
 
 def run(args: argparse.Namespace, out=None) -> int:
@@ -151,8 +158,9 @@ def run(args: argparse.Namespace, out=None) -> int:
 
         def progress(i, o):
             if not args.no_progress:
-                print(_row(o, o.box.rad() / initial_box(robot, o.leg, args.radius).rad() if o.box is not None else None),
-                      file=sys.stderr, flush=True)
+                initial = initial_box(robot, o.leg, args.radius).rad()
+                sets = None if o.leg_set is None else o.leg_set.coefficient_box().rad() / (np.abs(o.leg_set.basis).T @ initial)
+                print(_row(o, o.box.rad() / initial if o.box is not None else None, sets), file=sys.stderr, flush=True)
 
         if not args.no_progress:
             print(f"calibrating {robot.name!r} from {len(m)} records of {m.source}", file=sys.stderr)
