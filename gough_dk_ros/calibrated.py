@@ -247,15 +247,17 @@ def prove_true_solution(robot, readings: np.ndarray, errors: np.ndarray, pose0, 
     with np.errstate(all="ignore"):
         for phase, steps in (("shrink", shrink), ("inflate", inflate)):
             for _ in range(steps):
-                if time.perf_counter() > deadline:
+                start = time.perf_counter()
+                if start > deadline:
                     return None
                 k = krawczyk(box)
                 if k is None:
                     return None
                 if bool(k.interior(box).all()):
+                    step = time.perf_counter() - start
                     for _ in range(tighten):  # the one zero lies in K, and every zero of K in K(K): narrower
-                        if time.perf_counter() > deadline:
-                            break
+                        if time.perf_counter() + step > deadline:
+                            break  # a step that would end past the deadline is not started
                         k2 = krawczyk(k)
                         if k2 is None:
                             break
