@@ -300,9 +300,13 @@ def _regular(jac: Interval) -> bool:
     return bool((az < z).all())
 
 
-def _newton(robot, rot0: Interval, readings: np.ndarray, errors: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """Float Newton steps on the true system at its midpoints (an estimate only)."""
+def _newton(robot, rot0: Interval, readings: np.ndarray, errors: np.ndarray, y: np.ndarray,
+            deadline: float = math.inf) -> np.ndarray:
+    """Float Newton steps on the true system at its midpoints (an estimate
+    only), until the deadline."""
     for _ in range(6):
+        if time.perf_counter() > deadline:
+            break
         f, j = _true_system(robot, rot0, Interval(y[0:3]), Interval(y[3:6]), readings, errors, point=False)
         try:
             y = y - np.linalg.solve(j.mid(), f.mid())
@@ -331,7 +335,7 @@ def prove_in_ball(robot, readings: np.ndarray, errors: np.ndarray, center, lin: 
         _, jac = _true_system(robot, rot0, pos, w, readings, e, point=False)
         if not _regular(jac):
             return None
-        y = _newton(robot, rot0, readings, e, np.concatenate([center.position, np.zeros(3)]))
+        y = _newton(robot, rot0, readings, e, np.concatenate([center.position, np.zeros(3)]), deadline)
         if not np.isfinite(y).all():
             return None
         r = np.full(6, 1e-9)
