@@ -61,13 +61,37 @@ from . import rounding as rd
 from .interval import Interval, matmul, matvec, stack
 from .kinematics import _cross, rotation_enclosure
 
+class Deadline(Exception):
+    """The budget cannot hold the next step of a proof: nothing was proved
+    for lack of time (a timed-out undecided, not a structural one)."""
+
+
+_STEP_S = [1e-3]
+"""A running estimate (s) of one Krawczyk step of the true system, so that
+a step that would end past the deadline is not started."""
+
+
+def _before_step(deadline: float) -> None:
+    """Raise :class:`Deadline` when one more step would end past ``deadline``."""
+    if time.perf_counter() + _STEP_S[0] > deadline:
+        raise Deadline
+
+
+def _timed(fn, *args):
+    """``fn(*args)``, and the step-time estimate updated with its duration."""
+    t = time.perf_counter()
+    out = fn(*args)
+    _STEP_S[0] = 0.7 * _STEP_S[0] + 0.3 * (time.perf_counter() - t)
+    return out
+
+
 TIGHTEN_STEPS = 1
 """Krawczyk steps after the proof, each on the last operator's box (which
 holds the pose): with one, the enclosures come down from 1.9-2.7 to 1.4-2.1
 times the linearised worst case of the sets and the sensor errors, at about
 1 ms more; three give 1.2-1.75 (module docstring, step 2)."""
 
-__all__ = ["ball_widening", "centre_robot", "widening", "prove_in_ball", "prove_true_solution"]
+__all__ = ["Deadline", "ball_widening", "centre_robot", "widening", "prove_in_ball", "prove_true_solution"]
 
 
 def centre_robot(robot):
@@ -213,7 +237,8 @@ def prove_true_solution(robot, readings: np.ndarray, errors: np.ndarray, pose0, 
     rotation (the pose ``(p, exp([ω]×) R0)``) holds exactly one pose of the
     true robot, for every geometry in the leg sets and every length in the
     error box (module docstring, step 2). Returns an enclosure ``(p, ω)`` of
-    that pose, or None when not proved.
+    that pose, or None when not proved; raises :class:`Deadline` when the
+    next step would end past ``deadline``.
 
     Krawczyk's operator ``K = y~ - C f(y~) + (I - C J(𝐘))(𝐘 - y~)``: every
     zero in ``𝐘`` lies in ``K``, and ``K ⊂ int 𝐘`` proves one zero and only
@@ -247,18 +272,15 @@ def prove_true_solution(robot, readings: np.ndarray, errors: np.ndarray, pose0, 
     with np.errstate(all="ignore"):
         for phase, steps in (("shrink", shrink), ("inflate", inflate)):
             for _ in range(steps):
-                start = time.perf_counter()
-                if start > deadline:
-                    return None
-                k = krawczyk(box)
+                _before_step(deadline)
+                k = _timed(krawczyk, box)
                 if k is None:
                     return None
                 if bool(k.interior(box).all()):
-                    step = time.perf_counter() - start
                     for _ in range(tighten):  # the one zero lies in K, and every zero of K in K(K): narrower
-                        if time.perf_counter() + step > deadline:
+                        if time.perf_counter() + _STEP_S[0] > deadline:
                             break  # a step that would end past the deadline is not started
-                        k2 = krawczyk(k)
+                        k2 = _timed(krawczyk, k)
                         if k2 is None:
                             break
                         k = k2.intersect(k)
@@ -324,7 +346,7 @@ def prove_in_ball(robot, readings: np.ndarray, errors: np.ndarray, center, lin: 
     is one-to-one there: ``f(y1) - f(y2) = J~ (y1 - y2)`` with ``J~`` in the
     box's Jacobian, which is convex). Returns the zero's enclosure ``(p,
     ω)`` around ``center``'s rotation, or None; the caller checks that it
-    lies in the ball."""
+    lies in the ball; raises :class:`Deadline` as :func:`prove_true_solution`."""
     if not ang < 0.5:
         return None
     rot0 = rotation_enclosure(center.orientation)
@@ -332,9 +354,11 @@ def prove_in_ball(robot, readings: np.ndarray, errors: np.ndarray, center, lin: 
     with np.errstate(all="ignore"):
         pos = Interval._raw(rd.down(center.position - lin), rd.up(center.position + lin))
         w = Interval._raw(np.full(3, -ang), np.full(3, ang))
+        _before_step(deadline)
         _, jac = _true_system(robot, rot0, pos, w, readings, e, point=False)
         if not _regular(jac):
             return None
+        _before_step(deadline)
         y = _newton(robot, rot0, readings, e, np.concatenate([center.position, np.zeros(3)]), deadline)
         if not np.isfinite(y).all():
             return None

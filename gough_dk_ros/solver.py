@@ -16,7 +16,7 @@ import numpy as np
 
 from . import native
 from . import rounding as rd
-from .calibrated import ball_widening, centre_robot, prove_in_ball, prove_true_solution
+from .calibrated import Deadline, ball_widening, centre_robot, prove_in_ball, prove_true_solution
 from .contractors import LinearFilter
 from .errors import InputError
 from .fastpath import Ball, Decision, ball_relation, certify_fast_path, leg_out_of_range, solution_of
@@ -239,8 +239,11 @@ class DKSolver:
         pose0, pb = sol.pose, np.asarray(sol.position_bounds)
         h = rd.up(rd.mul_up(0.25, pb[:, 1] - pb[:, 0]) + 1e-9)  # room enough that one Krawczyk step usually proves it
         t = min(0.5, rd.up1(rd.mul_up(1.5, float(sol.orientation_bound)) + 1e-9))  # a norm bound: room for its largest axis
-        got = prove_true_solution(self.robot, r, e, pose0, Interval._raw(rd.down(pb[:, 0] - h), rd.up(pb[:, 1] + h)),
-                                  Interval._raw(np.full(3, -t), np.full(3, t)), deadline=t0 + budget)
+        try:
+            got = prove_true_solution(self.robot, r, e, pose0, Interval._raw(rd.down(pb[:, 0] - h), rd.up(pb[:, 1] + h)),
+                                      Interval._raw(np.full(3, -t), np.full(3, t)), deadline=t0 + budget)
+        except Deadline:
+            return self._sets_timed_out(first, budget, t0)
         if got is None:
             return self._sets_in_ball(first, "the centre robot's solution is not proved for the true robot", r, e, center, lin,
                                       ang, t0, budget, result)
@@ -259,7 +262,10 @@ class DKSolver:
         """The leg sets' proof on the ball itself (:func:`~.calibrated.prove_in_ball`),
         when the centre robot did not decide it (``why``)."""
         sets = _SETS
-        got = prove_in_ball(self.robot, r, e, center, lin, ang, deadline=t0 + budget)
+        try:
+            got = prove_in_ball(self.robot, r, e, center, lin, ang, deadline=t0 + budget)
+        except Deadline:
+            return self._sets_timed_out(first, budget, t0)
         if got is None:
             timed_out = time.perf_counter() > t0 + budget
             reason = f"time budget of {budget:g} s exhausted" if timed_out else f"{why}; the ball is not proved {sets} either"
@@ -275,6 +281,12 @@ class DKSolver:
             return result(first, Verdict.UNDECIDED, f"the solution, proved {sets}, is not proved inside the ball", ())
         return CertifyResult(Verdict.UNIQUE, (sol,), f"one solution {sets}: regular Jacobian over the ball, one member "
                              "certified", first.proofs + (Proof.KRAWCZYK,), time.perf_counter() - t0, first.boxes, True)
+
+    @staticmethod
+    def _sets_timed_out(first: CertifyResult, budget: float, t0: float) -> CertifyResult:
+        """The budget ran out in the true robot's proof: time alone (a soft stop)."""
+        return CertifyResult(Verdict.UNDECIDED, (), f"time budget of {budget:g} s exhausted (the proof {_SETS})",
+                             first.proofs, time.perf_counter() - t0, first.boxes, False, True)
 
     def _in_ball(self, found: Found, rhs: Interval, box: Interval,
                  ball: tuple[Pose, float, float]) -> tuple[Ball, Solution | None]:
