@@ -290,6 +290,9 @@ def test_a_budget_that_runs_out_in_any_phase_is_a_timed_out_undecided(scenarios)
     for budget in (1e-9, 1e-6, 1e-4):
         r = solver.certify(lengths, center=pose, linear_radius=BALL[0], angular_radius=BALL[1], budget_s=budget)
         assert r.status is Verdict.UNDECIDED and r.timed_out, (budget, r.reason)
+    for budget in (1e-3, 1.5e-3, 2e-3, 3e-3):  # out of time in the true robot's proof, or in time: never a structural stop
+        r = solver.certify(lengths, center=pose, linear_radius=BALL[0], angular_radius=BALL[1], budget_s=budget)
+        assert r.status is Verdict.UNIQUE or (r.status is Verdict.UNDECIDED and r.timed_out), (budget, r.reason)
     assert solver.certify(lengths, center=pose, linear_radius=BALL[0], angular_radius=BALL[1]).status is Verdict.UNIQUE
     for bad in ([float("nan")] * 6, [0.5] * 5, [1e300] * 6):
         with pytest.raises(InputError):
