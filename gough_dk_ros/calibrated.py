@@ -50,7 +50,6 @@ outward.
 
 from __future__ import annotations
 
-import functools
 import math
 import time
 from dataclasses import replace
@@ -60,6 +59,8 @@ import numpy as np
 from . import rounding as rd
 from .interval import Interval, matmul, matvec, stack
 from .kinematics import _cross, rotation_enclosure
+from .robot.model import _plane_distances
+
 
 class Deadline(Exception):
     """The budget cannot hold the next step of a proof: nothing was proved
@@ -100,8 +101,6 @@ def centre_robot(robot):
     sets = robot.leg_sets
     x0 = np.array([s.centre for s in sets])
     plat = x0[:, 3:6]
-    from .robot.model import _plane_distances
-
     planarity = max(robot.planarity_tolerance, rd.up1(float(np.max(_plane_distances(plat))) * 2.0 + 1e-15))
     return replace(robot, name=f"{robot.name}_centre", base_points=x0[:, 0:3], platform_points=plat,
                    leg_offsets=x0[:, 6], base_tolerance=np.zeros((6, 3)), platform_tolerance=np.zeros((6, 3)),
@@ -113,16 +112,20 @@ def _swap(a: Interval) -> Interval:
     return Interval._raw(a.lo.swapaxes(-1, -2), a.hi.swapaxes(-1, -2), a.ne)
 
 
-@functools.lru_cache(maxsize=16)
 def _sets(robot):
     """The six leg sets as stacked intervals: ``(x0, T_a, T_b, T_l, 𝐂, x)``
     with ``x0`` (6, 7) the centres, ``T_*`` (6, 3, 7), (6, 3, 7), (6, 7),
-    ``𝐂`` (6, 7) and ``x`` (6, 7) the parameters over ``hull(0, 𝐂)``."""
+    ``𝐂`` (6, 7) and ``x`` (6, 7) the parameters over ``hull(0, 𝐂)``.
+    Cached on the robot (read-only; hashing it for a cache key would cost
+    more than the lookup saves on the per-sample path)."""
+    cached = robot.__dict__.get("_leg_set_terms")
+    if cached is not None:
+        return cached
     x0 = Interval(np.array([s.centre for s in robot.leg_sets]))
     t = Interval(np.array([s.basis for s in robot.leg_sets]))
     c = Interval(np.array([s.coefficients[:, 0] for s in robot.leg_sets]), np.array([s.coefficients[:, 1] for s in robot.leg_sets]))
     xi = Interval._raw(np.minimum(c.lo, 0.0), np.maximum(c.hi, 0.0))
-    return x0, t[:, 0:3], t[:, 3:6], t[:, 6], c, x0 + matvec(t, xi)
+    return robot.__dict__.setdefault("_leg_set_terms", (x0, t[:, 0:3], t[:, 3:6], t[:, 6], c, x0 + matvec(t, xi)))
 
 
 def widening(robot, rot: Interval, base: Interval) -> np.ndarray:
@@ -135,7 +138,7 @@ def widening(robot, rot: Interval, base: Interval) -> np.ndarray:
     v = base + matvec(rot, x[:, 3:6]) - x[:, 0:3]  # (6, 3)
     m = matmul(rot, tb) - ta  # (6, 3, 7): ∂(B - A)/∂c
     g = _unit_dot(v, m) - tl  # (6, 7) ∇_c ψ
-    out = rd.up(np.max((g * c).sum(-1).mag()[..., None], axis=-1))
+    out = rd.up((g * c).sum(-1).mag())
     return np.where(np.isfinite(out), out, np.inf)
 
 
@@ -260,11 +263,8 @@ def prove_true_solution(robot, readings: np.ndarray, errors: np.ndarray, pose0, 
         ft, _ = _true_system(robot, rot0, Interval(yt[0:3]), Interval(yt[3:6]), readings, e, point=True)
         if not (np.isfinite(jac.lo).all() and np.isfinite(jac.hi).all() and np.isfinite(ft.lo).all() and np.isfinite(ft.hi).all()):
             return None
-        try:
-            c = np.linalg.inv(jac.mid())
-        except np.linalg.LinAlgError:
-            return None
-        if not np.isfinite(c).all():
+        c = _preconditioner(jac)
+        if c is None:
             return None
         cp = Interval(c)
         return Interval(yt) - matvec(cp, ft) + matvec(eye - matmul(cp, jac), y - Interval(yt))
@@ -299,16 +299,23 @@ def prove_true_solution(robot, readings: np.ndarray, errors: np.ndarray, pose0, 
     return None
 
 
+def _preconditioner(jac: Interval) -> np.ndarray | None:
+    """A float inverse of ``mid(jac)``, or None when it has none (any float
+    matrix serves Krawczyk and the Perron test; only their checks are rigorous)."""
+    try:
+        c = np.linalg.inv(jac.mid())
+    except np.linalg.LinAlgError:
+        return None
+    return c if np.isfinite(c).all() else None
+
+
 def _regular(jac: Interval) -> bool:
     """Every matrix in ``jac`` is nonsingular: with ``C = mid(jac)^-1`` and
     ``A >= |I - C jac|``, a vector ``z > 0`` with ``A z < z`` proves
     ``ρ(A) < 1`` (Perron-Frobenius), so ``C M = I - (I - C M)`` is regular
     for every ``M`` in ``jac`` (Neumaier, Th. 4.1.3)."""
-    try:
-        c = np.linalg.inv(jac.mid())
-    except np.linalg.LinAlgError:
-        return False
-    if not np.isfinite(c).all():
+    c = _preconditioner(jac)
+    if c is None:
         return False
     n = jac.shape[0]
     a = (Interval(np.eye(n)) - matmul(Interval(c), jac)).mag()
