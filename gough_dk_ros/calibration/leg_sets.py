@@ -168,14 +168,8 @@ def _centre(xbox: Interval, m: MeasurementBoxes, plane: tuple[np.ndarray, float]
     from scipy.optimize import least_squares
 
     mid = m.mid()
-    pos, q, reads = mid.position.mid(), mid.rodrigues.mid(), mid.reading.mid()
-    s = 1.0 + (q * q).sum(1)
-    rot = np.empty((len(q), 3, 3))
-    q1, q2, q3 = q[:, 0], q[:, 1], q[:, 2]
-    rot[:, 0] = np.stack([1 + q1 * q1 - q2 * q2 - q3 * q3, 2 * (q1 * q2 - q3), 2 * (q1 * q3 + q2)], -1)
-    rot[:, 1] = np.stack([2 * (q1 * q2 + q3), 1 - q1 * q1 + q2 * q2 - q3 * q3, 2 * (q2 * q3 - q1)], -1)
-    rot[:, 2] = np.stack([2 * (q1 * q3 - q2), 2 * (q2 * q3 + q1), 1 - q1 * q1 - q2 * q2 + q3 * q3], -1)
-    rot /= s[:, None, None]
+    pos, reads = mid.position.mid(), mid.reading.mid()
+    rot = rotation(mid.rodrigues).mid()  # §III's R(q) at the midpoint measurements (floats suffice for a hint)
 
     def res(v, b=None):
         b = v[3:6] if b is None else b
