@@ -316,6 +316,19 @@ def rpy_rotation_enclosure(roll: Interval, pitch: Interval, yaw: Interval) -> In
     return stack([stack(r, -1) for r in rows], -2)
 
 
+def rpy_matrices(angles: np.ndarray) -> np.ndarray:
+    """``Rz(yaw) Ry(pitch) Rx(roll)`` in floats (n, 3, 3) of the rows
+    (roll, pitch, yaw) of ``angles`` (n, 3), radians: estimates only
+    (pre-conditioners, plans, plots), never in a proof."""
+    sr, sp, sy = np.sin(np.asarray(angles, float).T)
+    cr, cp, cy = np.cos(np.asarray(angles, float).T)
+    return np.stack([
+        np.stack([cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr], -1),
+        np.stack([sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr], -1),
+        np.stack([-sp, cp * sr, cp * cr], -1),
+    ], -2)
+
+
 def quaternion_from_rpy(roll: float, pitch: float, yaw: float) -> tuple[float, float, float, float]:
     """Unit quaternion ``(x, y, z, w)`` of ``R = Rz(yaw) Ry(pitch) Rx(roll)``, radians (floats)."""
     cr, sr = math.cos(roll / 2), math.sin(roll / 2)

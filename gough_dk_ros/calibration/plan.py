@@ -47,28 +47,17 @@ from typing import Any, Callable
 
 import numpy as np
 
-from ..kinematics import inverse_kinematics, make_pose, quaternion_from_rpy
+from ..kinematics import inverse_kinematics, make_pose, quaternion_from_rpy, rpy_matrices
 from ..robot import Robot
 from .measurements import MeasurementErrors, simulate
 
 __all__ = ["CalibrationPlan", "choose", "length_error", "plan_calibration", "sensitivities"]
 
 
-def _rotations(poses: np.ndarray) -> np.ndarray:
-    """``Rz(yaw) Ry(pitch) Rx(roll)`` (n, 3, 3) of the rows (x, y, z, roll, pitch, yaw)."""
-    r, p, y = poses[:, 3], poses[:, 4], poses[:, 5]
-    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
-    return np.stack([
-        np.stack([cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr], -1),
-        np.stack([sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr], -1),
-        np.stack([-sp, cp * sr, cp * cr], -1),
-    ], -2)
-
-
 def sensitivities(robot: Robot, poses: np.ndarray, errors: MeasurementErrors) -> tuple[np.ndarray, np.ndarray]:
     """Per leg, the rows ``s_z`` (6, n, 7) and the error bounds ``ε_z`` (6, n)
     of the records at ``poses`` (n, 6) (module docstring)."""
-    rot = _rotations(poses)
+    rot = rpy_matrices(poses[:, 3:6])
     s, eps = np.empty((6, len(poses), 7)), np.empty((6, len(poses)))
     for i in range(6):
         rb = rot @ robot.platform_points[i]

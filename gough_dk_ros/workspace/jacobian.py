@@ -36,7 +36,7 @@ import numpy as np
 
 from .. import rounding as rd
 from ..interval import Interval, matmul, stack
-from ..kinematics import _cross, rpy_rotation_enclosure
+from ..kinematics import _cross, rpy_matrices, rpy_rotation_enclosure
 
 __all__ = ["POSE_DIMS", "GEOMETRY_DIMS", "PRECONDITIONING", "geometry", "leg_vectors", "natural", "pose", "preconditioned"]
 
@@ -62,21 +62,10 @@ def geometry(lo: np.ndarray, hi: np.ndarray, fixed: tuple[Interval, Interval] | 
     return a, b
 
 
-def _rotation_float(angles: np.ndarray) -> np.ndarray:
-    """``Rz(yaw) Ry(pitch) Rx(roll)`` in floats (n, 3, 3), for the pre-conditioner only."""
-    sr, sp, sy = np.sin(angles.T)
-    cr, cp, cy = np.cos(angles.T)
-    return np.stack([
-        np.stack([cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr], -1),
-        np.stack([sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr], -1),
-        np.stack([-sp, cp * sr, cp * cr], -1),
-    ], -2)
-
-
 def inverse_jacobian_float(centre: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """``M`` (n, 6, 6) at point poses ``centre`` (n, 6) and point geometries
     ``a``, ``b`` (n or 1, 6, 3), in floats (pre-conditioners and plots only)."""
-    r = _rotation_float(centre[:, 3:6])
+    r = rpy_matrices(centre[:, 3:6])
     rb = np.einsum("nij,nkj->nki", r, np.broadcast_to(b, (len(centre), 6, 3)))
     p = centre[:, None, 0:3]
     return np.concatenate([p + rb - a, np.cross(rb, p - a)], axis=-1)
