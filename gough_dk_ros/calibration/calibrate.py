@@ -27,7 +27,7 @@ import numpy as np
 from .. import rounding as rd
 from ..interval import Interval
 from ..robot import Robot, to_dict
-from ..robot.model import _plane_distances
+from ..robot.model import _plane_distances, least_squares_plane
 from .measurements import CalibrationDataError, Measurements
 from .leg_sets import leg_set, parameter_bounds, parameter_box
 from .newton import LegOutcome, NewtonSettings, calibrate_leg
@@ -59,13 +59,6 @@ def direction_label(column: np.ndarray) -> str:
 UNDETERMINED = 0.9
 """A parameter whose certified radius keeps this share of its initial radius
 is reported as not determined by the data."""
-
-
-def platform_plane(points: np.ndarray) -> tuple[np.ndarray, float]:
-    """The least-squares plane ``n·b = offset`` of the platform points (float)."""
-    mean = points.mean(axis=0)
-    n = np.linalg.svd(points - mean)[2][-1]
-    return n, float(n @ mean)
 
 
 def initial_box(robot: Robot, leg: int, radius: float) -> Interval:
@@ -309,7 +302,7 @@ def calibrate(robot: Robot, measurements: Measurements, *, radius: float, settin
         raise CalibrationDataError(f"{measurements.source}: no error bounds (errors: position, reading, axis, angle)")
     t0 = time.monotonic()
     outcomes = []
-    plane = platform_plane(robot.platform_points)
+    plane = least_squares_plane(robot.platform_points)
     for i in range(robot.base_points.shape[0]) if legs is None else legs:
         boxes = measurements.boxes(i)
         o = calibrate_leg(i, initial_box(robot, i, radius), boxes, settings)

@@ -271,11 +271,18 @@ def _check_not_collinear(points: np.ndarray, name: str) -> None:
         )
 
 
+def least_squares_plane(points: np.ndarray) -> tuple[np.ndarray, float]:
+    """The least-squares plane ``n·x = offset`` of ``points`` (through their
+    centroid, ``n`` the unit normal; floats)."""
+    mean = points.mean(axis=0)
+    n = np.linalg.svd(points - mean)[2][-1]
+    return n, float(n @ mean)
+
+
 def _plane_distances(points: np.ndarray) -> np.ndarray:
-    """Distances of ``points`` to their least-squares plane (through the centroid)."""
-    centred = points - points.mean(axis=0)
-    _, _, vt = np.linalg.svd(centred)
-    return np.abs(centred @ vt[-1])
+    """Distances of ``points`` to their least-squares plane."""
+    n, _ = least_squares_plane(points)
+    return np.abs((points - points.mean(axis=0)) @ n)
 
 
 def _check_planar(points: np.ndarray, tol: float, name: str) -> None:
