@@ -10,6 +10,11 @@ coefficient ``c_j`` in ``[lo_j, hi_j]``. The leg's geometry is that set
 that reads only the box stays sound; ``certify`` reads the set
 (:mod:`gough_dk_ros.leg_sets`).
 
+The numbers are the doubles they print: a calibration writes each one
+in its shortest round-trip form and it is read back as that double, so the
+set read is the set certified. (Hand-written entries elsewhere in a robot
+file are read outward instead, since their decimal text is what they mean.)
+
 In YAML, a list of six mappings::
 
     leg_sets:
