@@ -23,12 +23,12 @@ point search each round takes a batch of boxes and applies, vectorised:
 5. bisection of the rest (:mod:`gough_dk_ros.bisection`); a box narrower
    than ``min_width`` is left unresolved, and so the search is incomplete.
 
-When the extension is built (:mod:`~gough_dk_ros.native`), a 2B point
-search is one call of ``native/csrc/search.c`` (``point_search``), which runs the
-same phases on the same boxes in the same order; :func:`prune` with
-:class:`PointEnds` is its numpy reference, and runs for 3B, for the regions
-and with ``GOUGH_DK_KERNEL=0``. The two agree on the verdicts, the
-solutions and (but for float noise in a probe) the box counts
+When the extension is built (:mod:`~gough_dk_ros.native`), a point
+search, 2B or 3B, is one call of ``native/csrc/search.c`` (``point_search``),
+which runs the same phases on the same boxes in the same order;
+:func:`prune` with :class:`PointEnds` is its numpy reference, and runs for
+the regions and with ``GOUGH_DK_KERNEL=0``. The two agree on the verdicts,
+the solutions and (but for float noise in a probe) the box counts
 (``test/test_kernel.py``).
 
 A box without a certificate is never reported as a solution.
@@ -117,12 +117,14 @@ class SearchSettings:
         largest-first, so that every variable is eventually split.
     consistency: "2B" (HC4 and the shared-point equations) or "3B"
         (:func:`~gough_dk_ros.contractors.shave`, coarse inside the loop,
-        see ``_SHAVE_IN_LOOP``). Default 2B: for point problems Krawczyk and
-        the Newton probes do the work, and 3B makes the planar 6-6
-        ``solve_all`` 10 times slower for 17 times fewer boxes (91, IBEX's
-        ACID 83; its HC4 work alone, compiled, would be 3 times the whole 2B
-        search); 3B pays on the hulls of wide solution regions (Grandon
-        et al. Table 2).
+        see ``_SHAVE_IN_LOOP``; compiled too). Default 2B: for point
+        problems Krawczyk and the Newton probes do the work. Compiled, 3B
+        takes the planar 6-6 ``solve_all`` to 91 boxes (IBEX's ACID: 83)
+        from 1,557, but in 3.5 times the time (62 against 18 ms): a box
+        costs about 80 slices, each a 2B. On the default robot's ±50 mm
+        ball it is 1 box against 43, in 3.5 times the time too
+        (``scripts/bench_core.py``). 3B pays on the hulls of wide solution
+        regions (Grandon et al. Table 2).
     newton_width, newton_ratio: 0.1 m and 8. A box narrower than
         ``newton_width`` runs a batched Newton from its midpoint, and again
         each time it has shrunk ``newton_ratio`` times since. A converged
@@ -741,7 +743,7 @@ def branch_and_prune(
     passes, the remaining boxes are unresolved and ``timed_out`` is set.
     """
     ext = native.extension()
-    if ext is not None and settings.consistency == "2B":
+    if ext is not None:
         return _branch_and_prune_compiled(ext, form, rhs, domain, found, filt, settings, deadline)
     ends = PointEnds(form, rhs, found, filt, settings, deadline)
     with np.errstate(all="ignore"):  # inf bounds are handled explicitly
@@ -818,8 +820,7 @@ def _branch_and_prune_compiled(ext, form, rhs, domain, found, filt, s: SearchSet
     (``native/csrc/search.c``, ``point_search``): the same steps as
     :func:`prune` with :class:`PointEnds`, box by box, in the same order.
     The verdicts, the solutions and the box counts are the numpy loop's
-    (but for float noise in the probes' points). 2B only (3B runs the
-    numpy loop)."""
+    (but for float noise in the probes' points), for 2B and 3B."""
     f = lambda a: np.ascontiguousarray(a, dtype=float)  # noqa: E731
     consts, coef, alo, ahi, unit = _compiled_tables(form)
     r_all = form.hc4_rhs(rhs)
@@ -839,7 +840,7 @@ def _branch_and_prune_compiled(ext, form, rhs, domain, found, filt, s: SearchSet
     settings = np.array([s.hc4_passes, s.hc4_tol, s.krawczyk_width, s.newton_width, s.newton_ratio,
                          max(s.min_width, s.min_width_error_ratio * leg_rad), s.smear_rounds, s.max_boxes,
                          float(form.uncertain_geometry), max(left, 0.0), unit, len(pre), s.batch,
-                         s.gauss_seidel_width])
+                         s.gauss_seidel_width, float(s.consistency == "3B")])
     stack, batch_sizes, work, children, unresolved, result = _BUFFERS.get(int(s.batch))
     ext.point_search(consts, coef, alo, ahi, f(r_all.lo), f(r_all.hi), idx, s_rlo, s_rhi, s_alo, s_ahi,
                      fa, fb, f(rhs.lo), f(rhs.hi), f(rhs.mid()), f(domain.lo), f(domain.hi), settings, stack,

@@ -85,8 +85,10 @@ RADII_MM = (1, 2, 5, 8, 12, 16, 20, 30, 40, 50)
 the ratio of the tracker's default velocity bounds (0.5 m/s, 1 rad/s), so
 that a gap of ``r / 0.5 m/s`` makes the ball."""
 
-SWEEP = ((8, 0.0), (4, 0.0), (8, 0.3), (4, 0.3), (2, 0.3))
-"""(hc4_passes, gauss_seidel_width): the previous defaults first, the current ones (4, 0.3)."""
+SWEEP = ((8, 0.0, "2B"), (4, 0.0, "2B"), (8, 0.3, "2B"), (4, 0.3, "2B"), (2, 0.3, "2B"), (2, 0.3, "3B"), (3, 0.3, "3B"))
+"""(hc4_passes, gauss_seidel_width, consistency): the defaults before interval
+Newton joined the loop first, the current ones (2, 0.3, 2B), and 3B
+(:func:`~gough_dk_ros.contractors.shave`, compiled in the point search)."""
 
 
 def ibex_best(key: str):
@@ -208,8 +210,8 @@ def bench_settings(robots: dict, reps: int) -> dict:
     """The contraction settings (``SWEEP``) on the searched balls and the
     planar ``solve_all``: boxes and CPU p50 (compiled path when built)."""
     out = {}
-    for passes, gs in SWEEP:
-        st = SearchSettings(hc4_passes=passes, gauss_seidel_width=gs)
+    for passes, gs, consistency in SWEEP:
+        st = SearchSettings(hc4_passes=passes, gauss_seidel_width=gs, consistency=consistency)
         row = {}
         for name, (robot, home, _) in robots.items():
             solver = DKSolver(robot, settings=st)
@@ -217,7 +219,7 @@ def bench_settings(robots: dict, reps: int) -> dict:
                 row[f"{name}_{key}"] = _certify_at(solver, home, *BALLS[key], reps)
             if name == "planar_66":
                 row["solve_all"] = bench_solve_all(solver, home, max(1, reps // 3))
-        out[f"{passes},{gs}"] = row
+        out[f"{passes},{gs},{consistency}"] = row
     return out
 
 
@@ -448,19 +450,21 @@ def main(argv=None) -> int:
         plot_radius(args.plot, {n: results[n]["radius"] for n in robots})
         print(f"\nPlotted: `{args.plot}`.")
 
-    base = f"{SWEEP[0][0]},{SWEEP[0][1]}"
-    print(f"\n#### the search's contraction: HC4 passes and interval Newton's width ({best} path)\n")
+    base = ",".join(str(v) for v in SWEEP[0])
+    print(f"\n#### the search's contraction: HC4 passes, interval Newton's width, 2B or 3B ({best} path)\n")
     print(f"CPU p50 and boxes; the ratio is to ({base.replace(',', ', ')}), the defaults before interval Newton joined the loop, in this run (HC4 in its present order). "
-          "Interval Newton (Gauss-Seidel) runs on boxes no wider than `gauss_seidel_width` m (0: never).\n")
+          "Interval Newton (Gauss-Seidel) runs on boxes no wider than `gauss_seidel_width` m (0: never). "
+          "3B shaves each variable's bounds by slices, each slice contracted by 2B (`consistency`).\n")
     keys = ("default_gap", "default_ball_20", "default_ball_50", "planar_66_ball_50")
-    print("| hc4_passes, gauss_seidel_width | " + " | ".join(keys) + " | planar_66 solve_all |")
+    print("| hc4_passes, gauss_seidel_width, consistency | " + " | ".join(keys) + " | planar_66 solve_all |")
     print("|---|" + "---|" * (len(keys) + 1))
     for tag, row in sweep.items():
         cells = [f"{ms(row[k]['cpu_p50']).strip()}, {row[k]['boxes']} boxes ({row[k]['cpu_p50'] / sweep[base][k]['cpu_p50']:.2f}×)"
                  for k in keys]
         sa = row["solve_all"]
         cells.append(f"{sa['cpu']:.3f} s, {sa['boxes']} boxes ({sa['cpu'] / sweep[base]['solve_all']['cpu']:.2f}×)")
-        mark = " (default)" if tag == f"{SearchSettings().hc4_passes},{SearchSettings().gauss_seidel_width}" else ""
+        d = SearchSettings()
+        mark = " (default)" if tag == f"{d.hc4_passes},{d.gauss_seidel_width},{d.consistency}" else ""
         print(f"| {tag.replace(',', ', ')}{mark} | " + " | ".join(cells) + " |")
 
     print(f"\n#### uncertain geometry ({best} path)\n")

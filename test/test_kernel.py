@@ -40,7 +40,7 @@ from gough_dk_ros import InputError, Pose, Verdict, default_robot, inverse_kinem
 from gough_dk_ros.bisection import _choose_compiled, _choose_numpy
 from gough_dk_ros.contractors import _hc4, _hc4_compiled, _shared_compiled, _shared_numpy
 from gough_dk_ros.search import (
-    SearchSettings, _krawczyk_compiled, _krawczyk_numpy, _probe_compiled, _probe_numpy, branch_and_prune,
+    CONSISTENCIES, SearchSettings, _krawczyk_compiled, _krawczyk_numpy, _probe_compiled, _probe_numpy, branch_and_prune,
     found_from_analysis,
 )
 from gough_dk_ros.existence import analyse, gauss_seidel, newton
@@ -575,18 +575,19 @@ def _same_outcome(a, b, what) -> None:
 
 @built
 @pytest.mark.skipif(native.disabled(), reason="the compiled search is turned off (GOUGH_DK_KERNEL=0)")
-def test_compiled_point_search_matches_the_numpy_loop_on_random_balls() -> None:
+@pytest.mark.parametrize("consistency, searches, least_boxes", [("2B", 1000, 10_000), ("3B", 300, 300)])
+def test_compiled_point_search_matches_the_numpy_loop_on_random_balls(consistency, searches, least_boxes) -> None:
     """search.branch_and_prune, compiled (native/csrc/search.c) against the numpy
-    loop (prune with PointEnds): on a thousand certify searches of every
-    robot, and solve_all on three, the same solutions, unresolved boxes and
-    time-outs; the box counts are equal too (the two run the same phases in
-    the same order), but for a handful where a probe's float noise decides
-    a threshold."""
+    loop (prune with PointEnds), with 2B and with 3B (contractors.shave): on
+    a thousand (3B: 300) certify searches of every robot, and solve_all on
+    three, the same solutions, unresolved boxes and time-outs; the box
+    counts are equal too (the two run the same phases in the same order),
+    but for a handful where a probe's float noise decides a threshold."""
     rng = np.random.default_rng(17)
     robots = [(r, home, DKSolver(r, compiled=False).form) for r, home in _robots(rng) if r.name != "grandon_321"]
     searched, boxes, other_count, found = 0, collections.Counter(), 0, collections.Counter()
-    settings_ = SearchSettings(max_boxes=3000)
-    while searched < 1000:
+    settings_ = SearchSettings(max_boxes=3000, consistency=consistency)
+    while searched < searches:
         robot, home, form = robots[rng.integers(len(robots))]
         case = _search_case(rng, robot, home, form)
         if case is None:
@@ -607,28 +608,30 @@ def test_compiled_point_search_matches_the_numpy_loop_on_random_balls() -> None:
     for (robot, home, form), pose in zip(robots[:3], (generic, None, None)):
         rhs = form.rhs(inverse_kinematics(robot, pose or home), robot.sensor_error)
         filt = DKSolver(robot, compiled=False).filters(rhs, above_base=True, joint_limits=False)
-        got = branch_and_prune(form, rhs, form.search_domain(rhs), filt=filt)
+        full = SearchSettings(consistency=consistency)
+        got = branch_and_prune(form, rhs, form.search_domain(rhs), filt=filt, settings=full)
         with native.reference_only():
-            want = branch_and_prune(form, rhs, form.search_domain(rhs), filt=filt)
+            want = branch_and_prune(form, rhs, form.search_domain(rhs), filt=filt, settings=full)
         _same_outcome(got, want, robot.name + " solve_all")
         assert got.complete and len(got.found) >= 2, robot.name
         other_count += got.boxes != want.boxes
     assert other_count <= 10, other_count
-    assert sum(boxes.values()) > 10_000 and found[1] > 500, (boxes, found)
+    assert sum(boxes.values()) > least_boxes and found[1] > searches // 2, (boxes, found)
 
 
 @built
-def test_the_compiled_search_keeps_exact_solutions() -> None:
+@pytest.mark.parametrize("consistency, per_robot", [("2B", 25), ("3B", 10)])
+def test_the_compiled_search_keeps_exact_solutions(consistency, per_robot) -> None:
     """A pose whose right-hand sides are the two doubles around their exact
-    values (Fractions) is an exact solution: the compiled search never
-    excludes it. It lies in a certified existence box, an unresolved box or
-    an unprovable region, over boxes of 1–100 mm around it (and around a
-    centre beside it)."""
+    values (Fractions) is an exact solution: the compiled search, 2B or 3B,
+    never excludes it. It lies in a certified existence box, an unresolved
+    box or an unprovable region, over boxes of 1–100 mm around it (and
+    around a centre beside it)."""
     rng = np.random.default_rng(71)
     kept = collections.Counter()
     for robot, home in _robots(rng):
         form = copy.copy(DKSolver(robot, compiled=False).form)
-        for _ in range(25):
+        for _ in range(per_robot):
             x = form.pose_to_x(_draw(rng, robot, home)[0])
             exact = _exact_rhs(form, x)
             form.__dict__.pop("_search_tables", None)
@@ -636,7 +639,8 @@ def test_the_compiled_search_keeps_exact_solutions() -> None:
             rhs = Interval._raw(exact.lo[:9], exact.hi[:9])
             w = 10 ** rng.uniform(-3, -1) * rng.uniform(0.3, 1.0, 9)
             mid = x + rng.uniform(-0.9, 0.9, 9) * w
-            out = branch_and_prune(form, rhs, Interval._raw(mid - w, mid + w), settings=SearchSettings(max_boxes=3000))
+            out = branch_and_prune(form, rhs, Interval._raw(mid - w, mid + w),
+                                   settings=SearchSettings(max_boxes=3000, consistency=consistency))
             inside = lambda lo, hi: bool(((lo <= x) & (x <= hi)).all())  # noqa: E731
             if any(inside(f.existence.lo, f.existence.hi) for f in out.found):
                 kept["certified"] += 1
@@ -646,26 +650,28 @@ def test_the_compiled_search_keeps_exact_solutions() -> None:
                 kept["unproved"] += 1
             else:
                 raise AssertionError(f"{robot.name}: the exact solution was excluded ({out})")
-    assert kept["certified"] > 150, kept
+    assert kept["certified"] > 6 * per_robot, kept
 
 
 @built
 @pytest.mark.skipif(native.disabled(), reason="the compiled search is turned off (GOUGH_DK_KERNEL=0)")
+@pytest.mark.parametrize("consistency", CONSISTENCIES)
 @pytest.mark.parametrize("limit", ["past deadline", "1 ms", "max_boxes"])
-def test_the_compiled_search_stops_at_its_limit_with_the_rest_unresolved(limit) -> None:
-    """A deadline (or max_boxes) reached inside the compiled search ends it
-    as timed out and incomplete, with the open boxes unresolved; what it
-    certified before is a subset of the complete search's solutions."""
+def test_the_compiled_search_stops_at_its_limit_with_the_rest_unresolved(limit, consistency) -> None:
+    """A deadline (or max_boxes) reached inside the compiled search, 2B or
+    3B, ends it as timed out and incomplete, with the open boxes
+    unresolved; what it certified before is a subset of the complete
+    search's solutions."""
     robot = planar_66_instance()
     s = DKSolver(robot)
     rhs = s.form.rhs(inverse_kinematics(robot, make_pose(*PLANAR_66_POSE)), robot.sensor_error)
     domain = s.form.search_domain(rhs)
-    full = branch_and_prune(s.form, rhs, domain)
+    full = branch_and_prune(s.form, rhs, domain, settings=SearchSettings(consistency=consistency))
     assert full.complete and len(full.found) >= 4
     t0 = time.perf_counter()
     deadline = {"past deadline": t0 - 1.0, "1 ms": t0 + 1e-3, "max_boxes": np.inf}[limit]
-    out = branch_and_prune(s.form, rhs, domain, deadline=deadline,
-                           settings=SearchSettings(max_boxes=200 if limit == "max_boxes" else 2_000_000))
+    out = branch_and_prune(s.form, rhs, domain, deadline=deadline, settings=SearchSettings(
+        max_boxes={"2B": 200, "3B": 20}[consistency] if limit == "max_boxes" else 2_000_000, consistency=consistency))
     assert out.timed_out and not out.complete and out.n_unresolved >= 1, limit
     assert out.boxes < full.boxes and len(out.found) < len(full.found)
     for f in out.found:

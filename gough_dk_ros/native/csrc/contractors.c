@@ -109,6 +109,8 @@ static void hc4_pass(const Hc4System *s, const double *lo0, const double *hi0, d
                 hi[v] = np_min(hi[v], qh);
             }
         }
+        if (bad)
+            break; /* the box is empty: the remaining equations cannot change that */
     }
     int dead = bad;
     for (int v = 0; v < 9; v++) {

@@ -371,17 +371,105 @@ static void linear_contract(const SearchProblem *p, double *lo, double *hi)
     }
 }
 
-/* [contractors.contract] the shared-point equations, HC4, the linear
- * filters; 0 when the box came out empty. */
-static int contract_box(Run *u, double *lo, double *hi)
+/* [contractors.contract] the shared-point equations, HC4 (at most `passes`
+ * passes, stopping once no width shrank by `tol`), the linear filters; 0
+ * when the box came out empty. */
+static int contract_2b(Run *u, double *lo, double *hi, int passes, double tol)
 {
     const SearchProblem *p = u->p;
     if (p->shared != NULL)
         shared_contract(p->shared, lo, hi, 1);
-    hc4(p->hc4, lo, hi, 1, p->hc4_passes, p->hc4_tol, seconds_left(u));
+    hc4(p->hc4, lo, hi, 1, passes, tol, seconds_left(u));
     if (p->n_filters > 0 && !is_empty(lo, hi))
         linear_contract(p, lo, hi);
     return !is_empty(lo, hi);
+}
+
+/* [contractors.shave with search._SHAVE_IN_LOOP] 3B: for each variable and
+ * each bound, the slice at that bound gets 2B; an empty slice holds no
+ * solution, so the bound moves to the slice's far end (and the next slice
+ * there is twice as wide); otherwise the bound moves to the slice's
+ * contracted end (every solution in the slice lies inside 2B's result) and
+ * the slice halves. Every slice of a round is cut from the same box, and
+ * the new bounds are then contracted together by 2B. A bound is final once
+ * its slice is narrower than SHAVE_MIN_SLICE of its width; SHAVE_ROUNDS
+ * rounds at most, and the deadline is checked each round (every round's
+ * box holds every solution of the box it started from). 0 when empty. */
+#define SHAVE_MIN_SLICE (1.0 / 16) /* search._SHAVE_IN_LOOP: min_slice_ratio */
+#define SHAVE_ROUNDS 8             /* max_rounds */
+#define SHAVE_TOL 1e-3             /* contractors.shave's tol */
+static int shave_box(Run *u, double *lo, double *hi)
+{
+    int passes = u->p->hc4_passes;
+    if (!contract_2b(u, lo, hi, passes, SHAVE_TOL))
+        return 0;
+    double width0[N], min_s[N], s_lo[N], s_hi[N];
+    for (int v = 0; v < N; v++) {
+        double w = hi[v] - lo[v];
+        width0[v] = isfinite(w) ? w : 0.0;
+        min_s[v] = rd_max(SHAVE_MIN_SLICE * width0[v], 1e-300);
+        s_lo[v] = s_hi[v] = 0.25 * width0[v];
+    }
+    for (int round = 0; round < SHAVE_ROUNDS; round++) {
+        if (late(u))
+            return 1;
+        double new_lo[N], new_hi[N];
+        memcpy(new_lo, lo, sizeof new_lo);
+        memcpy(new_hi, hi, sizeof new_hi);
+        int active = 0;
+        for (int v = 0; v < N; v++) {
+            if (!(width0[v] > 0.0))
+                continue;
+            if (s_lo[v] >= min_s[v]) {
+                double cut = rd_min(lo[v] + s_lo[v], hi[v]), slo[N], shi[N];
+                memcpy(slo, lo, sizeof slo);
+                memcpy(shi, hi, sizeof shi);
+                shi[v] = cut;
+                active = 1;
+                if (!contract_2b(u, slo, shi, passes, SHAVE_TOL)) {
+                    new_lo[v] = cut >= hi[v] ? RD_INF : cut;
+                    s_lo[v] *= 2.0;
+                } else {
+                    new_lo[v] = rd_max(lo[v], slo[v]);
+                    s_lo[v] *= 0.5;
+                }
+            }
+            if (s_hi[v] >= min_s[v]) {
+                double cut = rd_max(hi[v] - s_hi[v], lo[v]), slo[N], shi[N];
+                memcpy(slo, lo, sizeof slo);
+                memcpy(shi, hi, sizeof shi);
+                slo[v] = cut;
+                active = 1;
+                if (!contract_2b(u, slo, shi, passes, SHAVE_TOL)) {
+                    new_hi[v] = cut <= lo[v] ? -RD_INF : cut;
+                    s_hi[v] *= 2.0;
+                } else {
+                    new_hi[v] = rd_min(hi[v], shi[v]);
+                    s_hi[v] *= 0.5;
+                }
+            }
+        }
+        if (!active)
+            return 1;
+        memcpy(lo, new_lo, sizeof new_lo);
+        memcpy(hi, new_hi, sizeof new_hi);
+        if (is_empty(lo, hi) || !contract_2b(u, lo, hi, passes, SHAVE_TOL))
+            return 0;
+        for (int v = 0; v < N; v++) {
+            double w = rd_max(hi[v] - lo[v], min_s[v]);
+            s_lo[v] = rd_min(s_lo[v], w);
+            s_hi[v] = rd_min(s_hi[v], w);
+        }
+    }
+    return 1;
+}
+
+/* [search._filter] 2B or 3B, as the settings say; 0 when empty. */
+static int contract_box(Run *u, double *lo, double *hi)
+{
+    if (u->p->shave)
+        return shave_box(u, lo, hi);
+    return contract_2b(u, lo, hi, u->p->hc4_passes, u->p->hc4_tol);
 }
 
 /* Interval Newton by Gauss-Seidel on the preconditioned system (Hansen and

@@ -4,7 +4,7 @@
  * a whole search. Boxes are taken in batches, depth first, as the numpy
  * loop takes them, and each batch goes through the same phases: the cuts and the
  * carving by the known solutions' uniqueness regions, 2B (the shared-point
- * equations, HC4, the linear filters), the Newton probes and their
+ * equations, HC4, the linear filters) or 3B on top, the Newton probes and their
  * existence tests, Krawczyk (exclusion, contraction, proof), the leaves,
  * and smear bisection. Python allocates every buffer; nothing is allocated
  * here.
@@ -46,6 +46,7 @@ typedef struct {
     double seconds;             /* the budget left, from the call */
     long batch;                 /* boxes a round (SearchSettings.batch) */
     double gs_width;            /* interval Gauss-Seidel on the boxes no wider than this (0: none) */
+    int shave;                  /* SearchSettings.consistency: 0 for 2B, 1 for 3B (contractors.shave) */
     /* the buffers */
     double *stack;              /* (stack_capacity, SEARCH_BOX): the open batches, one after the other */
     long stack_capacity;
