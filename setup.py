@@ -47,7 +47,7 @@ setup(
     ext_modules=[
         Extension(
             f"{PACKAGE}.native._kernel",
-            sources=[f"{CSRC}/{name}.c" for name in ("module", "fastpath", "contractors", "hulls", "search", "regions")],
+            sources=[f"{CSRC}/{name}.c" for name in ("module", "fastpath", "contractors", "hulls", "search", "regions", "calibrated")],
             depends=sorted(glob(f"{CSRC}/*.h")),
             extra_compile_args=KERNEL_FLAGS,
             optional=True,

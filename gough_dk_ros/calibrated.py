@@ -56,6 +56,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from . import native
 from . import rounding as rd
 from .interval import Interval, matmul, matvec, stack
 from .kinematics import _cross, rotation_enclosure
@@ -128,12 +129,40 @@ def _sets(robot):
     return robot.__dict__.setdefault("_leg_set_terms", (x0, t[:, 0:3], t[:, 3:6], t[:, 6], c, x0 + matvec(t, xi)))
 
 
+def _packed_sets(robot) -> np.ndarray:
+    """:func:`_sets` as the compiled twin reads them (``native/csrc/calibrated.h``,
+    ``LS_*``): per leg the centre, the basis rows of A, b and l, the
+    coefficient box and the parameters' box. Cached on the robot."""
+    cached = robot.__dict__.get("_leg_set_packed")
+    if cached is not None:
+        return cached
+    x0, ta, tb, tl, c, x = _sets(robot)
+    packed = np.ascontiguousarray(np.concatenate([a.ravel() for a in (
+        x0.lo, ta.lo, tb.lo, tl.lo, c.lo, c.hi, x.lo, x.hi)]), dtype=float)
+    return robot.__dict__.setdefault("_leg_set_packed", packed)
+
+
+def _flat(*arrays) -> np.ndarray:
+    return np.ascontiguousarray(np.concatenate([np.ravel(a) for a in arrays]), dtype=float)
+
+
 def widening(robot, rot: Interval, base: Interval) -> np.ndarray:
     """``W`` (6,): a bound of ``|ψ_c - ψ_0|`` over a set of poses and every
     geometry in the sets (module docstring, step 1), where the true platform
     point of leg ``e`` is ``base[e] + R b_e(c)`` with ``R`` in ``rot`` (3, 3)
     and ``base`` (6, 3) (the position, for a ball of rigid poses). inf where
-    it cannot be bounded."""
+    it cannot be bounded. Compiled when the extension runs
+    (``native/csrc/calibrated.c``, ``ls_widening``)."""
+    ext = native.extension()
+    if ext is not None:
+        w = np.empty(6)
+        ext.leg_sets_widening(_packed_sets(robot), _flat(rot.lo, rot.hi, base.lo, base.hi), w)
+        return w
+    return _widening_numpy(robot, rot, base)
+
+
+def _widening_numpy(robot, rot: Interval, base: Interval) -> np.ndarray:
+    """:func:`widening`, the numpy reference."""
     _, ta, tb, tl, c, x = _sets(robot)
     v = base + matvec(rot, x[:, 3:6]) - x[:, 0:3]  # (6, 3)
     m = matmul(rot, tb) - ta  # (6, 3, 7): ∂(B - A)/∂c
@@ -207,6 +236,11 @@ def _rotation_terms(w: Interval) -> tuple[Interval, Interval]:
     return eye + s * a1 + s2 * a2, eye + s * a2 + s2 * b2
 
 
+def _system_inputs(rot0: Interval, y: Interval, readings, errors) -> np.ndarray:
+    """The compiled calls' inputs (``native/csrc/module.c``, ``LS_*``)."""
+    return _flat(rot0.lo, rot0.hi, y.lo, y.hi, readings, errors)
+
+
 def _true_system(robot, rot0: Interval, p: Interval, w: Interval, readings: np.ndarray, errors: np.ndarray,
                  point: bool) -> tuple[Interval, Interval]:
     """``f`` (6,) and its Jacobian (6, 6) in ``y = (p, ω)`` for the pose
@@ -214,7 +248,20 @@ def _true_system(robot, rot0: Interval, p: Interval, w: Interval, readings: np.n
     in the error box: ``f_e = |v_e|² - (r_e + l_e(c))²``, ``v_e = p + R b_e(c)
     - A_e(c)``, ``∂f_e/∂p = 2 v_e``, ``∂f_e/∂ω = -2 ((p - A_e) × R b_e)ᵀ J_l``.
     ``point``: ``(p, ω)`` is a point; ``f`` is then the centred form in ``c``
-    (``∇_c f = 2 v·(R T_b - T_a) - 2 (r + l) T_l``)."""
+    (``∇_c f = 2 v·(R T_b - T_a) - 2 (r + l) T_l``). Compiled when the
+    extension runs (``native/csrc/calibrated.c``, ``ls_true_system``)."""
+    ext = native.extension()
+    if ext is None:
+        return _true_system_numpy(robot, rot0, p, w, readings, errors, point)
+    y = Interval._raw(np.concatenate([p.lo, w.lo]), np.concatenate([p.hi, w.hi]))
+    out = np.empty(84)
+    ext.leg_sets_system(_packed_sets(robot), _system_inputs(rot0, y, readings, errors), bool(point), out)
+    return Interval._raw(out[0:6], out[6:12]), Interval._raw(out[12:48].reshape(6, 6), out[48:84].reshape(6, 6))
+
+
+def _true_system_numpy(robot, rot0: Interval, p: Interval, w: Interval, readings: np.ndarray, errors: np.ndarray,
+                       point: bool) -> tuple[Interval, Interval]:
+    """:func:`_true_system`, the numpy reference."""
     x0, ta, tb, tl, c, x = _sets(robot)
     ex, jl = _rotation_terms(w)
     rot = matmul(ex, rot0)
@@ -251,23 +298,10 @@ def prove_true_solution(robot, readings: np.ndarray, errors: np.ndarray, pose0, 
     given box), then, if that stalls, ε-inflation ``𝐘 <- hull(𝐘, K ± 10 %)``
     (which still holds the given box's zeros)."""
     rot0 = rotation_enclosure(pose0.orientation)
-    eye = Interval(np.eye(6))
     e = np.asarray(errors, float)
     box = Interval._raw(np.concatenate([p.lo, w.lo]), np.concatenate([p.hi, w.hi]))
-
-    def krawczyk(y: Interval) -> Interval | None:
-        if not float(y[3:6].sqr().sum().hi) < 0.25:
-            return None  # the series bounds need θ <= 1; the balls here are far smaller
-        _, jac = _true_system(robot, rot0, y[0:3], y[3:6], readings, e, point=False)
-        yt = y.mid()
-        ft, _ = _true_system(robot, rot0, Interval(yt[0:3]), Interval(yt[3:6]), readings, e, point=True)
-        if not (np.isfinite(jac.lo).all() and np.isfinite(jac.hi).all() and np.isfinite(ft.lo).all() and np.isfinite(ft.hi).all()):
-            return None
-        c = _preconditioner(jac)
-        if c is None:
-            return None
-        cp = Interval(c)
-        return Interval(yt) - matvec(cp, ft) + matvec(eye - matmul(cp, jac), y - Interval(yt))
+    ext = native.extension()
+    krawczyk = lambda y: _krawczyk(ext, robot, rot0, y, readings, e)  # noqa: E731
 
     with np.errstate(all="ignore"):
         for phase, steps in (("shrink", shrink), ("inflate", inflate)):
@@ -297,6 +331,36 @@ def prove_true_solution(robot, readings: np.ndarray, errors: np.ndarray, pose0, 
                     grow = rd.up(rd.mul_up(0.1, k.rad()) + 1e-15)
                     box = box.hull(Interval._raw(rd.down(k.lo - grow), rd.up(k.hi + grow)))
     return None
+
+
+def _krawczyk(ext, robot, rot0: Interval, y: Interval, readings: np.ndarray, errors: np.ndarray) -> Interval | None:
+    """Krawczyk's operator of the true system over the box ``y`` (6,)
+    (:func:`prove_true_solution`), or None when ``|ω|²`` may reach 0.25,
+    on a non-finite intermediate or a singular ``mid(J)``. Compiled when
+    ``ext`` is the extension (``native/csrc/calibrated.c``, ``ls_krawczyk``)."""
+    if ext is None:
+        return _krawczyk_numpy(robot, rot0, y, readings, errors)
+    k = np.empty(12)
+    if not ext.leg_sets_krawczyk(_packed_sets(robot), _system_inputs(rot0, y, readings, errors), k):
+        return None
+    return Interval._raw(k[:6], k[6:])
+
+
+def _krawczyk_numpy(robot, rot0: Interval, y: Interval, readings: np.ndarray, errors: np.ndarray) -> Interval | None:
+    """:func:`_krawczyk`, the numpy reference: ``K = y~ - C f(y~) + (I - C
+    J(𝐘))(𝐘 - y~)`` with ``C`` a float inverse of ``mid(J(𝐘))``."""
+    if not float(y[3:6].sqr().sum().hi) < 0.25:
+        return None  # the series bounds need θ <= 1; the balls here are far smaller
+    _, jac = _true_system_numpy(robot, rot0, y[0:3], y[3:6], readings, errors, point=False)
+    yt = y.mid()
+    ft, _ = _true_system_numpy(robot, rot0, Interval(yt[0:3]), Interval(yt[3:6]), readings, errors, point=True)
+    if not (np.isfinite(jac.lo).all() and np.isfinite(jac.hi).all() and np.isfinite(ft.lo).all() and np.isfinite(ft.hi).all()):
+        return None
+    c = _preconditioner(jac)
+    if c is None:
+        return None
+    cp = Interval(c)
+    return Interval(yt) - matvec(cp, ft) + matvec(Interval(np.eye(6)) - matmul(cp, jac), y - Interval(yt))
 
 
 def _preconditioner(jac: Interval) -> np.ndarray | None:

@@ -89,6 +89,8 @@ def parse_args(argv=None) -> argparse.Namespace:
     ap.add_argument("--no-truth", dest="truth", action="store_false", help="do not check the ground truth against the bounds")
     ap.add_argument("--demo", action="store_true", help="the scripts/demo preset: 6 s, with a live status line")
     ap.add_argument("--params-file", help="extra parameter file for dk_node (--ros-args --params-file)")
+    ap.add_argument("--sim-params-file", help="extra parameter file for sim_legs, e.g. its robot_file when the node's "
+                                               "robot_file is a calibrated one")
     ap.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID, else random)")
     ap.add_argument("--json", metavar="FILE", help="also write the results as JSON")
     ap.add_argument("--stress", type=int, default=0, metavar="N", help="N busy processes on the same cores (default 0)")
@@ -385,6 +387,8 @@ def run(args: argparse.Namespace) -> dict:
         # sim_legs starts once the node (legs) and this listener (ground_truth) hear it
         sim_args = ["-p", f"rate_hz:={args.rate!r}", "-p", f"duration_s:={args.seconds!r}", "-p", f"trajectory:={args.trajectory}",
                     "-p", "wait_for_subscribers:=1", *rt_args]
+        if args.sim_params_file:
+            sim_args += ["--params-file", args.sim_params_file]
         if args.gap_ms:
             sim_args += ["-p", f"dropout_start_s:={GAP_AT_S!r}", "-p", f"dropout_duration_s:={args.gap_ms * 1e-3!r}"]
         sim = _spawn("gough_dk_ros.ros.sim_legs", sim_args, logs / "sim_legs.log", env)

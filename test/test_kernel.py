@@ -46,6 +46,9 @@ from gough_dk_ros.search import (
 from gough_dk_ros.existence import analyse, gauss_seidel, newton
 from gough_dk_ros.fastpath import Decision, _solution_numpy, certify_fast_path, solution_of
 from gough_dk_ros.interval import Interval
+from gough_dk_ros.kinematics import rotation_enclosure
+from gough_dk_ros.robot.leg_sets import LegSet
+from gough_dk_ros import rounding as rd
 from gough_dk_ros.kinematics import orientation_bound
 from gough_dk_ros.robot import (
     GRANDON_321_READINGS, PLANAR_66_POSE, Robot, canonical_triangle, grandon_321, planar_66_instance,
@@ -678,6 +681,68 @@ def test_the_compiled_search_stops_at_its_limit_with_the_rest_unresolved(limit, 
         assert any(f.existence.intersect(g.existence).is_empty().any() == False for g in full.found)  # noqa: E712
     if limit == "past deadline":
         assert out.boxes <= 1 and not out.found  # checked before the first box's phases
+
+
+def _leg_set_robot(rng):
+    """A random planar robot with random leg sets around its geometry: a
+    random orthonormal basis per leg and coefficient boxes of 1 µm to 1 mm."""
+    robot = random_planar_robot(rng)
+    sets = []
+    for e in range(6):
+        basis, _ = np.linalg.qr(rng.normal(size=(7, 7)))
+        rad = 10 ** rng.uniform(-6, -3, 7)
+        centre = np.r_[robot.base_points[e], robot.platform_points[e], robot.leg_offsets[e]]
+        sets.append(LegSet(centre, basis, np.c_[-rad * rng.uniform(0.2, 1, 7), rad]))
+    return dataclasses.replace(robot, leg_sets=tuple(sets))
+
+
+@built
+@pytest.mark.skipif(native.disabled(), reason="the compiled kernel is turned off (GOUGH_DK_KERNEL=0)")
+def test_compiled_leg_set_steps_match_the_numpy_reference() -> None:
+    """native/csrc/calibrated.c against calibrated.py on random leg sets,
+    balls of 0.1–20 mm and 0.1–50 mrad and 4,000 cases: the widening, the
+    true system (over a box and, centred, at a point) and Krawczyk's
+    operator agree to the float noise (the widening and the system do the
+    same operations in the same order; Krawczyk's float preconditioner is
+    computed another way), both or neither give up, and the operator holds
+    the exact pose of a member's readings when it proves one."""
+    from gough_dk_ros.calibrated import (_krawczyk, _krawczyk_numpy, _true_system, _true_system_numpy,
+                                         _widening_numpy, widening)
+
+    rng = np.random.default_rng(2412)
+    ext = native._kernel
+    proved = 0
+    for case in range(4000):
+        if case % 200 == 0:
+            robot = _leg_set_robot(rng)
+        pose = make_pose([*rng.uniform(-0.05, 0.05, 2), rng.uniform(0.55, 0.75)],
+                         Rotation.from_rotvec(rng.uniform(-0.2, 0.2, 3)).as_quat())
+        lin, ang = 10 ** rng.uniform(-4, -1.7), 10 ** rng.uniform(-4, -1.3)
+        rc = rotation_enclosure(pose.orientation)
+        rot = Interval._raw(rd.down(rc.lo - ang), rd.up(rc.hi + ang))
+        pos = Interval._raw(rd.down(pose.position - lin), rd.up(pose.position + lin))
+        base = Interval._raw(np.tile(pos.lo, (6, 1)), np.tile(pos.hi, (6, 1)))
+        _same_interval(Interval(widening(robot, rot, base)), Interval(_widening_numpy(robot, rot, base)), "widening")
+        readings = inverse_kinematics(robot, pose) + rng.uniform(-1e-6, 1e-6, 6)
+        errors = np.full(6, 2e-6)
+        y = Interval._raw(np.r_[pos.lo, np.full(3, -ang)], np.r_[pos.hi, np.full(3, ang)])
+        for point in (False, True):
+            yy = Interval(y.mid()) if point else y
+            fa, ja = _true_system(robot, rc, yy[0:3], yy[3:6], readings, errors, point)
+            fb, jb = _true_system_numpy(robot, rc, yy[0:3], yy[3:6], readings, errors, point)
+            _same_interval(fa, fb, f"f, point={point}")
+            _same_interval(ja, jb, f"jacobian, point={point}")
+        ka, kb = _krawczyk(ext, robot, rc, y, readings, errors), _krawczyk_numpy(robot, rc, y, readings, errors)
+        assert (ka is None) == (kb is None), case
+        if ka is None:
+            continue
+        _same_interval(ka, kb, "krawczyk")
+        # every zero in y lies in K: the centre geometry (c = 0, a member) has the
+        # pose (p, 0) with its lengths within the errors of the readings
+        y_true = np.r_[pose.position, np.zeros(3)]
+        assert np.all((ka.lo <= y_true) & (y_true <= ka.hi)), case
+        proved += bool(ka.interior(y).all())
+    assert proved > 150, proved  # the larger balls hold the pose but K is not inside them
 
 
 def _interval_robots(rng):

@@ -8,6 +8,7 @@
 #include <Python.h>
 #include <stddef.h>
 
+#include "calibrated.h"
 #include "contractors.h"
 #include "fastpath.h"
 #include "hulls.h"
@@ -467,6 +468,71 @@ static PyObject *py_ball_relation(PyObject *self, PyObject *const *args, Py_ssiz
     return PyLong_FromLong(r);
 }
 
+/* The leg sets' calls (calibrated.h): sets (LS_SIZE), inputs and outputs
+ * packed as calibrated.py packs them. */
+enum { LS_ROT = 0, LS_Y = 18, LS_READINGS = 30, LS_ERRORS = 36, LS_INPUTS = 42 };
+
+/* leg_sets_widening(sets, inputs, w): inputs rot lo (9), hi (9), base lo
+ * (18), hi (18); w (6,) gets calibrated.widening. */
+static PyObject *py_leg_sets_widening(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    static const BufferSpec spec[3] = {{0, "sets", LS_SIZE, 0, 0}, {1, "inputs", 54, 0, 0}, {2, "w", 6, 1, 0}};
+    Py_buffer b[3];
+    if (nargs != 3) {
+        PyErr_SetString(PyExc_TypeError, "leg_sets_widening(sets, inputs, w)");
+        return NULL;
+    }
+    if (!get_buffers(args, spec, 3, b))
+        return NULL;
+    const double *in = b[1].buf;
+    ls_widening(b[0].buf, in, in + 9, in + 18, in + 36, b[2].buf);
+    release_buffers(b, 3);
+    Py_RETURN_NONE;
+}
+
+/* leg_sets_system(sets, inputs, point, out): inputs rot0 lo (9), hi (9),
+ * y lo (6), hi (6), readings (6), errors (6); out gets f lo, hi (6 each)
+ * and the Jacobian lo, hi (36 each) of calibrated._true_system. */
+static PyObject *py_leg_sets_system(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    static const BufferSpec spec[3] = {{0, "sets", LS_SIZE, 0, 0}, {1, "inputs", LS_INPUTS, 0, 0}, {3, "out", 84, 1, 0}};
+    Py_buffer b[3];
+    if (nargs != 4) {
+        PyErr_SetString(PyExc_TypeError, "leg_sets_system(sets, inputs, point, out)");
+        return NULL;
+    }
+    int point = PyObject_IsTrue(args[2]);
+    if (point < 0 || !get_buffers(args, spec, 3, b))
+        return NULL;
+    const double *in = b[1].buf;
+    double *out = b[2].buf;
+    ls_true_system(b[0].buf, in + LS_ROT, in + LS_ROT + 9, in + LS_Y, in + LS_Y + 6, in + LS_READINGS,
+                   in + LS_ERRORS, point, out, out + 6, out + 12, out + 48);
+    release_buffers(b, 3);
+    Py_RETURN_NONE;
+}
+
+/* leg_sets_krawczyk(sets, inputs, k) -> bool: inputs as leg_sets_system;
+ * k gets K's lo (6) and hi (6); False when calibrated._krawczyk_numpy
+ * gives None. */
+static PyObject *py_leg_sets_krawczyk(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    static const BufferSpec spec[3] = {{0, "sets", LS_SIZE, 0, 0}, {1, "inputs", LS_INPUTS, 0, 0}, {2, "k", 12, 1, 0}};
+    Py_buffer b[3];
+    if (nargs != 3) {
+        PyErr_SetString(PyExc_TypeError, "leg_sets_krawczyk(sets, inputs, k)");
+        return NULL;
+    }
+    if (!get_buffers(args, spec, 3, b))
+        return NULL;
+    const double *in = b[1].buf;
+    double *k = b[2].buf;
+    int ok = ls_krawczyk(b[0].buf, in + LS_ROT, in + LS_ROT + 9, in + LS_Y, in + LS_Y + 6, in + LS_READINGS,
+                         in + LS_ERRORS, k, k + 6);
+    release_buffers(b, 3);
+    return PyBool_FromLong(ok);
+}
+
 /* choose_variable(constants, lo, hi, depth, rounds, choice): bisection's
  * choice for the boxes (N, 9); depth and choice are float64 arrays (N,). */
 static PyObject *py_choose_variable(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
@@ -644,6 +710,12 @@ static PyMethodDef methods[] = {
      "solution_of(constants, elo, ehi, x, rlo, rhi, out) -> bool"},
     {"ball_relation", (PyCFunction)(void (*)(void))py_ball_relation, METH_FASTCALL,
      "ball_relation(constants, plo, phi, q, ob, position, orientation, lin, ang) -> int"},
+    {"leg_sets_widening", (PyCFunction)(void (*)(void))py_leg_sets_widening, METH_FASTCALL,
+     "leg_sets_widening(sets, inputs, w)"},
+    {"leg_sets_system", (PyCFunction)(void (*)(void))py_leg_sets_system, METH_FASTCALL,
+     "leg_sets_system(sets, inputs, point, out)"},
+    {"leg_sets_krawczyk", (PyCFunction)(void (*)(void))py_leg_sets_krawczyk, METH_FASTCALL,
+     "leg_sets_krawczyk(sets, inputs, k) -> bool"},
     {"choose_variable", (PyCFunction)(void (*)(void))py_choose_variable, METH_FASTCALL,
      "choose_variable(constants, lo, hi, depth, rounds, choice)"},
     {"hull_groups", (PyCFunction)(void (*)(void))py_hull_groups, METH_FASTCALL,
