@@ -59,7 +59,7 @@ def _hc4_data(form: Formulation):
 
 def hc4(
     form: Formulation, rhs: Interval, lo: np.ndarray, hi: np.ndarray, passes: int = 2, tol: float = 0.0,
-    deadline: float = math.inf,
+    deadline: float = math.inf, equations: int | None = None,
 ):
     """HC4 on boxes ``[lo, hi]`` (N, 9); returns contracted ``(lo, hi)``.
 
@@ -79,24 +79,30 @@ def hc4(
     pass (used by :func:`shave`, which wants the fixed point). No pass
     after the first starts after ``deadline`` (every pass's result is
     sound); compiled, the check is per box, and the boxes reached after
-    ``deadline`` are left as they are.
+    ``deadline`` are left as they are. ``equations``: only the first ones
+    (the system's nine come first, then the redundant distances); a subset
+    of the equations holds every solution of them all.
     """
     r = form.hc4_rhs(rhs)
+    m = len(r.lo) if equations is None else int(equations)
     ext = native.extension()
     if ext is not None:
-        return _hc4_compiled(ext, form, r, lo, hi, passes, tol, deadline)
+        return _hc4_compiled(ext, form, r, lo, hi, passes, tol, deadline, m)
     with np.errstate(all="ignore"):  # 0 * inf and inf - inf are masked explicitly
-        return _hc4(form, r, lo, hi, passes, tol, deadline)
+        return _hc4(form, r, lo, hi, passes, tol, deadline, m)
 
 
-def _hc4_compiled(ext, form, r: Interval, lo, hi, passes, tol, deadline=math.inf):
+def _hc4_compiled(ext, form, r: Interval, lo, hi, passes, tol, deadline=math.inf, m: int | None = None):
     """:func:`_hc4` in the extension (``native/csrc/contractors.c``), on copies;
-    ``r`` the right-hand sides of all the equations (``form.hc4_rhs``)."""
+    ``r`` the right-hand sides of all the equations (``form.hc4_rhs``), of
+    which the first ``m`` are used (all by default)."""
     coef, alo, ahi, unit = _hc4_system(form)
+    m = len(coef) if m is None else m
     lo = np.array(lo, dtype=float, order="C")
     hi = np.array(hi, dtype=float, order="C")
     left = deadline - time.perf_counter() if deadline != math.inf else math.inf
-    ext.hc4(coef, alo, ahi, np.ascontiguousarray(r.lo, dtype=float), np.ascontiguousarray(r.hi, dtype=float), lo, hi,
+    f = np.ascontiguousarray
+    ext.hc4(f(coef[:m]), f(alo[:m]), f(ahi[:m]), f(r.lo[:m], dtype=float), f(r.hi[:m], dtype=float), lo, hi,
             unit, int(passes), float(tol), float(left))
     return lo, hi
 
@@ -112,11 +118,12 @@ def _hc4_system(form: Formulation):
     return d
 
 
-def _hc4(form, r: Interval, lo, hi, passes, tol, deadline=math.inf):
+def _hc4(form, r: Interval, lo, hi, passes, tol, deadline=math.inf, m: int | None = None):
     """:func:`hc4`, numpy, with ``r`` the right-hand sides of all the
-    equations (``form.hc4_rhs``)."""
-    c, nz, cpos, csafe, unit, alo, ahi = _hc4_data(form)
-    rlo, rhi = r.lo, r.hi
+    equations (``form.hc4_rhs``), of which the first ``m`` are used (all by
+    default)."""
+    c, nz, cpos, csafe, unit, alo, ahi = (a if isinstance(a, bool) else a[:m] for a in _hc4_data(form))
+    rlo, rhi = r.lo[:m], r.hi[:m]
     lo, hi = lo.copy(), hi.copy()
     dead = (lo > hi).any(axis=1)
     lo[dead], hi[dead] = np.inf, -np.inf
@@ -333,14 +340,14 @@ def _shared_numpy(form: Formulation, rows, lo, hi):
 
 def contract(
     form: Formulation, rhs: Interval, lo, hi, filt: "LinearFilter | None" = None, passes: int = 2, tol: float = 0.0,
-    deadline: float = math.inf,
+    deadline: float = math.inf, equations: int | None = None,
 ):
     """2B: HC4, the shared-point equations and the linear filters; the
-    contractor every search uses (``passes``, ``tol`` and ``deadline`` as in
-    :func:`hc4`)."""
+    contractor every search uses (``passes``, ``tol``, ``deadline`` and
+    ``equations`` as in :func:`hc4`)."""
     if form.shared_pairs:
         lo, hi = shared_contract(form, rhs, lo, hi)
-    lo, hi = hc4(form, rhs, lo, hi, passes, tol, deadline)
+    lo, hi = hc4(form, rhs, lo, hi, passes, tol, deadline, equations)
     if filt is not None and filt.size:
         lo, hi = linear_contract(filt, lo, hi)
     return lo, hi
@@ -359,6 +366,7 @@ def shave(
     passes: int = 20,
     tol: float = 1e-3,
     deadline: float = math.inf,
+    slices_on_system: bool = False,
 ):
     """3B consistency on boxes (N, 9); returns contracted ``(lo, hi)``.
 
@@ -381,12 +389,19 @@ def shave(
     shrank by 1 %; ``max_rounds = 40`` rounds a pass. At ``deadline`` (a
     ``time.perf_counter()`` value) it stops after the current round: every
     round's result is sound, only less contracted.
+
+    ``slices_on_system``: the slices get 2B on the system's own nine
+    equations alone, without the redundant distances (the box itself still
+    gets all of them): on the planar 6-6 ``solve_all`` that halves the
+    time for 13 % more boxes.
     """
+    slice_eqs = len(rhs.lo) if slices_on_system else None
     with np.errstate(all="ignore"):  # empty boxes carry inf bounds
-        return _shave(form, rhs, lo, hi, filt, min_slice_ratio, max_rounds, restarts, passes, tol, deadline)
+        return _shave(form, rhs, lo, hi, filt, min_slice_ratio, max_rounds, restarts, passes, tol, deadline, slice_eqs)
 
 
-def _shave(form, rhs, lo, hi, filt, min_slice_ratio, max_rounds, restarts, passes, tol, deadline=math.inf):
+def _shave(form, rhs, lo, hi, filt, min_slice_ratio, max_rounds, restarts, passes, tol, deadline=math.inf,
+           slice_eqs=None):
     lo, hi = contract(form, rhs, lo.copy(), hi.copy(), filt, passes, tol, deadline)
     n = len(lo)
     if n == 0:
@@ -414,7 +429,7 @@ def _shave(form, rhs, lo, hi, filt, min_slice_ratio, max_rounds, restarts, passe
             sel = np.concatenate([act_lo, act_hi], axis=1)  # (N, 18)
             blo = np.concatenate([l_lo, u_lo], axis=1)[sel]
             bhi = np.concatenate([l_hi, u_hi], axis=1)[sel]
-            clo, chi = contract(form, rhs, blo, bhi, filt, passes, tol, deadline)
+            clo, chi = contract(form, rhs, blo, bhi, filt, passes, tol, deadline, slice_eqs)
             emp = box_empty(clo, chi)
             rows, cols = np.nonzero(sel)
             var = cols % 9

@@ -38,7 +38,7 @@ from __future__ import annotations
 
 import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -116,15 +116,21 @@ class SearchSettings:
         §3.4) except every ``smear_rounds``-th split of a box, which is
         largest-first, so that every variable is eventually split.
     consistency: "2B" (HC4 and the shared-point equations) or "3B"
-        (:func:`~gough_dk_ros.contractors.shave`, coarse inside the loop,
-        see ``_SHAVE_IN_LOOP``; compiled too). Default 2B: for point
-        problems Krawczyk and the Newton probes do the work. Compiled, 3B
-        takes the planar 6-6 ``solve_all`` to 91 boxes (IBEX's ACID: 83)
-        from 1,557, but in 3.5 times the time (62 against 18 ms): a box
-        costs about 80 slices, each a 2B. On the default robot's ±50 mm
-        ball it is 1 box against 43, in 3.5 times the time too
-        (``scripts/bench_core.py``). 3B pays on the hulls of wide solution
-        regions (Grandon et al. Table 2).
+        (:func:`~gough_dk_ros.contractors.shave` on the boxes wider than
+        ``shave_width``, coarse inside the loop, see ``_SHAVE_IN_LOOP``;
+        compiled too) for certify's search. Default 2B: in a ball Krawczyk
+        and the Newton probes do the work, and 3B costs 2-4 times the time
+        for fewer boxes (``scripts/bench_core.py``).
+    solve_all_consistency, solve_all_hc4_passes: "3B" and 3, for
+        ``solve_all`` (:meth:`global_search`). Compiled, the planar 6-6
+        ``solve_all`` then takes 85 boxes in 33 ms (IBEX's ACID: 83 cells
+        in 80 ms), against 1,557 boxes in 18 ms with 2B; the default
+        robot's takes 92 ms (2B: 71 ms, 5,693 boxes). 3B also pays on the
+        hulls of wide solution regions (Grandon et al. Table 2).
+    shave_width: 0.1 m. Under 3B a box no wider than this gets 2B only:
+        near a solution interval Newton contracts it for less (on the
+        planar ``solve_all`` 0.1 gives 123 boxes in 30 ms against 103 in
+        35 ms for every box).
     newton_width, newton_ratio: 0.1 m and 8. A box narrower than
         ``newton_width`` runs a batched Newton from its midpoint, and again
         each time it has shrunk ``newton_ratio`` times since. A converged
@@ -146,9 +152,18 @@ class SearchSettings:
     newton_ratio: float = 8.0
     consistency: str = "2B"
     gauss_seidel_width: float = 0.3
+    solve_all_consistency: str = "3B"
+    solve_all_hc4_passes: int = 3
+    shave_width: float = 0.1
 
     def __post_init__(self):
         check_consistency(self.consistency)
+        check_consistency(self.solve_all_consistency)
+
+    def global_search(self) -> "SearchSettings":
+        """The settings of ``solve_all``: ``solve_all_consistency`` and
+        ``solve_all_hc4_passes`` in place of ``consistency`` and ``hc4_passes``."""
+        return replace(self, consistency=self.solve_all_consistency, hc4_passes=self.solve_all_hc4_passes)
 
 
 @dataclass
@@ -448,9 +463,10 @@ def _krawczyk_numpy(form: Formulation, rhs: Interval, lo: np.ndarray, hi: np.nda
     return nlo, nhi, unique, k
 
 
-_SHAVE_IN_LOOP = dict(restarts=0, min_slice_ratio=1.0 / 16, max_rounds=8)
+_SHAVE_IN_LOOP = dict(restarts=0, min_slice_ratio=1.0 / 16, max_rounds=8, slices_on_system=True)
 """3B inside the branch-and-prune loop: one pass of coarse slices (1/16 of
-the width, 8 rounds) with the loop's HC4 passes; bisection does the rest.
+the width, 8 rounds) with the loop's HC4 passes, the slices on the system's
+own nine equations; bisection does the rest.
 On the planar 6-6 instance full 3B per box costs 16 s for 15 boxes, this
 3.5 s for about 300, plain 2B 0.9 s for about 4,800."""
 
@@ -653,8 +669,12 @@ class PointEnds(Ends):
         s = self.s
         gs = s.gauss_seidel_width
         b = self._newton(b, b.width() <= gs)
-        lo, hi = _filter(self.form, self.rhs, b.lo, b.hi, self.filt, s.consistency, s.hc4_passes, in_loop=True,
-                         deadline=self.deadline, tol=s.hc4_tol)
+        lo, hi = b.lo.copy(), b.hi.copy()
+        wide = (b.width() > s.shave_width) if s.consistency == "3B" else np.zeros(len(b), bool)
+        for rows, consistency in ((wide, "3B"), (~wide, "2B")):
+            if rows.any():
+                lo[rows], hi[rows] = _filter(self.form, self.rhs, b.lo[rows], b.hi[rows], self.filt, consistency,
+                                             s.hc4_passes, in_loop=True, deadline=self.deadline, tol=s.hc4_tol)
         b = Boxes(lo, hi, b.depth, b.tried)
         b = b.take(~box_empty(b.lo, b.hi))
         w = b.width()
@@ -840,7 +860,7 @@ def _branch_and_prune_compiled(ext, form, rhs, domain, found, filt, s: SearchSet
     settings = np.array([s.hc4_passes, s.hc4_tol, s.krawczyk_width, s.newton_width, s.newton_ratio,
                          max(s.min_width, s.min_width_error_ratio * leg_rad), s.smear_rounds, s.max_boxes,
                          float(form.uncertain_geometry), max(left, 0.0), unit, len(pre), s.batch,
-                         s.gauss_seidel_width, float(s.consistency == "3B")])
+                         s.gauss_seidel_width, float(s.consistency == "3B"), s.shave_width])
     stack, batch_sizes, work, children, unresolved, result = _BUFFERS.get(int(s.batch))
     ext.point_search(consts, coef, alo, ahi, f(r_all.lo), f(r_all.hi), idx, s_rlo, s_rhi, s_alo, s_ahi,
                      fa, fb, f(rhs.lo), f(rhs.hi), f(rhs.mid()), f(domain.lo), f(domain.hi), settings, stack,

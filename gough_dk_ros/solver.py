@@ -459,7 +459,7 @@ class DKSolver:
         filt = self.filters(rhs, above_base=above_base, joint_limits=joint_limits)
         domain = self.form.search_domain(rhs)
         deadline = _search_deadline(t0, budget)
-        out = branch_and_prune(self.form, rhs, domain, filt=filt, settings=self.settings, deadline=deadline)
+        out = branch_and_prune(self.form, rhs, domain, filt=filt, settings=self.settings.global_search(), deadline=deadline)
         self._prove_unproved(rhs, out, deadline)
         kept, straddle = [], 0
         for f in out.found:

@@ -611,7 +611,7 @@ def test_compiled_point_search_matches_the_numpy_loop_on_random_balls(consistenc
     for (robot, home, form), pose in zip(robots[:3], (generic, None, None)):
         rhs = form.rhs(inverse_kinematics(robot, pose or home), robot.sensor_error)
         filt = DKSolver(robot, compiled=False).filters(rhs, above_base=True, joint_limits=False)
-        full = SearchSettings(consistency=consistency)
+        full = SearchSettings().global_search() if consistency == "3B" else SearchSettings()  # solve_all's 3B, and 2B
         got = branch_and_prune(form, rhs, form.search_domain(rhs), filt=filt, settings=full)
         with native.reference_only():
             want = branch_and_prune(form, rhs, form.search_domain(rhs), filt=filt, settings=full)

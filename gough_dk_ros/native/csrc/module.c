@@ -205,7 +205,7 @@ static PyObject *py_shared_contract(PyObject *self, PyObject *const *args, Py_ss
  * shared_rlo means no shared-point equations, an empty filter_b no linear
  * filters. settings: hc4_passes, hc4_tol, krawczyk_width, newton_width,
  * newton_ratio, leaf_width, smear_rounds, max_boxes, uncertain, seconds,
- * hc4_unit, n_known, batch, gs_width, shave (1 for 3B). result (6,) gets boxes, unresolved, timed_out,
+ * hc4_unit, n_known, batch, gs_width, shave (1 for 3B), shave_width. result (6,) gets boxes, unresolved, timed_out,
  * ambiguous, n_known, overflow. */
 static PyObject *py_point_search(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
 {
@@ -215,7 +215,7 @@ static PyObject *py_point_search(PyObject *self, PyObject *const *args, Py_ssize
         {3, "hc4_ahi", 0, 0, 0}, {4, "hc4_rlo", 0, 0, 0}, {5, "hc4_rhi", 0, 0, 0}, {6, "shared_rows", 0, 0, 0},
         {7, "shared_rlo", 0, 0, 0}, {8, "shared_rhi", 0, 0, 0}, {9, "shared_alo", 18, 0, 0}, {10, "shared_ahi", 18, 0, 0},
         {11, "filter_a", 0, 0, 0}, {12, "filter_b", 0, 0, 0}, {13, "rhs_lo", 9, 0, 0}, {14, "rhs_hi", 9, 0, 0},
-        {15, "target", 9, 0, 0}, {16, "domain_lo", 9, 0, 0}, {17, "domain_hi", 9, 0, 0}, {18, "settings", 15, 0, 0},
+        {15, "target", 9, 0, 0}, {16, "domain_lo", 9, 0, 0}, {17, "domain_hi", 9, 0, 0}, {18, "settings", 16, 0, 0},
         {19, "stack", SEARCH_BOX, 1, 0}, {20, "batch_sizes", 1, 1, 0}, {21, "work", SEARCH_BOX, 1, 0},
         {22, "children", SEARCH_BOX, 1, 0}, {23, "known", SEARCH_KNOWN, 1, 0}, {24, "unresolved", 18, 1, 0},
         {25, "result", 6, 1, 0},
@@ -249,7 +249,7 @@ static PyObject *py_point_search(PyObject *self, PyObject *const *args, Py_ssize
         .domain_lo = b[16].buf, .domain_hi = b[17].buf, .hc4_passes = (int)set[0], .hc4_tol = set[1],
         .krawczyk_width = set[2], .newton_width = set[3], .newton_ratio = set[4], .leaf_width = set[5],
         .smear_rounds = (int)set[6], .max_boxes = (long)set[7], .uncertain = set[8] != 0.0, .seconds = set[9],
-        .batch = batch, .gs_width = set[13], .shave = set[14] != 0.0, .stack = b[19].buf, .stack_capacity = (long)(DOUBLES(b[19]) / SEARCH_BOX),
+        .batch = batch, .gs_width = set[13], .shave = set[14] != 0.0, .shave_width = set[15], .stack = b[19].buf, .stack_capacity = (long)(DOUBLES(b[19]) / SEARCH_BOX),
         .batch_sizes = b[20].buf, .batch_capacity = (long)DOUBLES(b[20]), .work = b[21].buf, .work_capacity = work_cap,
         .children = b[22].buf, .children_capacity = children_cap, .known = b[23].buf,
         .known_capacity = (int)known_cap, .n_known = (int)n_known, .unresolved = b[24].buf,

@@ -371,22 +371,24 @@ static void linear_contract(const SearchProblem *p, double *lo, double *hi)
     }
 }
 
-/* [contractors.contract] the shared-point equations, HC4 (at most `passes`
- * passes, stopping once no width shrank by `tol`), the linear filters; 0
- * when the box came out empty. */
-static int contract_2b(Run *u, double *lo, double *hi, int passes, double tol)
+/* [contractors.contract] the shared-point equations, HC4 on the equations
+ * of `sys` (at most `passes` passes, stopping once no width shrank by
+ * `tol`), the linear filters; 0 when the box came out empty. */
+static int contract_2b(Run *u, const Hc4System *sys, double *lo, double *hi, int passes, double tol)
 {
     const SearchProblem *p = u->p;
     if (p->shared != NULL)
         shared_contract(p->shared, lo, hi, 1);
-    hc4(p->hc4, lo, hi, 1, passes, tol, seconds_left(u));
+    hc4(sys, lo, hi, 1, passes, tol, seconds_left(u));
     if (p->n_filters > 0 && !is_empty(lo, hi))
         linear_contract(p, lo, hi);
     return !is_empty(lo, hi);
 }
 
 /* [contractors.shave with search._SHAVE_IN_LOOP] 3B: for each variable and
- * each bound, the slice at that bound gets 2B; an empty slice holds no
+ * each bound, the slice at that bound gets 2B on the system's own nine
+ * equations (Formulation.hc4_rhs lists them first; a subset of the
+ * equations holds every solution too); an empty slice holds no
  * solution, so the bound moves to the slice's far end (and the next slice
  * there is twice as wide); otherwise the bound moves to the slice's
  * contracted end (every solution in the slice lies inside 2B's result) and
@@ -401,7 +403,10 @@ static int contract_2b(Run *u, double *lo, double *hi, int passes, double tol)
 static int shave_box(Run *u, double *lo, double *hi)
 {
     int passes = u->p->hc4_passes;
-    if (!contract_2b(u, lo, hi, passes, SHAVE_TOL))
+    const Hc4System *all = u->p->hc4;
+    Hc4System nine = *all;
+    nine.m = all->m < N ? all->m : N;
+    if (!contract_2b(u, all, lo, hi, passes, SHAVE_TOL))
         return 0;
     double width0[N], min_s[N], s_lo[N], s_hi[N];
     for (int v = 0; v < N; v++) {
@@ -426,7 +431,7 @@ static int shave_box(Run *u, double *lo, double *hi)
                 memcpy(shi, hi, sizeof shi);
                 shi[v] = cut;
                 active = 1;
-                if (!contract_2b(u, slo, shi, passes, SHAVE_TOL)) {
+                if (!contract_2b(u, &nine, slo, shi, passes, SHAVE_TOL)) {
                     new_lo[v] = cut >= hi[v] ? RD_INF : cut;
                     s_lo[v] *= 2.0;
                 } else {
@@ -440,7 +445,7 @@ static int shave_box(Run *u, double *lo, double *hi)
                 memcpy(shi, hi, sizeof shi);
                 slo[v] = cut;
                 active = 1;
-                if (!contract_2b(u, slo, shi, passes, SHAVE_TOL)) {
+                if (!contract_2b(u, &nine, slo, shi, passes, SHAVE_TOL)) {
                     new_hi[v] = cut <= lo[v] ? -RD_INF : cut;
                     s_hi[v] *= 2.0;
                 } else {
@@ -453,7 +458,7 @@ static int shave_box(Run *u, double *lo, double *hi)
             return 1;
         memcpy(lo, new_lo, sizeof new_lo);
         memcpy(hi, new_hi, sizeof new_hi);
-        if (is_empty(lo, hi) || !contract_2b(u, lo, hi, passes, SHAVE_TOL))
+        if (is_empty(lo, hi) || !contract_2b(u, all, lo, hi, passes, SHAVE_TOL))
             return 0;
         for (int v = 0; v < N; v++) {
             double w = rd_max(hi[v] - lo[v], min_s[v]);
@@ -464,12 +469,13 @@ static int shave_box(Run *u, double *lo, double *hi)
     return 1;
 }
 
-/* [search._filter] 2B or 3B, as the settings say; 0 when empty. */
+/* [search._filter] 3B on a box wider than shave_width when the settings
+ * say 3B, else 2B; 0 when empty. */
 static int contract_box(Run *u, double *lo, double *hi)
 {
-    if (u->p->shave)
+    if (u->p->shave && max_width(lo, hi) > u->p->shave_width)
         return shave_box(u, lo, hi);
-    return contract_2b(u, lo, hi, u->p->hc4_passes, u->p->hc4_tol);
+    return contract_2b(u, u->p->hc4, lo, hi, u->p->hc4_passes, u->p->hc4_tol);
 }
 
 /* Interval Newton by Gauss-Seidel on the preconditioned system (Hansen and

@@ -47,6 +47,7 @@ typedef struct {
     long batch;                 /* boxes a round (SearchSettings.batch) */
     double gs_width;            /* interval Gauss-Seidel on the boxes no wider than this (0: none) */
     int shave;                  /* SearchSettings.consistency: 0 for 2B, 1 for 3B (contractors.shave) */
+    double shave_width;         /* 3B on the boxes wider than this only (SearchSettings.shave_width) */
     /* the buffers */
     double *stack;              /* (stack_capacity, SEARCH_BOX): the open batches, one after the other */
     long stack_capacity;
