@@ -46,6 +46,10 @@ same test on a small box around a Newton estimate, grown by ε-inflation,
 and a Jacobian over the ball's own box proved regular (a Perron vector of
 ``|I - C J|``), which makes ``f`` one-to-one on it. Every step is rounded
 outward.
+
+When the extension runs, :func:`widening`, :func:`_true_system` and the
+Krawczyk step run compiled (``native/csrc/calibrated.c``); the numpy
+functions here are their reference (``test/test_kernel.py`` compares them).
 """
 
 from __future__ import annotations

@@ -86,9 +86,10 @@ the ratio of the tracker's default velocity bounds (0.5 m/s, 1 rad/s), so
 that a gap of ``r / 0.5 m/s`` makes the ball."""
 
 SWEEP = ((8, 0.0, "2B"), (4, 0.0, "2B"), (8, 0.3, "2B"), (4, 0.3, "2B"), (2, 0.3, "2B"), (2, 0.3, "3B"), (3, 0.3, "3B"))
-"""(hc4_passes, gauss_seidel_width, consistency): the defaults before interval
-Newton joined the loop first, the current ones (2, 0.3, 2B), and 3B
-(:func:`~gough_dk_ros.contractors.shave`, compiled in the point search)."""
+"""(hc4_passes, gauss_seidel_width, consistency), for certify's search and
+for solve_all alike: the defaults before interval Newton joined the loop
+first, then certify's (2, 0.3, 2B) and solve_all's (3, 0.3, 3B) defaults
+(3B: :func:`~gough_dk_ros.contractors.shave`, compiled in the point search)."""
 
 
 def ibex_best(key: str):
@@ -211,7 +212,8 @@ def bench_settings(robots: dict, reps: int) -> dict:
     planar ``solve_all``: boxes and CPU p50 (compiled path when built)."""
     out = {}
     for passes, gs, consistency in SWEEP:
-        st = SearchSettings(hc4_passes=passes, gauss_seidel_width=gs, consistency=consistency)
+        st = SearchSettings(hc4_passes=passes, gauss_seidel_width=gs, consistency=consistency,
+                            solve_all_consistency=consistency, solve_all_hc4_passes=passes)
         row = {}
         for name, (robot, home, _) in robots.items():
             solver = DKSolver(robot, settings=st)
@@ -464,7 +466,9 @@ def main(argv=None) -> int:
         sa = row["solve_all"]
         cells.append(f"{sa['cpu']:.3f} s, {sa['boxes']} boxes ({sa['cpu'] / sweep[base]['solve_all']['cpu']:.2f}×)")
         d = SearchSettings()
-        mark = " (default)" if tag == f"{d.hc4_passes},{d.gauss_seidel_width},{d.consistency}" else ""
+        mark = " (certify's default)" if tag == f"{d.hc4_passes},{d.gauss_seidel_width},{d.consistency}" else ""
+        if tag == f"{d.solve_all_hc4_passes},{d.gauss_seidel_width},{d.solve_all_consistency}":
+            mark = " (solve_all's default)"
         print(f"| {tag.replace(',', ', ')}{mark} | " + " | ".join(cells) + " |")
 
     print(f"\n#### uncertain geometry ({best} path)\n")

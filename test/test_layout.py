@@ -89,6 +89,6 @@ def test_the_compiled_path_has_one_room() -> None:
     sources = {p.relative_to(PACKAGE).as_posix() for p in PACKAGE.rglob("*.[ch]")}
     assert sources and all(s.startswith("native/csrc/") for s in sources), sorted(sources)
     twins = {Path(s).stem for s in sources if s.endswith(".c")} - {"module"}
-    assert twins == {"fastpath", "contractors", "search", "regions", "hulls"}
+    assert twins == {"fastpath", "contractors", "search", "regions", "hulls", "calibrated"}
     missing = [t for t in twins if not (PACKAGE / f"{t}.py").is_file()]
     assert not missing, missing

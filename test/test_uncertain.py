@@ -232,14 +232,16 @@ def test_settings_pin_defaults() -> None:
 
 
 def test_3b_in_branch_and_prune_finds_the_same_solutions() -> None:
-    """solve_all with 3B filtering: the same 4 certified solutions of the
-    planar 6-6 instance as with 2B, complete, with fewer boxes."""
+    """solve_all with 3B filtering (its default): the same 4 certified
+    solutions of the planar 6-6 instance as with 2B, complete, with fewer
+    boxes."""
     from gough_dk_ros.kinematics import inverse_kinematics
 
     robot = planar_66_instance()
     lengths = inverse_kinematics(robot, make_pose(*PLANAR_66_POSE))
-    out2 = DKSolver(robot).solve_all(lengths, above_base=True)
-    out3 = DKSolver(robot, SearchSettings(consistency="3B")).solve_all(lengths, above_base=True)
+    out2 = DKSolver(robot, SearchSettings(solve_all_consistency="2B", solve_all_hc4_passes=2)).solve_all(
+        lengths, above_base=True)
+    out3 = DKSolver(robot).solve_all(lengths, above_base=True)
     assert out2.complete and out3.complete and len(out2.solutions) == len(out3.solutions) == 4
     assert out3.boxes < out2.boxes
     for a, b in zip(out2.solutions, out3.solutions):

@@ -7,7 +7,9 @@ its loader and the switch to the numpy reference.
   (certify's small-ball path), ``contractors.c`` (HC4, the shared linear
   filter), ``search.c`` (the whole point search), ``regions.c`` (uncertain
   geometry's tightening and continuation proof), ``hulls.c`` (the grouping
-  of leaves); ``module.c`` is the Python binding.
+  of leaves), ``calibrated.c`` (certify with a calibration's leg sets: the
+  widening and the true robot's Krawczyk step); ``module.c`` is the Python
+  binding.
 - this module: loading the extension, :func:`status`, the switch, and the
   robot's constants packed by the kernel's own layout;
 - :mod:`gough_dk_ros.native.fastpath`: the binding of the compiled fast
