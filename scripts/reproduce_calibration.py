@@ -32,6 +32,8 @@ import numpy as np
 
 from gough_dk_ros import Verdict, default_robot, inverse_kinematics, make_pose
 from gough_dk_ros.calibration import MeasurementErrors, NewtonSettings, calibrate, calibrate_leg, load_measurements, simulate
+from gough_dk_ros.calibration.calibrate import initial_box, leg_truth
+from gough_dk_ros.calibration.model import rotation
 from gough_dk_ros.interval import Interval
 from gough_dk_ros.robot import load_robot
 from gough_dk_ros.solver import DKSolver
@@ -235,6 +237,97 @@ def downstream(robots: int, poses_each: int) -> dict:
                     inside += bool(np.all((pb[:, 0] <= p) & (p <= pb[:, 1])))
         out[radius] = {"n": n, "unique": unique, "inside": inside, "times": np.array(times), "leg_s": float(np.median(t_cal))}
     return out
+
+
+def _f_float(x: np.ndarray, pos: np.ndarray, rod: np.ndarray, reading: np.ndarray) -> np.ndarray:
+    """``f(x, M) = |P + R(q) b - a|² - (L + l)²`` (calibration.model) per
+    record, in floats (R from the model's own formula at point boxes)."""
+    rot = rotation(Interval(rod)).mid()
+    v = pos + np.einsum("kij,j->ki", rot, x[3:6]) - x[0:3]
+    return np.sum(v * v, axis=1) - (reading + x[6]) ** 2
+
+
+def _spread(x: np.ndarray, m) -> np.ndarray:
+    """``Σ_j |∂f/∂M_j| rad(M_j)`` per record at ``x``: the half-range of the
+    linearisation of ``f(x, ·)`` over the measurement boxes (central
+    differences; the second-order term is below 1e-10 at these radii)."""
+    mid = m.mid()
+    cols = [(m.position, mid.position.mid()), (m.rodrigues, mid.rodrigues.mid())]
+    pos, rod, rdg = mid.position.mid(), mid.rodrigues.mid(), mid.reading.mid()
+    out = 2.0 * np.abs(rdg + x[6]) * m.reading.rad()
+    for which, (box, centre) in enumerate(cols):
+        for j in range(3):
+            h = np.zeros_like(centre)
+            h[:, j] = 1e-7
+            args_p = [pos + h, rod, rdg] if which == 0 else [pos, rod + h, rdg]
+            args_m = [pos - h, rod, rdg] if which == 0 else [pos, rod - h, rdg]
+            d = (_f_float(x, *args_p) - _f_float(x, *args_m)) / 2e-7
+            out = out + np.abs(d) * box.rad()[:, j]
+    return out
+
+
+def feasible_extremes(res, leg: int, anchor: np.ndarray, margin: float = 1e-9) -> np.ndarray:
+    """An inner estimate of what the data allow for ``leg``'s seven
+    parameters: per parameter and side, the extreme of the LP on the
+    linearisation of every record ``|f(x, M~) + ∇f·δx| <= Σ |∂f/∂M| rad(M)``
+    (the position, orientation and reading errors all in, eliminated
+    exactly for the linear model) within the initial box, pulled back toward
+    ``anchor`` until every record fits again in the nonlinear model with
+    ``margin`` (m², above the second-order terms) to spare. Each returned row
+    (14, 7) fits every measurement box, so a sound calibration must hold it;
+    how far the certified box reaches beyond them is its overestimation."""
+    from scipy.optimize import linprog
+
+    m = res.measurements.boxes(leg)
+    mid = m.mid()
+    pos, rod, rdg = mid.position.mid(), mid.rodrigues.mid(), mid.reading.mid()
+    x0 = initial_box(res.initial_robot, leg, res.radius)
+
+    def fits(x):
+        return bool(np.all(np.abs(_f_float(x, pos, rod, rdg)) <= _spread(x, m) - margin)
+                    and np.all((x >= x0.lo) & (x <= x0.hi)))
+
+    if not fits(anchor):
+        return np.zeros((0, 7))
+    f0, s0 = _f_float(anchor, pos, rod, rdg), _spread(anchor, m)
+    grad = np.array([(_f_float(anchor + 1e-7 * e, pos, rod, rdg) - _f_float(anchor - 1e-7 * e, pos, rod, rdg)) / 2e-7
+                     for e in np.eye(7)]).T
+    points = []
+    for i in range(7):
+        for sign in (1.0, -1.0):
+            lp = linprog(-sign * np.eye(7)[i], A_ub=np.vstack([grad, -grad]), b_ub=np.concatenate([s0 - f0, s0 + f0]),
+                         bounds=list(zip(x0.lo - anchor, x0.hi - anchor)), method="highs")
+            if lp.status != 0:
+                continue
+            for t in np.linspace(1.0, 0.0, 201):
+                if fits(anchor + t * lp.x):
+                    points.append(anchor + t * lp.x)
+                    break
+    return np.array(points)
+
+
+def tightness(truth, res, rng, n_lm: int = 200) -> dict:
+    """Per leg and parameter: the certified half-width (``LegOutcome.box``),
+    the half-extent of :func:`feasible_extremes` (an inner estimate of the
+    exact set of parameters that fit the data) and the LM half-width (least
+    squares on measurements drawn uniformly in their boxes, the issue's
+    comparison); and whether every inner point lies in the certified box."""
+    from scipy.optimize import least_squares
+
+    cert, inner, lm, held = [], [], [], True
+    for o in res.legs:
+        m = res.measurements.boxes(o.leg)
+        pts = feasible_extremes(res, o.leg, leg_truth(truth, o.leg))
+        held &= bool(np.all(o.box.contains(pts)))
+        fits = []
+        for _ in range(n_lm):
+            draw = [rng.uniform(b.lo, b.hi) for b in (m.position, m.rodrigues, m.reading)]
+            fits.append(least_squares(lambda x: _f_float(x, *draw), o.box.mid(), method="lm", xtol=1e-15, ftol=1e-15).x)
+        fits = np.array(fits)
+        cert.append(o.box.rad())
+        inner.append((pts.max(axis=0) - pts.min(axis=0)) / 2 if len(pts) else np.full(7, np.nan))
+        lm.append((fits.max(axis=0) - fits.min(axis=0)) / 2)
+    return {"cert": np.array(cert), "inner": np.array(inner), "lm": np.array(lm), "held": held}
 
 
 def whole_robot(n_track: int, rng) -> dict:

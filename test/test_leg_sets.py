@@ -28,6 +28,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "scripts"))
 from make_calibration_example import poses  # noqa: E402  (the README example's pose generator, one home)
 from reproduce_calibration import TRACK_BALL as BALL, scenario as _scenario  # noqa: E402  (the issue's setting, one home)
+from reproduce_calibration import feasible_extremes  # noqa: E402  (an inner estimate of the exact set)
 
 
 
@@ -70,6 +71,24 @@ def test_certify_with_leg_sets_is_unique_with_the_truth_inside(scenarios) -> Non
             rel = quat_to_matrix(r.pose.orientation).T @ quat_to_matrix(pose.orientation)
             angle_off = np.arccos(np.clip((np.trace(rel) - 1) / 2, -1, 1))
             assert angle_off <= r.orientation_bound + 1e-12, radius
+
+
+def test_the_certified_boxes_hold_an_inner_estimate_of_the_exact_set_and_barely_exceed_it(scenarios) -> None:
+    """Parameter vectors that fit every measurement box (the extremes of the
+    records' linearisation with the pose and reading errors in, pulled back
+    until they fit the nonlinear model: ``feasible_extremes``) all lie in the
+    certified boxes, and the boxes are at most 1.3 times as wide as what
+    those points span, on every parameter (measured: 1.01-1.05 at the
+    median, at most 1.22): the certified result is close to the exact set,
+    the tightest any sound answer can be."""
+    for radius in (1e-3, 2e-3):
+        truth, res, _ = scenarios[radius]
+        for o in res.legs:
+            pts = feasible_extremes(res, o.leg, leg_truth(truth, o.leg))
+            assert len(pts) == 14, (radius, o.leg)
+            assert o.box.contains(pts).all(), (radius, o.leg)
+            ratio = o.box.rad() / ((pts.max(axis=0) - pts.min(axis=0)) / 2)
+            assert np.all(ratio <= 1.3), (radius, o.leg, ratio)
 
 
 def test_readings_of_a_pose_outside_the_ball_are_never_unique(scenarios) -> None:
