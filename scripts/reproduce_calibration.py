@@ -330,6 +330,10 @@ def tightness(truth, res, rng, n_lm: int = 200) -> dict:
     return {"cert": np.array(cert), "inner": np.array(inner), "lm": np.array(lm), "held": held}
 
 
+TIGHTNESS_SCENARIOS = ((1, 1e-4), (2, 1e-3), (3, 2e-3))
+"""(seed, initial radius) of :func:`scenario` for the tightness table."""
+
+
 def whole_robot(n_track: int, rng) -> dict:
     m = load_measurements(os.path.join(ROOT, "config", "calibration_example.yaml"))
     truth = load_robot(os.path.join(ROOT, "config", "calibration_example_truth.yaml"))
@@ -360,7 +364,9 @@ def whole_robot(n_track: int, rng) -> dict:
 
 def measure(quick: bool, rng) -> dict:
     return {"leg": table_leg(rng, 100 if quick else 1000), "cov": coverage(rng, 20 if quick else 100),
-            "robot": whole_robot(50 if quick else 200, rng), "down": downstream(1 if quick else 6, 3 if quick else 20)}
+            "robot": whole_robot(50 if quick else 200, rng), "down": downstream(1 if quick else 6, 3 if quick else 20),
+            "tight": {radius: tightness(*scenario(seed, radius)[:2], np.random.default_rng(seed), 50 if quick else 200)
+                      for seed, radius in TIGHTNESS_SCENARIOS}}
 
 
 def _cm(v) -> str:
@@ -469,6 +475,23 @@ def doc_section(doc, m: dict, failures: list[str], img: tuple[str, str] | None =
         if d["inside"] < 0.9 * d["n"]:
             failures.append(f"calibration: downstream certify at {1e3 * r:g} mm unique with the truth inside in only "
                             f"{d['inside']} of {d['n']}")
+    tight = m["tight"]
+    doc("**How tight: the certified boxes against the exact set.** For the same kind of scenario, per parameter of "
+        "every leg: the certified half-width (the per-parameter box of the leg set), the half-extent of an inner "
+        "estimate of the exact set of parameters that fit every measurement box (`feasible_extremes`: the extremes "
+        "of the records' linearisation with the position, orientation and reading errors in, pulled back until "
+        "they fit the nonlinear model), and the half-width of Levenberg-Marquardt fits to measurements drawn "
+        "uniformly in their boxes. Any sound answer must hold the exact set, so the inner estimate against LM "
+        "is a floor for the certified / LM ratio of any method.")
+    rows = []
+    for r, t in tight.items():
+        ci, cl, il = t["cert"] / t["inner"], t["cert"] / t["lm"], t["inner"] / t["lm"]
+        rows.append((f"{1e3 * r:g} mm", "yes" if t["held"] else "NO", f"{np.nanmedian(ci):.2f} / {np.nanmax(ci):.2f}",
+                     f"{np.median(cl):.2f} / {cl.max():.2f}", f"{np.nanmedian(il):.2f} / {np.nanmax(il):.2f}"))
+        if not t["held"]:
+            failures.append(f"calibration: a parameter vector that fits the data at {1e3 * r:g} mm left the certified box")
+    doc.table(("initial radius", "inner points in the certified boxes", "certified / inner (median / max)",
+               "certified / LM (median / max)", "inner / LM (median / max)"), rows)
 
 
 def stand(m: dict) -> str:
