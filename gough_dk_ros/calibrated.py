@@ -62,8 +62,10 @@ import numpy as np
 
 from . import native
 from . import rounding as rd
+from .errors import ModelError
 from .interval import Interval, matmul, matvec, stack
 from .kinematics import _cross, rotation_enclosure
+from .robot.leg_sets import LegSet
 from .robot.model import _plane_distances
 
 
@@ -97,7 +99,8 @@ holds the pose): with one, the enclosures come down from 1.9-2.7 to 1.4-2.1
 times the linearised worst case of the sets and the sensor errors, at about
 1 ms more; three give 1.2-1.75 (module docstring, step 2)."""
 
-__all__ = ["Deadline", "ball_widening", "centre_robot", "widening", "prove_in_ball", "prove_true_solution"]
+__all__ = ["Deadline", "ball_widening", "centre_robot", "widening", "prove_in_ball", "prove_true_solution",
+           "tolerance_sets", "true_pose_unique"]
 
 
 def centre_robot(robot):
@@ -110,6 +113,58 @@ def centre_robot(robot):
     return replace(robot, name=f"{robot.name}_centre", base_points=x0[:, 0:3], platform_points=plat,
                    leg_offsets=x0[:, 6], base_tolerance=np.zeros((6, 3)), platform_tolerance=np.zeros((6, 3)),
                    leg_offset_tolerance=np.zeros(6), planarity_tolerance=planarity, leg_sets=None)
+
+
+def tolerance_sets(robot):
+    """The robot with its tolerance boxes as leg sets (identity basis,
+    coefficients ``±`` the base, platform and offset tolerances): the same
+    geometries, in the form :func:`true_pose_unique` reads. None when the
+    robot cannot carry leg sets (a 3-2-1 robot, a platform given by
+    distances)."""
+    tol = np.column_stack([robot.base_tolerance, robot.platform_tolerance, robot.leg_offset_tolerance])
+    sets = tuple(LegSet(np.concatenate([robot.base_points[e], robot.platform_points[e], [robot.leg_offsets[e]]]),
+                        np.eye(7), np.column_stack([-tol[e], tol[e]])) for e in range(6))
+    try:
+        return replace(robot, leg_sets=sets)
+    except ModelError:
+        return None
+
+
+def true_pose_unique(robot, readings: np.ndarray, errors: np.ndarray, solution, constants=None) -> bool:
+    """The true robot has at most one pose in ``solution``'s enclosure, for
+    every geometry in ``robot``'s leg sets and every length in the error box:
+    the Jacobian of the true system (:func:`_true_system`) over the pose box
+    (the position bounds; rotations within the orientation bound of the
+    estimate, ``exp([ω]×) R(q)`` with ``ω ∈ [-θ, θ]³``) is regular
+    (:func:`_regular`), so the system is one-to-one there.
+
+    What this adds to a verdict proved in reference-point coordinates: there
+    the platform tolerances and the model residual (a pose-dependent
+    difference between the true platform point and its affine model) are
+    moved into the leg lengths, which proves exactly one solution for each
+    length vector in the widened box, and so at least one true pose (a
+    fixed point), but not that two true poses cannot answer two such length
+    vectors. Every true pose of that region lies in the solution's
+    enclosure, so this test on the enclosure closes the argument.
+    Compiled (``ls_unique``) when ``constants`` (the kernel's, of the robot's
+    formulation) are given and the extension runs."""
+    ext = native.extension()
+    pb = solution.position_bounds
+    theta = float(solution.orientation_bound)
+    q = solution.pose.orientation
+    if ext is not None and constants is not None:
+        inputs = np.empty(23)
+        inputs[0:4], inputs[4:7], inputs[7:10], inputs[10] = q, pb[:, 0], pb[:, 1], theta
+        inputs[11:17], inputs[17:23] = readings, errors
+        return ext.leg_sets_unique(constants, _packed_sets(robot), inputs)
+    e = np.asarray(errors, float)
+    w = Interval._raw(np.full(3, -theta), np.full(3, theta))
+    if not (theta >= 0.0 and float(w.sqr().sum().hi) < 0.25):
+        return False
+    with np.errstate(all="ignore"):
+        _, jac = _true_system_numpy(robot, rotation_enclosure(q), Interval._raw(pb[:, 0].copy(), pb[:, 1].copy()), w,
+                                    readings, e, point=False)
+        return np.isfinite(jac.lo).all() and np.isfinite(jac.hi).all() and _regular(jac)
 
 
 def _swap(a: Interval) -> Interval:
@@ -386,7 +441,7 @@ def _regular(jac: Interval) -> bool:
     if c is None:
         return False
     n = jac.shape[0]
-    a = (Interval(np.eye(n)) - matmul(Interval(c), jac)).mag()
+    a = (Interval(np.eye(n)) - matmul(Interval._raw(c, c, True), jac)).mag()  # a point C: Lemma 3
     if not np.isfinite(a).all():
         return False
     z = np.ones(n)

@@ -50,6 +50,15 @@ robot's points are boxes, ``nominal ± tolerance``:
 For each geometry and length vector in the boxes, the existence operators
 prove one solution and the uniqueness operators at most one: a solution
 *region* (the union over the boxes) is enclosed, never called a point.
+
+What moving a pose-dependent difference into the leg lengths proves (the
+platform tolerances and the model residual above): every true pose solves
+the widened system, and the widened system's solutions in a uniqueness
+region lie in its enclosure, so there is at least one true pose there (a
+fixed point of ``x -> g^-1(rho(x))``). That two true poses cannot answer two
+different length vectors of the widened box is not proved here: certify's
+unique verdicts and solve_all's solutions prove it afterwards, in pose
+coordinates (:func:`~gough_dk_ros.calibrated.true_pose_unique`).
 """
 
 from __future__ import annotations

@@ -11,18 +11,21 @@ from __future__ import annotations
 import functools
 import math
 import time
+import types
+from dataclasses import replace
 
 import numpy as np
 
 from . import native
 from . import rounding as rd
-from .calibrated import Deadline, ball_widening, centre_robot, prove_in_ball, prove_true_solution
+from .calibrated import (Deadline, ball_widening, centre_robot, prove_in_ball, prove_true_solution, tolerance_sets,
+                         true_pose_unique)
 from .contractors import LinearFilter
 from .errors import InputError
 from .fastpath import Ball, Decision, ball_relation, certify_fast_path, leg_out_of_range, solution_of
 from .formulation import Formulation, check_lengths
 from .interval import Interval
-from .kinematics import Pose, cos_enclosure, make_pose
+from .kinematics import Pose, cos_enclosure, make_pose, orientation_bound
 from .native.fastpath import CompiledFastPath, compiled_fast_path
 from .results import Certificate, CertifyResult, Proof, RegionStatus, RegionsResult, Solution, SolutionRegion, SolveAllResult, Verdict
 from .robot import Robot, default_robot
@@ -91,6 +94,11 @@ class DKSolver:
             self._compiled = CompiledFastPath(self.form, self._krawczyk_steps)
         # a calibrated robot's leg sets: certify decides on the centre robot, widened (calibrated.py)
         self._centre = None if self.robot.leg_sets is None else DKSolver(centre_robot(self.robot), settings, compiled=compiled)
+        # the model moves the platform tolerances and the residual (pose-dependent) into the leg
+        # lengths: a unique verdict then needs one true pose, proved in pose coordinates
+        self._true_sets = None
+        if self._centre is None and bool(np.any(self.form.residual > 0)):
+            self._true_sets = tolerance_sets(self.robot)
 
     @property
     def compiled(self) -> bool:
@@ -151,8 +159,47 @@ class DKSolver:
 
         Method: Newton from ``center``, then Kantorovich, inflation and
         Krawczyk around the estimate; when the uniqueness region does not
-        cover the box, branch-and-prune over it.
+        cover the box, branch-and-prune over it. A unique verdict of a robot
+        whose model widens the leg lengths by a pose-dependent amount
+        (platform tolerances, the model residual) is then confirmed in pose
+        coordinates (:meth:`_one_true_pose`).
         """
+        res = self._certify(lengths, errors, center=center, linear_radius=linear_radius,
+                            angular_radius=angular_radius, budget_s=budget_s)
+        if res.status is not Verdict.UNIQUE or self._true_sets is None:
+            return res
+        return self._one_true_pose(res, lengths, errors, budget_s)
+
+    def _one_true_pose(self, res: CertifyResult, lengths, errors, budget_s) -> CertifyResult:
+        """A unique verdict proved in reference-point coordinates, with the
+        platform tolerances or the model residual moved into the leg lengths,
+        holds for the true robot once :func:`~gough_dk_ros.calibrated.true_pose_unique`
+        proves one true pose in the solution's enclosure; otherwise it
+        becomes undecided (timed out when the budget is already spent)."""
+        t_check = time.perf_counter()
+        if res.time_s > _budget(budget_s, DEFAULT_CERTIFY_BUDGET_S):
+            return CertifyResult(Verdict.UNDECIDED, (), "time budget exhausted before one true pose was proved",
+                                 res.proofs, res.time_s, res.boxes, False, True)
+        e = self._sensor_error if errors is None else errors
+        constants = None if self._reference else native.constants(self.form)
+        if true_pose_unique(self._true_sets, lengths, e, res.solutions[0], constants):
+            return CertifyResult(Verdict.UNIQUE, res.solutions, res.reason, res.proofs + (Proof.TRUE_POSE,),
+                                 res.time_s + time.perf_counter() - t_check, res.boxes, res.complete)
+        return CertifyResult(Verdict.UNDECIDED, (), res.reason + "; but one true pose is not proved in pose coordinates "
+                             "(the model moves the platform tolerances and its residual into the leg lengths)",
+                             res.proofs, res.time_s, res.boxes, False)
+
+    def _certify(
+        self,
+        lengths,
+        errors=None,
+        *,
+        center: Pose,
+        linear_radius: float,
+        angular_radius: float,
+        budget_s: float | None = None,
+    ) -> CertifyResult:
+        """:meth:`certify` before the one-true-pose check."""
         t0 = time.perf_counter()
         budget = _budget(budget_s, DEFAULT_CERTIFY_BUDGET_S)
         for name, v in (("linear_radius", linear_radius), ("angular_radius", angular_radius)):
@@ -471,11 +518,18 @@ class DKSolver:
             else:
                 straddle += 1
         sols = sorted((solution_of(self.form, f, rhs) for f in kept), key=lambda s: tuple(-s.pose.position[::-1]))
-        complete = out.complete and straddle == 0
+        doubtful = 0  # solutions whose region may hold two true poses (see certify)
+        if self._true_sets is not None:
+            constants = native.constants(self.form) if native.extension() is not None and not self._reference else None
+            doubtful = sum(not true_pose_unique(self._true_sets, r, e, s, constants) for s in sols)
+        complete = out.complete and straddle == 0 and doubtful == 0
         if complete:
             reason = "all boxes resolved"
         elif out.timed_out:
             reason = f"time budget of {budget:g} s exhausted"
+        elif out.complete and straddle == 0:
+            reason = (f"{doubtful} solution(s) without a proof of one true pose in pose coordinates (the model moves "
+                      "the platform tolerances and its residual into the leg lengths)")
         else:
             why = ("too wide for the existence tests over the geometry, or near a singularity"
                    if self.form.uncertain_geometry else "near a singularity")
@@ -483,7 +537,7 @@ class DKSolver:
                 f"{out.n_unresolved} unresolved boxes, {len(out.unproved)} solution regions whose existence "
                 f"could not be proved ({why}), {straddle} on a filter boundary, {out.ambiguous} ambiguous"
             )
-        unresolved = out.n_unresolved + len(out.unproved) + straddle + out.ambiguous
+        unresolved = out.n_unresolved + len(out.unproved) + straddle + out.ambiguous + doubtful
         timed_out = not complete and out.timed_out
         return SolveAllResult(tuple(sols), complete, unresolved, time.perf_counter() - t0, out.boxes, reason, timed_out)
 
@@ -550,7 +604,7 @@ class DKSolver:
                 hull = Interval._raw(np.min([g.box.lo for g in left], axis=0), np.max([g.box.hi for g in left], axis=0))
                 left = [Region(hull, None, sum(g.leaves for g in left))]
                 out.unfinished = True
-            regions.append(self._region_result(left.pop(0)))
+            regions.append(self._region_result(left.pop(0), r, e))
             cost = time.perf_counter() - t
         regions.sort(key=lambda g: tuple(g.bpoints.mid().ravel()))
         n_p = sum(g.status is RegionStatus.PROVED for g in regions)
@@ -564,23 +618,35 @@ class DKSolver:
         return RegionsResult(tuple(regions), out.complete, consistency, time.perf_counter() - t0, out.boxes, reason)
 
 
-    def _region_result(self, reg: Region) -> SolutionRegion:
+    def _region_result(self, reg: Region, readings: np.ndarray, errors: np.ndarray) -> SolutionRegion:
         """A search region as the caller sees it: B points, position and
-        rotation enclosures, and a pose estimate."""
+        rotation enclosures, and a pose estimate. A proved region of a robot
+        whose model widens the lengths by a pose-dependent amount stays
+        proved only with one true pose proved in pose coordinates (as in
+        :meth:`certify`); otherwise it is enclosed."""
         box = reg.existence if reg.proved else reg.box
         pos, rot = self.form.pose_enclosure(box)
         pose = self.form.x_to_pose(box.mid())
         if not (np.isfinite(pose.position).all() and np.isfinite(pose.orientation).all()):
             pose = None  # the box's midpoint is no triangle: no estimate
+        proved = reg.proved
+        if proved and self._true_sets is not None:
+            view = types.SimpleNamespace(position_bounds=np.column_stack([pos.lo, pos.hi]), pose=pose,
+                                         orientation_bound=math.pi if pose is None else orientation_bound(pose.orientation, rot))
+            constants = native.constants(self.form) if native.extension() is not None and not self._reference else None
+            proved = pose is not None and true_pose_unique(self._true_sets, readings, errors, view, constants)
+        if reg.proved and not proved:
+            box = reg.box
+            pos, rot = self.form.pose_enclosure(box)
         return SolutionRegion(
-            RegionStatus.PROVED if reg.proved else RegionStatus.ENCLOSED,
+            RegionStatus.PROVED if proved else RegionStatus.ENCLOSED,
             box.reshape(3, 3),
-            reg.box.reshape(3, 3) if reg.proved else None,
+            reg.box.reshape(3, 3) if proved else None,
             np.column_stack([pos.lo, pos.hi]),
             rot,
             pose,
             reg.leaves,
-            reg.proof,
+            reg.proof if proved else None,
         )
 
 

@@ -28,6 +28,7 @@ import shutil
 import subprocess
 import sys
 import time
+import types
 import warnings
 
 import numpy as np
@@ -705,16 +706,19 @@ def test_compiled_leg_set_steps_match_the_numpy_reference() -> None:
     operator agree to the float noise (the widening and the system do the
     same operations in the same order; Krawczyk's float preconditioner is
     computed another way), both or neither give up, and the operator holds
-    the exact pose of a member's readings when it proves one."""
+    the exact pose of a member's readings when it proves one. The
+    one-true-pose test (``ls_unique``) gives numpy's answer but within the
+    float noise of the Perron test."""
     from gough_dk_ros.calibrated import (_krawczyk, _krawczyk_numpy, _true_system, _true_system_numpy,
-                                         _widening_numpy, widening)
+                                         _widening_numpy, true_pose_unique, widening)
 
     rng = np.random.default_rng(2412)
     ext = native._kernel
-    proved = 0
+    proved = unique_same = unique_yes = 0
     for case in range(4000):
         if case % 200 == 0:
             robot = _leg_set_robot(rng)
+            consts = native.constants(DKSolver(robot).form)
         pose = make_pose([*rng.uniform(-0.05, 0.05, 2), rng.uniform(0.55, 0.75)],
                          Rotation.from_rotvec(rng.uniform(-0.2, 0.2, 3)).as_quat())
         lin, ang = 10 ** rng.uniform(-4, -1.7), 10 ** rng.uniform(-4, -1.3)
@@ -742,7 +746,17 @@ def test_compiled_leg_set_steps_match_the_numpy_reference() -> None:
         y_true = np.r_[pose.position, np.zeros(3)]
         assert np.all((ka.lo <= y_true) & (y_true <= ka.hi)), case
         proved += bool(ka.interior(y).all())
+        # the one-true-pose test over the same pose box, both ways
+        wide = 10 ** rng.uniform(-3, -0.3)  # up to 0.5 m: some boxes hold singular Jacobians
+        sol = types.SimpleNamespace(position_bounds=np.column_stack([pose.position - wide, pose.position + wide]),
+                                    orientation_bound=ang, pose=pose)
+        got = true_pose_unique(robot, readings, errors, sol, consts)
+        with native.reference_only():
+            want = true_pose_unique(robot, readings, errors, sol, None)
+        unique_same += got == want
+        unique_yes += got
     assert proved > 150, proved  # the larger balls hold the pose but K is not inside them
+    assert unique_same >= 3990 and 1000 < unique_yes < 4000, (unique_same, unique_yes)  # C's inverse is not LAPACK's
 
 
 def _interval_robots(rng):

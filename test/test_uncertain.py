@@ -419,3 +419,48 @@ def test_a_time_out_keeps_the_regions_it_found_and_the_budget() -> None:
     for x in sols:
         assert any(((r.bpoints.lo.ravel() <= x) & (x <= r.bpoints.hi.ravel())).all() for r in res.regions)
     assert res.time_s <= 1.1, res.time_s  # the budget's 10 % (bench_budget.py measures the distribution)
+
+
+@pytest.mark.numerics
+def test_a_unique_verdict_with_platform_tolerances_needs_one_true_pose(monkeypatch) -> None:
+    """The model moves the platform tolerances (and its own residual) into
+    the leg lengths, which proves one solution for each widened length
+    vector but not one true pose: certify's unique verdict also needs the
+    true robot's Jacobian in pose coordinates regular over the enclosure
+    (Proof.TRUE_POSE). With that test failing, the same call is undecided,
+    and with the budget already spent it is a timed-out undecided."""
+    import gough_dk_ros.solver as solver_mod
+    from gough_dk_ros.results import Proof
+
+    tol = np.full((6, 3), 5e-5)
+    robot = dataclasses.replace(default_robot(), base_tolerance=tol, platform_tolerance=tol)
+    home = make_pose([0.0, 0.0, 0.512414])
+    lengths = inverse_kinematics(default_robot(), home)
+    for r in (robot, default_robot()):  # tolerances, and the exact robot's round-off residual
+        res = DKSolver(r).certify(lengths, center=home, linear_radius=4.7e-3, angular_radius=0.03)
+        assert res.status is Verdict.UNIQUE and res.proofs[-1] is Proof.TRUE_POSE, res.reason
+    monkeypatch.setattr(solver_mod, "true_pose_unique", lambda *a, **k: False)
+    res = DKSolver(robot).certify(lengths, center=home, linear_radius=4.7e-3, angular_radius=0.03)
+    assert res.status is Verdict.UNDECIDED and not res.timed_out and "one true pose" in res.reason
+    res = DKSolver(robot).certify(lengths, center=home, linear_radius=4.7e-3, angular_radius=0.03, budget_s=1e-9)
+    assert res.status is Verdict.UNDECIDED and res.timed_out
+
+
+def test_the_one_true_pose_test_refuses_a_box_that_holds_a_singularity() -> None:
+    """true_pose_unique on an enclosure too wide to be one-to-one (half a
+    metre of positions around home, where the Jacobian's range holds
+    singular matrices) says no; on the certified enclosure it says yes."""
+    import types
+
+    from gough_dk_ros.calibrated import tolerance_sets, true_pose_unique
+
+    tol = np.full((6, 3), 5e-5)
+    box = dataclasses.replace(default_robot(), base_tolerance=tol, platform_tolerance=tol)
+    robot = tolerance_sets(box)
+    home = make_pose([0.0, 0.0, 0.512414])
+    lengths = inverse_kinematics(default_robot(), home)
+    res = DKSolver(box).certify(lengths, center=home, linear_radius=4.7e-3, angular_radius=0.03)
+    assert true_pose_unique(robot, lengths, robot.sensor_error, res.solutions[0])
+    wide = types.SimpleNamespace(position_bounds=np.column_stack([home.position - 0.5, home.position + 0.5]),
+                                 orientation_bound=0.2, pose=home)
+    assert not true_pose_unique(robot, lengths, robot.sensor_error, wide)

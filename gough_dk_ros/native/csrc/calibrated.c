@@ -347,3 +347,89 @@ int ls_krawczyk(const double *s, const double rot0_lo[9], const double rot0_hi[9
     }
     return 1;
 }
+
+/* [calibrated._regular] every matrix in jac (6 x 6) is regular: with C a
+ * float inverse of mid(jac) and A >= |I - C jac| (the point C times the
+ * interval J by Lemma 3, the difference by Lemma 1), a float z > 0 with A z < z (products rounded up, the sums by
+ * Lemma 2) proves rho(A) < 1 (Perron-Frobenius), so C M = I - (I - C M) is
+ * regular for every M in jac (Neumaier, Th. 4.1.3). */
+static int regular(const Iv jac[36])
+{
+    double a9[81], c9[81];
+    for (int i = 0; i < 81; i++)
+        a9[i] = (i % 10 == 0) ? 1.0 : 0.0;
+    for (int i = 0; i < 36; i++) {
+        if (!(isfinite(jac[i].lo) && isfinite(jac[i].hi)))
+            return 0;
+        a9[9 * (i / 6) + i % 6] = iv_mid(jac[i].lo, jac[i].hi);
+    }
+    if (!fp_inv9(a9, c9))
+        return 0;
+    double c[36], jlo[36], jhi[36], cjlo[36], cjhi[36];
+    for (int i = 0; i < 36; i++) {
+        c[i] = c9[9 * (i / 6) + i % 6];
+        jlo[i] = jac[i].lo;
+        jhi[i] = jac[i].hi;
+    }
+    if (!fp_matmul_point(c, jlo, jhi, 6, 6, 6, cjlo, cjhi)) /* a point C times J: Lemma 3 */
+        return 0;
+    double a[36], z[6], t[6];
+    for (int i = 0; i < 36; i++) {
+        Iv d = sub(pt(i % 7 == 0 ? 1.0 : 0.0), (Iv){cjlo[i], cjhi[i]});
+        a[i] = iv_mag(d.lo, d.hi);
+        if (!isfinite(a[i]))
+            return 0;
+    }
+    for (int i = 0; i < 6; i++)
+        z[i] = 1.0;
+    for (int it = 0; it < 30; it++) { /* towards the Perron vector: a float guess, the test below is rigorous */
+        double zmax = 0.0, nz[6];
+        for (int i = 0; i < 6; i++)
+            zmax = rd_max(zmax, z[i]);
+        for (int i = 0; i < 6; i++) {
+            double s = 0.0;
+            for (int j = 0; j < 6; j++)
+                s += a[6 * i + j] * z[j];
+            nz[i] = s + 1e-6 * zmax;
+        }
+        double m = 0.0;
+        for (int i = 0; i < 6; i++)
+            m = rd_max(m, nz[i]);
+        if (!(m > 0.0) || !isfinite(m))
+            return 0;
+        for (int i = 0; i < 6; i++)
+            z[i] = nz[i] / m;
+    }
+    for (int i = 0; i < 6; i++) {
+        for (int j = 0; j < 6; j++)
+            t[j] = rd_mul_up(a[6 * i + j], z[j]);
+        if (!(rd_upper_bound(t, 6, 1) < z[i]))
+            return 0;
+    }
+    return 1;
+}
+
+/* [calibrated.true_pose_unique] the pose box: positions [plo, phi], and
+ * omega in [-theta, theta]^3 about R(q) (a rotation within theta of R(q) is
+ * exp([omega]x) R(q) with |omega| <= theta); the true system's Jacobian over
+ * it, for every geometry in the sets and length in the error box. */
+int ls_unique(const KernelConstants *k, const double *s, const double q[4], const double plo[3], const double phi[3],
+              double theta, const double readings[6], const double errors[6])
+{
+    double rlo[9], rhi[9];
+    if (!(theta >= 0.0 && isfinite(theta)))
+        return 0;
+    fp_rotation_enclosure(k, q, rlo, rhi);
+    Iv rot0[9], y[6], f[6], jac[36];
+    for (int i = 0; i < 9; i++)
+        rot0[i] = (Iv){rlo[i], rhi[i]};
+    for (int i = 0; i < 3; i++) {
+        y[i] = (Iv){plo[i], phi[i]};
+        y[3 + i] = (Iv){-theta, theta};
+    }
+    Iv w2[3] = {sqr(y[3]), sqr(y[4]), sqr(y[5])};
+    if (!(sum(w2, 3).hi < 0.25))
+        return 0; /* the series bounds need theta <= 1; as in ls_krawczyk */
+    true_system(s, rot0, y, readings, errors, 0, f, jac);
+    return regular(jac);
+}

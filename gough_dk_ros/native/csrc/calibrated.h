@@ -6,6 +6,8 @@
 #ifndef GOUGH_DK_CALIBRATED_H
 #define GOUGH_DK_CALIBRATED_H
 
+#include "fastpath.h"
+
 /* calibrated._sets, packed (calibrated._packed_sets): for each of the six
  * legs, the centre x0 (7), the basis rows of A (3 x 7), b (3 x 7) and l (7),
  * the coefficient box C (7 lo, 7 hi) and the parameters x0 + T hull(0, C)
@@ -37,5 +39,14 @@ void ls_true_system(const double *sets, const double rot0_lo[9], const double ro
  * 0.25, on a non-finite intermediate or a singular mid(J). */
 int ls_krawczyk(const double *sets, const double rot0_lo[9], const double rot0_hi[9], const double ylo[6],
                 const double yhi[6], const double readings[6], const double errors[6], double klo[6], double khi[6]);
+
+/* calibrated.true_pose_unique: every matrix of the true system's Jacobian
+ * over the pose box (positions [plo, phi], rotations within theta of R(q))
+ * is regular (a Perron vector of |I - C J|), so the system has at most one
+ * zero there for each geometry and length vector; 0 otherwise, or when
+ * the box's |omega|^2 may reach 0.25. k: the robot's kernel constants (for
+ * R(q)). */
+int ls_unique(const KernelConstants *k, const double *sets, const double q[4], const double plo[3], const double phi[3],
+              double theta, const double readings[6], const double errors[6]);
 
 #endif

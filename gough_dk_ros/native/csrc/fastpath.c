@@ -1461,6 +1461,11 @@ void fp_offsets(const KernelConstants *k, const double x[N], double p[27]) { off
 void fp_jacobian(const KernelConstants *k, const double p[27], double j[N * N]) { jacobian(k, p, j); }
 int fp_inv9(const double a[N * N], double c[N * N]) { return inv9(a, c); }
 
+void fp_rotation_enclosure(const KernelConstants *k, const double q[4], double rlo[9], double rhi[9])
+{
+    rotation_enclosure(k, q, rlo, rhi);
+}
+
 void fp_offsets_enclosure(const KernelConstants *k, const double blo[N], const double bhi[N], double plo[27], double phi[27])
 {
     offsets_enclosure(k, blo, bhi, plo, phi);

@@ -533,6 +533,26 @@ static PyObject *py_leg_sets_krawczyk(PyObject *self, PyObject *const *args, Py_
     return PyBool_FromLong(ok);
 }
 
+/* leg_sets_unique(constants, sets, inputs) -> bool: inputs q (4), the
+ * position bounds lo (3) and hi (3), theta, readings (6), errors (6);
+ * calibrated.true_pose_unique compiled (ls_unique). */
+static PyObject *py_leg_sets_unique(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    static const BufferSpec spec[3] = {
+        {0, "constants", COUNT(KernelConstants), 0, 0}, {1, "sets", LS_SIZE, 0, 0}, {2, "inputs", 23, 0, 0}};
+    Py_buffer b[3];
+    if (nargs != 3) {
+        PyErr_SetString(PyExc_TypeError, "leg_sets_unique(constants, sets, inputs)");
+        return NULL;
+    }
+    if (!get_buffers(args, spec, 3, b))
+        return NULL;
+    const double *in = b[2].buf;
+    int ok = ls_unique(b[0].buf, b[1].buf, in, in + 4, in + 7, in[10], in + 11, in + 17);
+    release_buffers(b, 3);
+    return PyBool_FromLong(ok);
+}
+
 /* choose_variable(constants, lo, hi, depth, rounds, choice): bisection's
  * choice for the boxes (N, 9); depth and choice are float64 arrays (N,). */
 static PyObject *py_choose_variable(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
@@ -716,6 +736,8 @@ static PyMethodDef methods[] = {
      "leg_sets_system(sets, inputs, point, out)"},
     {"leg_sets_krawczyk", (PyCFunction)(void (*)(void))py_leg_sets_krawczyk, METH_FASTCALL,
      "leg_sets_krawczyk(sets, inputs, k) -> bool"},
+    {"leg_sets_unique", (PyCFunction)(void (*)(void))py_leg_sets_unique, METH_FASTCALL,
+     "leg_sets_unique(constants, sets, inputs) -> bool"},
     {"choose_variable", (PyCFunction)(void (*)(void))py_choose_variable, METH_FASTCALL,
      "choose_variable(constants, lo, hi, depth, rounds, choice)"},
     {"hull_groups", (PyCFunction)(void (*)(void))py_hull_groups, METH_FASTCALL,

@@ -32,10 +32,12 @@ int fp_krawczyk(const KernelConstants *k, const double blo[9], const double bhi[
                 const double cflo[9], const double cfhi[9], double klo[9], double khi[9]);
 
 /* Formulation.offsets at a point and the float Jacobian there; the float
- * inverse (0 when singular); Formulation.offsets_enclosure over a box. */
+ * inverse (0 when singular); kinematics.rotation_enclosure;
+ * Formulation.offsets_enclosure over a box. */
 void fp_offsets(const KernelConstants *k, const double x[9], double p[27]);
 void fp_jacobian(const KernelConstants *k, const double p[27], double j[81]);
 int fp_inv9(const double a[81], double c[81]);
+void fp_rotation_enclosure(const KernelConstants *k, const double q[4], double rlo[9], double rhi[9]);
 void fp_offsets_enclosure(const KernelConstants *k, const double blo[9], const double bhi[9], double plo[27], double phi[27]);
 
 /* Formulation.jacobian_of_offsets from P's enclosure; a point matrix times
