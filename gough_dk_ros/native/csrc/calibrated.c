@@ -26,6 +26,8 @@ typedef struct {
     double lo, hi;
 } Iv;
 
+typedef char iv_is_two_doubles[sizeof(Iv) == 2 * sizeof(double) ? 1 : -1]; /* sum() reads an Iv array with stride 2 */
+
 static inline Iv pt(double x) { return (Iv){x, x}; }
 
 static inline Iv add(Iv a, Iv b)
@@ -60,16 +62,11 @@ static inline Iv neg(Iv a) { return (Iv){-a.hi, -a.lo}; }
 
 static inline Iv meet(Iv a, Iv b) { return (Iv){rd_max(a.lo, b.lo), rd_min(a.hi, b.hi)}; }
 
-/* Lemma 2 over n terms */
-static Iv sum(const Iv *t, int n)
+/* Lemma 2 over n terms (an Iv array is lo, hi, lo, hi, ...: stride 2) */
+static inline Iv sum(const Iv *t, int n)
 {
-    double lo[8], hi[8];
     Iv r;
-    for (int i = 0; i < n; i++) {
-        lo[i] = t[i].lo;
-        hi[i] = t[i].hi;
-    }
-    rd_sum_bounds(lo, hi, n, 1, &r.lo, &r.hi);
+    rd_sum_bounds(&t[0].lo, &t[0].hi, n, 2, &r.lo, &r.hi);
     return r;
 }
 
