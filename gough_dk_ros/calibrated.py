@@ -62,7 +62,6 @@ import numpy as np
 
 from . import native
 from . import rounding as rd
-from .errors import ModelError
 from .interval import Interval, matmul, matvec, stack
 from .kinematics import _cross, rotation_enclosure
 from .robot.leg_sets import LegSet
@@ -115,19 +114,27 @@ def centre_robot(robot):
                    leg_offset_tolerance=np.zeros(6), planarity_tolerance=planarity, leg_sets=None)
 
 
-def tolerance_sets(robot):
-    """The robot with its tolerance boxes as leg sets (identity basis,
-    coefficients ``±`` the base, platform and offset tolerances): the same
-    geometries, in the form :func:`true_pose_unique` reads. None when the
-    robot cannot carry leg sets (a 3-2-1 robot, a platform given by
-    distances)."""
-    tol = np.column_stack([robot.base_tolerance, robot.platform_tolerance, robot.leg_offset_tolerance])
-    sets = tuple(LegSet(np.concatenate([robot.base_points[e], robot.platform_points[e], [robot.leg_offsets[e]]]),
-                        np.eye(7), np.column_stack([-tol[e], tol[e]])) for e in range(6))
-    try:
-        return replace(robot, leg_sets=sets)
-    except ModelError:
+class _Sets:
+    """Leg sets outside a robot file: what :func:`_sets` reads (``leg_sets``)
+    and where it caches."""
+
+    def __init__(self, leg_sets: tuple):
+        self.leg_sets = leg_sets
+
+
+def tolerance_sets(robot) -> _Sets | None:
+    """The robot's tolerance boxes as leg sets (identity basis, coefficients
+    ``±`` the base, platform and offset tolerances), in the form
+    :func:`true_pose_unique` reads. A 3-2-1 robot's shared platform points
+    get one set per leg, a superset of its geometries, so what is proved
+    over it holds for them. None for a platform given by interval
+    distances: its legs attach to the unknown true points, and nothing
+    pose-dependent is moved into the lengths."""
+    if getattr(robot, "platform_distances", None) is not None:
         return None
+    tol = np.column_stack([robot.base_tolerance, robot.platform_tolerance, robot.leg_offset_tolerance])
+    return _Sets(tuple(LegSet(np.concatenate([robot.base_points[e], robot.platform_points[e], [robot.leg_offsets[e]]]),
+                              np.eye(7), np.column_stack([-tol[e], tol[e]])) for e in range(6)))
 
 
 def true_pose_unique(robot, readings: np.ndarray, errors: np.ndarray, solution, constants=None) -> bool:

@@ -181,7 +181,7 @@ class DKSolver:
             return CertifyResult(Verdict.UNDECIDED, (), "time budget exhausted before one true pose was proved",
                                  res.proofs, res.time_s, res.boxes, False, True)
         e = self._sensor_error if errors is None else errors
-        constants = None if self._reference else native.constants(self.form)
+        constants = native.constants(self.form) if native.extension() is not None and not self._reference else None
         if true_pose_unique(self._true_sets, lengths, e, res.solutions[0], constants):
             return CertifyResult(Verdict.UNIQUE, res.solutions, res.reason, res.proofs + (Proof.TRUE_POSE,),
                                  res.time_s + time.perf_counter() - t_check, res.boxes, res.complete)

@@ -460,7 +460,7 @@ def test_the_one_true_pose_test_refuses_a_box_that_holds_a_singularity() -> None
     home = make_pose([0.0, 0.0, 0.512414])
     lengths = inverse_kinematics(default_robot(), home)
     res = DKSolver(box).certify(lengths, center=home, linear_radius=4.7e-3, angular_radius=0.03)
-    assert true_pose_unique(robot, lengths, robot.sensor_error, res.solutions[0])
+    assert true_pose_unique(robot, lengths, box.sensor_error, res.solutions[0])
     wide = types.SimpleNamespace(position_bounds=np.column_stack([home.position - 0.5, home.position + 0.5]),
                                  orientation_bound=0.2, pose=home)
-    assert not true_pose_unique(robot, lengths, robot.sensor_error, wide)
+    assert not true_pose_unique(robot, lengths, box.sensor_error, wide)

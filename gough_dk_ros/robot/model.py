@@ -397,12 +397,12 @@ def _check_321(base: np.ndarray, base_tol: np.ndarray, plat: np.ndarray, plat_to
     for i, j, label in _BASE_FRAME_321:
         if base[i, j] != 0.0:
             raise ModelError(
-                "base_points", f"{_BASE_FRAME_TEXT}; {label} (base_points[{i}][{j}]) is {base[i, j]!r}"
+                "base_points", f"{_BASE_FRAME_TEXT}; {label} (base_points[{i}][{j}]) is {float(base[i, j])!r}"
             )
         if base_tol[i, j] != 0.0:
             raise ModelError(
                 "base_tolerance",
-                f"{_BASE_FRAME_TEXT}; {label} has half-width {base_tol[i, j]!r} m "
+                f"{_BASE_FRAME_TEXT}; {label} has half-width {float(base_tol[i, j])!r} m "
                 f"(base_tolerance[{i}][{j}], or an interval written in base_points)",
             )
 
