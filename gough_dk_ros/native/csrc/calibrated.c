@@ -293,9 +293,33 @@ void ls_true_system(const double *s, const double rot0_lo[9], const double rot0_
     }
 }
 
+/* [calibrated._preconditioner] c (6 x 6): a float inverse of mid(jac), the
+ * 6 x 6 block of fp_inv9 on mid(jac) padded with the identity; 0 when jac
+ * is not finite, mid(jac) is singular or c is not finite (any float matrix
+ * serves the tests that use it: only their checks are rigorous). */
+static int preconditioner(const Iv jac[36], double c[36])
+{
+    double a[81], c9[81];
+    for (int i = 0; i < 81; i++)
+        a[i] = (i % 10 == 0) ? 1.0 : 0.0;
+    for (int i = 0; i < 36; i++) {
+        if (!(isfinite(jac[i].lo) && isfinite(jac[i].hi)))
+            return 0;
+        a[9 * (i / 6) + i % 6] = iv_mid(jac[i].lo, jac[i].hi);
+    }
+    if (!fp_inv9(a, c9))
+        return 0;
+    for (int i = 0; i < 36; i++) {
+        c[i] = c9[9 * (i / 6) + i % 6];
+        if (!isfinite(c[i]))
+            return 0;
+    }
+    return 1;
+}
+
 /* [calibrated._krawczyk_numpy] K = y~ - C f(y~) + (I - C J(Y)) (Y - y~),
- * C a float inverse of mid(J(Y)) (the 6 x 6 block of a 9 x 9 inverse, the
- * rest the identity), every product Lemma 1 and every sum Lemma 2 */
+ * C a float inverse of mid(J(Y)) (preconditioner), every product Lemma 1
+ * and every sum Lemma 2 */
 int ls_krawczyk(const double *s, const double rot0_lo[9], const double rot0_hi[9], const double ylo[6],
                 const double yhi[6], const double readings[6], const double errors[6], double klo[6], double khi[6])
 {
@@ -311,25 +335,15 @@ int ls_krawczyk(const double *s, const double rot0_lo[9], const double rot0_hi[9
     for (int i = 0; i < 6; i++)
         yt[i] = pt(iv_mid(y[i].lo, y[i].hi));
     true_system(s, rot0, yt, readings, errors, 1, ft, unused);
-    double a[81], c[81];
-    for (int i = 0; i < 81; i++)
-        a[i] = (i % 10 == 0) ? 1.0 : 0.0;
-    for (int i = 0; i < 36; i++) {
-        if (!(isfinite(jac[i].lo) && isfinite(jac[i].hi)))
-            return 0;
-        a[9 * (i / 6) + i % 6] = iv_mid(jac[i].lo, jac[i].hi);
-    }
     for (int i = 0; i < 6; i++)
         if (!(isfinite(ft[i].lo) && isfinite(ft[i].hi)))
             return 0;
-    if (!fp_inv9(a, c))
+    double c[36];
+    if (!preconditioner(jac, c))
         return 0;
     Iv cp[36], cf[6], cj[36], d[6], r[6];
-    for (int i = 0; i < 36; i++) {
-        cp[i] = pt(c[9 * (i / 6) + i % 6]);
-        if (!isfinite(cp[i].lo))
-            return 0;
-    }
+    for (int i = 0; i < 36; i++)
+        cp[i] = pt(c[i]);
     matmul(cp, ft, 6, 6, 1, cf);
     matmul(cp, jac, 6, 6, 6, cj);
     for (int i = 0; i < 36; i++)
@@ -347,24 +361,15 @@ int ls_krawczyk(const double *s, const double rot0_lo[9], const double rot0_hi[9
 
 /* [calibrated._regular] every matrix in jac (6 x 6) is regular: with C a
  * float inverse of mid(jac) and A >= |I - C jac| (the point C times the
- * interval J by Lemma 3, the difference by Lemma 1), a float z > 0 with A z < z (products rounded up, the sums by
- * Lemma 2) proves rho(A) < 1 (Perron-Frobenius), so C M = I - (I - C M) is
+ * interval J by Lemma 3, the difference by Lemma 1), a float z > 0 with
+ * A z < z (products rounded up, the sums by Lemma 2) proves rho(A) < 1 (Perron-Frobenius), so C M = I - (I - C M) is
  * regular for every M in jac (Neumaier, Th. 4.1.3). */
 static int regular(const Iv jac[36])
 {
-    double a9[81], c9[81];
-    for (int i = 0; i < 81; i++)
-        a9[i] = (i % 10 == 0) ? 1.0 : 0.0;
-    for (int i = 0; i < 36; i++) {
-        if (!(isfinite(jac[i].lo) && isfinite(jac[i].hi)))
-            return 0;
-        a9[9 * (i / 6) + i % 6] = iv_mid(jac[i].lo, jac[i].hi);
-    }
-    if (!fp_inv9(a9, c9))
-        return 0;
     double c[36], jlo[36], jhi[36], cjlo[36], cjhi[36];
+    if (!preconditioner(jac, c))
+        return 0;
     for (int i = 0; i < 36; i++) {
-        c[i] = c9[9 * (i / 6) + i % 6];
         jlo[i] = jac[i].lo;
         jhi[i] = jac[i].hi;
     }
