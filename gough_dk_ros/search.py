@@ -129,8 +129,8 @@ class SearchSettings:
         hulls of wide solution regions (Grandon et al. Table 2).
     shave_width: 0.1 m. Under 3B a box no wider than this gets 2B only:
         near a solution interval Newton contracts it for less (on the
-        planar ``solve_all`` 0.1 gives 123 boxes in 30 ms against 103 in
-        35 ms for every box).
+        planar ``solve_all`` with two HC4 passes, 0.1 gives 123 boxes in
+        30 ms against 103 in 35 ms for every box).
     newton_width, newton_ratio: 0.1 m and 8. A box narrower than
         ``newton_width`` runs a batched Newton from its midpoint, and again
         each time it has shrunk ``newton_ratio`` times since. A converged
@@ -467,8 +467,9 @@ _SHAVE_IN_LOOP = dict(restarts=0, min_slice_ratio=1.0 / 16, max_rounds=8, slices
 """3B inside the branch-and-prune loop: one pass of coarse slices (1/16 of
 the width, 8 rounds) with the loop's HC4 passes, the slices on the system's
 own nine equations; bisection does the rest.
-On the planar 6-6 instance full 3B per box costs 16 s for 15 boxes, this
-3.5 s for about 300, plain 2B 0.9 s for about 4,800."""
+On the planar 6-6 instance, in numpy before the loop was compiled, full 3B
+per box cost 16 s for 15 boxes, this 3.5 s for about 300, plain 2B 0.9 s
+for about 4,800."""
 
 
 def _filter(form, rhs, lo, hi, filt, consistency, passes, in_loop=False, deadline=np.inf, tol=0.0):

@@ -248,6 +248,7 @@ class DKSolver:
         with np.errstate(all="ignore"):
             return self._search(t0, budget, rhs, box, (center, lin, ang), pre, proofs, done)
 
+    @_quiet
     def _certify_sets(self, lengths, errors, center, lin: float, ang: float, budget: float, t0: float) -> CertifyResult:
         """certify for a calibrated robot's leg sets (:mod:`.calibrated`):
         the centre robot with each error widened by the sets' effect over
