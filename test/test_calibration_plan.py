@@ -86,6 +86,13 @@ def test_the_plan_leaves_less_length_error_than_random_poses() -> None:
     assert plan.certified is not None and plan.certified["median_ratio"] > 1.0, plan.certified
     # certified figures are the leg sets' widening: they include the errors the prediction linearises
     assert min(plan.certified["plan_um"]) > 0
+    # each parameter's radius, predicted (the polytope's extent) and certified (the calibrated boxes):
+    # within the initial radius, and on every leg some parameter well inside it (14 poses with 5 degrees
+    # of tilt leave most single parameters undetermined: the length error above is what they fix)
+    for fig in (plan.predicted, plan.certified):
+        radii = np.array(fig["radii"]["plan_um"]) * 1e-6
+        assert radii.shape == (6, 7) and (radii > 0).all() and (radii <= 1e-3 * 1.001).all(), fig["radii"]
+        assert (radii.min(axis=1) < 0.7e-3).all(), fig["radii"]
 
 
 def test_the_command_writes_poses_inside_the_proved_workspace(tmp_path) -> None:

@@ -37,6 +37,16 @@ E-optimal 1.1 to 1.3.
 records at the chosen poses from the initial robot with errors inside the
 stated bounds, run the certified calibration, and bound ``W`` at the test
 poses from the written leg sets; the same for random poses.
+
+**Each parameter's radius** is given too, predicted (:func:`parameter_radii`,
+the polytope's extent along the parameter) and certified (the calibrated
+boxes). It is a weaker guide: in a workspace of small tilts the legs'
+directions change little, so a base point and the platform point or the
+offset move together along the leg, and single parameters stay near the
+initial radius for the plan and random poses alike (on the example
+workspace, 30 poses, 2 mm: a_z and l at the initial radius for both, the
+others 1.3-2 times smaller with the plan), while their combined effect on
+the length, which tracking needs, is what the plan reduces.
 """
 
 from __future__ import annotations
@@ -51,7 +61,7 @@ from ..kinematics import inverse_kinematics, make_pose, quaternion_from_rpy, rpy
 from ..robot import Robot
 from .measurements import MeasurementErrors, simulate
 
-__all__ = ["CalibrationPlan", "choose", "length_error", "plan_calibration", "sensitivities"]
+__all__ = ["CalibrationPlan", "choose", "length_error", "parameter_radii", "plan_calibration", "sensitivities"]
 
 
 def sensitivities(robot: Robot, poses: np.ndarray, errors: MeasurementErrors) -> tuple[np.ndarray, np.ndarray]:
@@ -113,20 +123,33 @@ def choose(s: np.ndarray, eps: np.ndarray, n: int, radius: float, rng: np.random
     return chosen
 
 
-def length_error(s: np.ndarray, eps: np.ndarray, radius: float, s_test: np.ndarray) -> np.ndarray:
-    """Per leg (6,): ``max_t max |s_t · δ|`` over ``{|S δ| <= ε} ∩ [-r, r]⁷``
-    (linear programs, HiGHS; a prediction, not a proof)."""
+def _extent(s: np.ndarray, eps: np.ndarray, radius: float, rows: np.ndarray) -> np.ndarray:
+    """Per leg and row (6, n): ``max |row · δ|`` over ``{|S δ| <= ε} ∩
+    [-r, r]⁷`` (the polytope is symmetric; linear programs, HiGHS; a
+    prediction, not a proof)."""
     from scipy.optimize import linprog
 
-    out = np.zeros(s.shape[0])
+    out = np.zeros(rows.shape[:2])
     for leg in range(s.shape[0]):
         a = np.vstack([s[leg], -s[leg]])
         b = np.concatenate([eps[leg], eps[leg]])
-        for row in s_test[leg]:
+        for k, row in enumerate(rows[leg]):
             res = linprog(-row, A_ub=a, b_ub=b, bounds=[(-radius, radius)] * 7, method="highs")
             if res.status == 0:
-                out[leg] = max(out[leg], -float(res.fun))
+                out[leg, k] = -float(res.fun)
     return out
+
+
+def length_error(s: np.ndarray, eps: np.ndarray, radius: float, s_test: np.ndarray) -> np.ndarray:
+    """Per leg (6,): ``max_t max |s_t · δ|`` over ``{|S δ| <= ε} ∩ [-r, r]⁷``
+    (:func:`_extent` on the test poses' rows)."""
+    return _extent(s, eps, radius, s_test).max(axis=1)
+
+
+def parameter_radii(s: np.ndarray, eps: np.ndarray, radius: float) -> np.ndarray:
+    """Per leg and parameter (6, 7): the predicted radius ``max |δ_i|`` over
+    the same polytope (:func:`_extent` on the unit rows)."""
+    return _extent(s, eps, radius, np.broadcast_to(np.eye(7), (s.shape[0], 7, 7)))
 
 
 def _as_records(poses: np.ndarray) -> list[tuple[np.ndarray, np.ndarray, float]]:
@@ -141,10 +164,11 @@ def _as_records(poses: np.ndarray) -> list[tuple[np.ndarray, np.ndarray, float]]
 
 
 def certified_length_error(robot: Robot, poses: np.ndarray, errors: MeasurementErrors, radius: float,
-                           test: np.ndarray, rng: np.random.Generator) -> np.ndarray | None:
+                           test: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray] | None:
     """Per leg (6,): the largest certified widening ``W`` at the test poses
     of the leg sets calibrated from records simulated at ``poses`` (module
-    docstring); None when the calibration is inconsistent."""
+    docstring), and the certified parameter radii (6, 7); None when the
+    calibration is inconsistent."""
     from ..calibrated import ball_widening
     from .calibrate import calibrate
 
@@ -157,15 +181,15 @@ def certified_length_error(robot: Robot, poses: np.ndarray, errors: MeasurementE
     for row in test:
         pose = make_pose(row[:3], quaternion_from_rpy(*row[3:6]))
         worst = np.maximum(worst, ball_widening(cal, pose, 0.0, 0.0))
-    return worst
+    return worst, np.array([o.box.rad() for o in res.legs])
 
 
 @dataclass
 class CalibrationPlan:
     """``poses`` (n, 6): x, y, z, roll, pitch, yaw; ``predicted`` and
-    ``certified``: per leg, the length error (m) the plan and the median of
-    random designs leave over the workspace (``certified`` None when not
-    run)."""
+    ``certified``: per leg, the length error the plan and the median of
+    random designs leave over the workspace, and (``radii``) each
+    parameter's radius (``certified`` None when not run)."""
 
     poses: np.ndarray
     predicted: dict[str, Any]
@@ -184,10 +208,17 @@ class CalibrationPlan:
         return out
 
 
-def _figures(plan_err: np.ndarray, random_err: np.ndarray) -> dict[str, Any]:
+def _figures(plan_err: np.ndarray, random_err: np.ndarray, plan_radii: np.ndarray, random_radii: np.ndarray) -> dict[str, Any]:
+    """The length errors per leg (µm) and their ratio random / plan, and the
+    parameters' radii per leg (µm, a_x a_y a_z b_x b_y b_z l) with their
+    median ratio."""
     ratio = random_err / np.maximum(plan_err, 1e-300)
+    radii_ratio = random_radii / np.maximum(plan_radii, 1e-300)
     return {"plan_um": np.round(1e6 * plan_err, 2).tolist(), "random_um": np.round(1e6 * random_err, 2).tolist(),
-            "ratio": np.round(ratio, 2).tolist(), "median_ratio": round(float(np.median(ratio)), 2)}
+            "ratio": np.round(ratio, 2).tolist(), "median_ratio": round(float(np.median(ratio)), 2),
+            "radii": {"plan_um": np.round(1e6 * plan_radii, 2).tolist(), "random_um": np.round(1e6 * random_radii, 2).tolist(),
+                      "median_ratio": round(float(np.median(radii_ratio)), 2),
+                      "median_ratio_per_parameter": np.round(np.median(radii_ratio, axis=0), 2).tolist()}}
 
 
 def plan_calibration(robot: Robot, lo: np.ndarray, hi: np.ndarray, n: int, errors: MeasurementErrors, radius: float, *,
@@ -210,14 +241,17 @@ def plan_calibration(robot: Robot, lo: np.ndarray, hi: np.ndarray, n: int, error
     say(f"chose {len(picks)} of {len(pool)} candidate poses; predicting the length errors over {test_poses} test poses")
     plan_err = length_error(s[:, picks], eps[:, picks], radius, s_test)
     random_err = np.median([length_error(s[:, d], eps[:, d], radius, s_test) for d in designs], axis=0)
-    out = CalibrationPlan(pool[picks], _figures(plan_err, random_err), candidates=len(pool))
+    plan_radii = parameter_radii(s[:, picks], eps[:, picks], radius)
+    random_radii = np.median([parameter_radii(s[:, d], eps[:, d], radius) for d in designs], axis=0)
+    out = CalibrationPlan(pool[picks], _figures(plan_err, random_err, plan_radii, random_radii), candidates=len(pool))
     if verify:
         say("certified check: simulating the records, calibrating the plan and each random design")
         got = certified_length_error(robot, pool[picks], errors, radius, test, rng)
         rand = [certified_length_error(robot, pool[d], errors, radius, test, rng) for d in designs]
         rand = [r for r in rand if r is not None]
         if got is not None and rand:
-            out.certified = _figures(got, np.median(rand, axis=0))
+            out.certified = _figures(got[0], np.median([r[0] for r in rand], axis=0),
+                                     got[1], np.median([r[1] for r in rand], axis=0))
         else:
             out.notes.append("a simulated calibration was inconsistent: no certified figures")
     return out

@@ -45,7 +45,8 @@ def add_parser(sub: Any, common: argparse.ArgumentParser) -> None:
             "candidate, from random candidates and the workspace's corners). The figures: per leg, the largest error the\n"
             "calibrated geometry would leave on the leg's length over the workspace, predicted (linear programs\n"
             "on the linearised records) and certified (records simulated within the error bounds, calibrated,\n"
-            "and the leg sets' widening bounded), for the plan and for random poses from the same workspace.\n"
+            "and the leg sets' widening bounded), for the plan and for random poses from the same workspace;\n"
+            "and (radii) each parameter's radius, predicted and certified, the same way.\n"
             "Units: metres, radians. Exit status: 0 written, 1 workspace not proved, 2 bad input."
         ),
         formatter_class=argparse.RawDescriptionHelpFormatter,
