@@ -12,7 +12,6 @@ import functools
 import math
 import time
 import types
-from dataclasses import replace
 
 import numpy as np
 
@@ -100,6 +99,11 @@ class DKSolver:
         if self._centre is None and bool(np.any(self.form.residual > 0)):
             self._true_sets = tolerance_sets(self.robot)
 
+    def _kernel_constants(self):
+        """The formulation's kernel constants when the compiled path runs
+        for this solver (for :func:`~gough_dk_ros.calibrated.true_pose_unique`), else None."""
+        return native.constants(self.form) if native.extension() is not None and not self._reference else None
+
     @property
     def compiled(self) -> bool:
         """True when certify's fast path runs in the compiled kernel."""
@@ -181,8 +185,7 @@ class DKSolver:
             return CertifyResult(Verdict.UNDECIDED, (), "time budget exhausted before one true pose was proved",
                                  res.proofs, res.time_s, res.boxes, False, True)
         e = self._sensor_error if errors is None else errors
-        constants = native.constants(self.form) if native.extension() is not None and not self._reference else None
-        if true_pose_unique(self._true_sets, lengths, e, res.solutions[0], constants):
+        if true_pose_unique(self._true_sets, lengths, e, res.solutions[0], self._kernel_constants()):
             return CertifyResult(Verdict.UNIQUE, res.solutions, res.reason, res.proofs + (Proof.TRUE_POSE,),
                                  res.time_s + time.perf_counter() - t_check, res.boxes, res.complete)
         return CertifyResult(Verdict.UNDECIDED, (), res.reason + "; but one true pose is not proved in pose coordinates "
@@ -521,7 +524,7 @@ class DKSolver:
         sols = sorted((solution_of(self.form, f, rhs) for f in kept), key=lambda s: tuple(-s.pose.position[::-1]))
         doubtful = 0  # solutions whose region may hold two true poses (see certify)
         if self._true_sets is not None:
-            constants = native.constants(self.form) if native.extension() is not None and not self._reference else None
+            constants = self._kernel_constants()
             doubtful = sum(not true_pose_unique(self._true_sets, r, e, s, constants) for s in sols)
         complete = out.complete and straddle == 0 and doubtful == 0
         if complete:
@@ -634,8 +637,7 @@ class DKSolver:
         if proved and self._true_sets is not None:
             view = types.SimpleNamespace(position_bounds=np.column_stack([pos.lo, pos.hi]), pose=pose,
                                          orientation_bound=math.pi if pose is None else orientation_bound(pose.orientation, rot))
-            constants = native.constants(self.form) if native.extension() is not None and not self._reference else None
-            proved = pose is not None and true_pose_unique(self._true_sets, readings, errors, view, constants)
+            proved = pose is not None and true_pose_unique(self._true_sets, readings, errors, view, self._kernel_constants())
         if reg.proved and not proved:
             box = reg.box
             pos, rot = self.form.pose_enclosure(box)
