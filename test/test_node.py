@@ -891,7 +891,9 @@ def test_real_time_settings_are_applied_and_reported() -> None:
     try:
         procs.append(_ros_process("gough_dk_ros.ros.node", ns, "-p", "rt_priority:=10", "-p", "cpu_affinity:=[0]",
                                   "-p", "lock_memory:=true", "-p", "diagnostics_period_s:=0.1"))
-        assert spin_until(ex, lambda: "rt_scheduler" in w.diag, 30.0), "no diagnostics"
+        if not spin_until(ex, lambda: "rt_scheduler" in w.diag, 60.0):  # a loaded machine: the node starts slowly
+            said = _stop(*procs)[0]
+            raise AssertionError(f"no diagnostics in 60 s; the node's output:\n{said[-4000:]}")
         d = w.diag
         if os.geteuid() == 0:
             assert d["rt_scheduler"] == "SCHED_FIFO 10" and d["cpu_affinity"] == "[0]" and d["memory_locked"] == "True", d
