@@ -38,7 +38,7 @@ class Proof(enum.Enum):
     BRANCH_AND_PRUNE = "branch_and_prune"  #: HC4 / Krawczyk exclusion of the rest of the ball
     LEG_RANGE = "leg_range"  #: a reading outside the leg's stroke, beyond its error bound
     SOLVE_ALL = "solve_all"  #: a complete search of the whole domain found exactly one solution
-    CONTINUATION = "continuation"  #: regular Jacobian on a region isolated by a complete search, one member certified
+    CONTINUATION = "continuation"  #: regular Jacobian on a region isolated by a complete search or its own enclosure, one member certified
     TRUE_POSE = "true_pose"  #: the true robot's Jacobian in pose coordinates regular over the enclosure (one true pose)
 
 

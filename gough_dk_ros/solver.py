@@ -248,8 +248,33 @@ class DKSolver:
             return done(Verdict.NONE, [], "the only solution near the ball lies outside it", proofs)
         if fp.decision is Decision.BOUNDARY:
             return done(Verdict.UNDECIDED, [], "the solution lies on the boundary of the ball", proofs, complete=False)
+        if f is None and self.form.uncertain_geometry:
+            got = self._isolated(t0, budget, rhs, box, (center, lin, ang), done)
+            if got is not None:
+                return got
         with np.errstate(all="ignore"):
             return self._search(t0, budget, rhs, box, (center, lin, ang), pre, proofs, done)
+
+    @_quiet
+    def _isolated(self, t0, budget, rhs, box, ball, done) -> CertifyResult | None:
+        """Uncertain geometry's fast path: :func:`~gough_dk_ros.regions.prove_isolated`
+        on the ball's box itself (a regular Jacobian on it for every geometry
+        and length, every member's solutions enclosed strictly inside it, one
+        member certified) proves exactly one solution of every member in the
+        box, so no search is needed; then that solution against the ball.
+        None when it does not decide: the search follows."""
+        e = prove_isolated(self.form, rhs, box, _search_deadline(t0, budget))
+        if e is None:
+            return None
+        w, sol = self._in_ball(Found(e, [box], Proof.CONTINUATION, Proof.CONTINUATION, e.mid()), rhs, box, ball)
+        proofs = [Proof.CONTINUATION]
+        if w is Ball.INSIDE:
+            return done(Verdict.UNIQUE, [sol], "one solution region: regular Jacobian on the ball's box for every geometry "
+                        "and length, every solution enclosed inside it, one member certified (continuation)", proofs)
+        if w is Ball.OUTSIDE:
+            return done(Verdict.NONE, [], "the one solution region in the ball's box lies outside the ball (continuation)",
+                        proofs)
+        return done(Verdict.UNDECIDED, [], "the solution lies on the boundary of the ball", proofs, complete=False)
 
     @_quiet
     def _certify_sets(self, lengths, errors, center, lin: float, ang: float, budget: float, t0: float) -> CertifyResult:

@@ -292,6 +292,39 @@ def test_gough_continuation_certify_is_sound() -> None:
     assert len(unique) >= 8 and all(Proof.CONTINUATION in r.proofs for r in unique)
 
 
+@pytest.mark.parametrize("tol", [1e-4, 5e-5])
+def test_a_tracking_ball_of_an_interval_robot_is_decided_without_a_search(tol) -> None:
+    """The tracker's next ball at ±0.1 mm and ±50 µm: around the last
+    estimate, with the last enclosure's spread added (√3 h, o) as the
+    Tracker does. The ball's box alone proves exactly one solution for every
+    geometry (regular Jacobian on it, every member's solutions enclosed
+    strictly inside it, one member certified), so certify needs no search.
+    The true pose of drawn geometries lies in every enclosure. Before, the
+    search took 3 to 5 boxes a sample here."""
+    from gough_dk_ros import Proof
+
+    robot = _gough_with_tolerance(tol)
+    s = DKSolver(robot)
+    rng = np.random.default_rng(5)
+    for _ in range(12):
+        base = robot.base_points + tol * rng.uniform(-1, 1, (6, 3))
+        plat = robot.platform_points + tol * rng.uniform(-1, 1, (6, 3))
+        q = np.r_[rng.normal(0, 0.005, 3), 1.0]
+        pose = make_pose(np.r_[rng.uniform(-0.01, 0.01, 2), 0.515], q / np.linalg.norm(q))
+        reads = _true_lengths(base, plat, pose) + robot.sensor_error * rng.uniform(-1, 1, 6)
+        first = s.certify(reads, center=pose, linear_radius=0.01, angular_radius=0.06)
+        assert first.status is Verdict.UNIQUE, first.reason
+        h = float(np.max(np.diff(first.position_bounds, axis=1))) / 2
+        lin, ang = 1.1e-3 + np.sqrt(3.0) * h, 2.3e-3 + float(first.orientation_bound)
+        res = s.certify(reads, center=first.pose, linear_radius=lin, angular_radius=ang)
+        assert res.status is Verdict.UNIQUE, res.reason
+        assert res.boxes == 0 and Proof.BRANCH_AND_PRUNE not in res.proofs, res
+        assert Proof.CONTINUATION in res.proofs or tol < 1e-4, res  # ±50 µm: often the fast path's Krawczyk
+        b = res.position_bounds
+        assert ((b[:, 0] <= pose.position) & (pose.position <= b[:, 1])).all()
+        assert res.solutions[0].bpoints.contains(s.form.pose_to_x(pose).reshape(3, 3)).all()
+
+
 # -- field report: solve_regions must answer on every valid input --------------------
 
 
