@@ -47,6 +47,13 @@ initial radius for the plan and random poses alike (on the example
 workspace, 30 poses, 2 mm: a_z and l at the initial radius for both, the
 others 1.3-2 times smaller with the plan), while their combined effect on
 the length, which tracking needs, is what the plan reduces.
+
+**The limit** (``predicted["limit"]``): the predicted figures with every
+candidate measured. A record only adds constraints to the polytope, so no
+choice among the candidates beats it. On the example workspace it is 2.6
+times less length error than random poses, but only 1.4 times smaller
+radii at the median: a plan cannot make single parameters much narrower
+there, however it chooses.
 """
 
 from __future__ import annotations
@@ -221,6 +228,19 @@ def _figures(plan_err: np.ndarray, random_err: np.ndarray, plan_radii: np.ndarra
                       "median_ratio_per_parameter": np.round(np.median(radii_ratio, axis=0), 2).tolist()}}
 
 
+def _limit(s: np.ndarray, eps: np.ndarray, radius: float, s_test: np.ndarray, random_err: np.ndarray,
+           random_radii: np.ndarray) -> dict[str, Any]:
+    """The predicted figures with every candidate measured, against the
+    random designs: a record only adds constraints to the polytope, so no
+    choice among the candidates leaves less length error, or smaller radii,
+    than this (:func:`_extent`)."""
+    err, radii = length_error(s, eps, radius, s_test), parameter_radii(s, eps, radius)
+    return {"poses": int(s.shape[1]), "length_um": np.round(1e6 * err, 2).tolist(),
+            "median_ratio": round(float(np.median(random_err / np.maximum(err, 1e-300))), 2),
+            "radii_median_ratio": round(float(np.median(random_radii / np.maximum(radii, 1e-300))), 2),
+            "radii_median_ratio_per_parameter": np.round(np.median(random_radii / np.maximum(radii, 1e-300), axis=0), 2).tolist()}
+
+
 def plan_calibration(robot: Robot, lo: np.ndarray, hi: np.ndarray, n: int, errors: MeasurementErrors, radius: float, *,
                      candidates: int = 3000, test_poses: int = 60, random_designs: int = 3, verify: bool = True,
                      seed: int = 0, probes: int = 60, progress: Callable[[str], None] | None = None) -> CalibrationPlan:
@@ -244,6 +264,8 @@ def plan_calibration(robot: Robot, lo: np.ndarray, hi: np.ndarray, n: int, error
     plan_radii = parameter_radii(s[:, picks], eps[:, picks], radius)
     random_radii = np.median([parameter_radii(s[:, d], eps[:, d], radius) for d in designs], axis=0)
     out = CalibrationPlan(pool[picks], _figures(plan_err, random_err, plan_radii, random_radii), candidates=len(pool))
+    say(f"the limit: every one of the {len(pool)} candidates measured")
+    out.predicted["limit"] = _limit(s, eps, radius, s_test, random_err, random_radii)
     if verify:
         say("certified check: simulating the records, calibrating the plan and each random design")
         got = certified_length_error(robot, pool[picks], errors, radius, test, rng)
