@@ -50,10 +50,10 @@ the length, which tracking needs, is what the plan reduces.
 
 **The limit** (``predicted["limit"]``): the predicted figures with every
 candidate measured. A record only adds constraints to the polytope, so no
-choice among the candidates beats it. On the example workspace it is 2.6
-times less length error than random poses, but only 1.4 times smaller
-radii at the median: a plan cannot make single parameters much narrower
-there, however it chooses.
+choice among the candidates beats it. On the example workspace it is 2.2
+times less length error than random poses (the plan reaches 1.8), but
+only 1.4 times smaller radii at the median: a plan cannot make single
+parameters much narrower there, however it chooses.
 """
 
 from __future__ import annotations
