@@ -86,9 +86,9 @@ def test_the_plan_leaves_less_length_error_than_random_poses() -> None:
     # the limit (every candidate measured) is a bound on any choice: more records, a smaller polytope
     limit = plan.predicted["limit"]
     assert limit["poses"] == 300 + 64
-    assert (np.array(limit["length_um"]) <= 1.01 * np.array(plan.predicted["plan_um"]) + 0.5).all(), limit  # LP tolerances
+    assert (np.array(limit["plan_um"]) <= 1.01 * np.array(plan.predicted["plan_um"]) + 0.5).all(), limit  # LP tolerances
     assert limit["median_ratio"] >= 0.99 * plan.predicted["median_ratio"] - 0.01, limit
-    assert limit["radii_median_ratio"] >= 0.99 * plan.predicted["radii"]["median_ratio"] - 0.01, limit
+    assert limit["radii"]["median_ratio"] >= 0.99 * plan.predicted["radii"]["median_ratio"] - 0.01, limit
     assert plan.certified is not None and plan.certified["median_ratio"] > 1.0, plan.certified
     # certified figures are the leg sets' widening: they include the errors the prediction linearises
     assert min(plan.certified["plan_um"]) > 0

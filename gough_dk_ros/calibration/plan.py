@@ -230,15 +230,11 @@ def _figures(plan_err: np.ndarray, random_err: np.ndarray, plan_radii: np.ndarra
 
 def _limit(s: np.ndarray, eps: np.ndarray, radius: float, s_test: np.ndarray, random_err: np.ndarray,
            random_radii: np.ndarray) -> dict[str, Any]:
-    """The predicted figures with every candidate measured, against the
-    random designs: a record only adds constraints to the polytope, so no
-    choice among the candidates leaves less length error, or smaller radii,
-    than this (:func:`_extent`)."""
-    err, radii = length_error(s, eps, radius, s_test), parameter_radii(s, eps, radius)
-    return {"poses": int(s.shape[1]), "length_um": np.round(1e6 * err, 2).tolist(),
-            "median_ratio": round(float(np.median(random_err / np.maximum(err, 1e-300))), 2),
-            "radii_median_ratio": round(float(np.median(random_radii / np.maximum(radii, 1e-300))), 2),
-            "radii_median_ratio_per_parameter": np.round(np.median(random_radii / np.maximum(radii, 1e-300), axis=0), 2).tolist()}
+    """:func:`_figures` with every candidate measured in place of the plan:
+    a record only adds constraints to the polytope, so no choice among the
+    candidates leaves less length error, or smaller radii, than this."""
+    return {"poses": int(s.shape[1]), **_figures(length_error(s, eps, radius, s_test), random_err,
+                                                 parameter_radii(s, eps, radius), random_radii)}
 
 
 def plan_calibration(robot: Robot, lo: np.ndarray, hi: np.ndarray, n: int, errors: MeasurementErrors, radius: float, *,
