@@ -247,7 +247,7 @@ class DKSolver:
         if fp.decision is Decision.OUTSIDE:
             return done(Verdict.NONE, [], "the only solution near the ball lies outside it", proofs)
         if fp.decision is Decision.BOUNDARY:
-            return done(Verdict.UNDECIDED, [], "the solution lies on the boundary of the ball", proofs, complete=False)
+            return done(Verdict.UNDECIDED, [], _ON_BOUNDARY, proofs, complete=False)
         if f is None and self.form.uncertain_geometry:
             got = self._isolated(t0, budget, rhs, box, (center, lin, ang), done)
             if got is not None:
@@ -274,7 +274,7 @@ class DKSolver:
         if w is Ball.OUTSIDE:
             return done(Verdict.NONE, [], "the one solution region in the ball's box lies outside the ball (continuation)",
                         proofs)
-        return done(Verdict.UNDECIDED, [], "the solution lies on the boundary of the ball", proofs, complete=False)
+        return done(Verdict.UNDECIDED, [], _ON_BOUNDARY, proofs, complete=False)
 
     @_quiet
     def _certify_sets(self, lengths, errors, center, lin: float, ang: float, budget: float, t0: float) -> CertifyResult:
@@ -694,6 +694,9 @@ def _search_deadline(t0: float, budget: float, reserve: float = _RESULT_RESERVE_
     a quarter of the budget)."""
     return t0 + budget - min(reserve, 0.25 * budget)
 
+
+_ON_BOUNDARY = "the solution lies on the boundary of the ball"
+"""Why a certified solution straddling the ball is undecided (the fast path's and the box proof's)."""
 
 _SETS = "for every geometry in the calibrated leg sets"
 """What a calibrated robot's certify verdicts are about (:mod:`.calibrated`)."""
